@@ -1,0 +1,48 @@
+"""cosserat-fem: elastically deformable surfaces with the elastic Cosserat surface model on C1
+(Hermite) finite elements, with a finite-difference reference of the original scheme."""
+
+from .constraints import Clamp, Pin
+from .errors import (
+    ConstraintError,
+    CosseratError,
+    LoadError,
+    MaterialError,
+    MeshError,
+    ScenarioError,
+    SolverError,
+)
+from .fem.domain import Grid, grid, rectangle
+from .fem.shell import Shell
+from .geometry import SurfaceGeometry
+from .loads import EdgeLoad, EdgeMoment, PointLoad, SurfaceLoad
+from .materials import Material, MixedMaterial
+from .problem import Problem
+from .state import SolveRecord, State
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Clamp",
+    "ConstraintError",
+    "CosseratError",
+    "EdgeLoad",
+    "EdgeMoment",
+    "Grid",
+    "LoadError",
+    "Material",
+    "MaterialError",
+    "MeshError",
+    "MixedMaterial",
+    "Pin",
+    "PointLoad",
+    "Problem",
+    "ScenarioError",
+    "Shell",
+    "SolveRecord",
+    "SolverError",
+    "State",
+    "SurfaceGeometry",
+    "SurfaceLoad",
+    "grid",
+    "rectangle",
+]

@@ -1,0 +1,53 @@
+"""Built-in static examples, reused by the CLI, the tests and the benchmarks."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .constraints import Clamp
+from .fem.domain import rectangle
+from .fem.shell import Shell
+from .loads import EdgeMoment
+from .materials import Material
+from .problem import Problem
+
+__all__ = ["RollUp"]
+
+
+class RollUp:
+    """A cantilever strip rolled up by an end moment (a classic large-rotation shell benchmark).
+
+    Strip L x b = 12 x 1, thickness 0.1, E = 1.2e6, nu = 0, clamped at a1 = 0, moment
+    M = k * 2 pi E I / L at a1 = L about -y. Closed form (elastica): the strip bends into an arc
+    of angle theta = 2 pi k; the tip at x = L sin(theta) / theta, z = L (1 - cos(theta)) / theta.
+    """
+
+    young, poisson, length, width, thickness = 1.2e6, 0.0, 12.0, 1.0, 0.1
+
+    def __init__(self, k=1.0, *, nodes=(25, 3)):
+        self.k = float(k)
+        mesh = rectangle((0.0, self.length), (0.0, self.width), nodes=nodes)
+        material = Material.isotropic(self.young, self.poisson, self.thickness)
+        self.shell = Shell(mesh, material)
+        inertia = self.width * self.thickness**3 / 12.0
+        self.moment = self.k * 2.0 * np.pi * self.young * inertia / self.length
+        L = self.length
+        self.problem = Problem(
+            self.shell,
+            constraints=[Clamp(lambda a1, a2: np.isclose(a1, 0.0))],
+            loads=[EdgeMoment(lambda a1, a2: np.isclose(a1, L), self.moment / self.width, (0.0, -1.0, 0.0))],
+        )
+
+    def exact_tip(self):
+        """Closed-form tip position (x, z) [length]."""
+        th = 2.0 * np.pi * self.k
+        return np.array([self.length * np.sin(th) / th, self.length * (1.0 - np.cos(th)) / th])
+
+    def solve(self, **options):
+        options.setdefault("load_steps", max(4, int(round(24 * self.k))))
+        return self.problem.solve_static(**options)
+
+    def tip(self, state):
+        """Tip position (x, z) at mid-width [length]."""
+        r = self.shell.evaluate(state, np.array(self.length), np.array(self.width / 2))
+        return np.array([r[0], r[2]])

@@ -1,0 +1,194 @@
+"""Vectorised element kernels: elastic energy, exact gradient and tangent of a Hermite shell.
+
+Per chunk of elements: gather the scaled local coefficients, take the five derivative vectors at
+every quadrature point from the reference tables, evaluate the strain kernel
+(:mod:`cosserat_fem.strain`), and map back with the same tables. No Python loop runs over
+elements or over pairs of basis functions; the loops below are over chunks and quadrature points.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import MeshError
+from ..strain import curvature, metric, strain_jacobian, strain_second_variation, strains
+from .hermite import DERIVATIVES
+
+__all__ = ["ElementKernel"]
+
+# elements per chunk: bounds the (chunk, quadrature, 15, 15) temporaries to a few tens of MB
+CHUNK = 512
+
+
+class ElementKernel:
+    """Energy, gradient and tangent of one :class:`~cosserat_fem.fem.shell.Shell`."""
+
+    def __init__(self, shell, tables, weights):
+        self.shell = shell
+        self.elements = shell.elements
+        self.element_dofs = shell.element_dofs
+        self.kind_scale = shell._kind_scale  # (nel, 4)
+        self.pattern = shell.pattern
+        hx, hy = shell.element_sizes.T
+        # reference tables of the five derivatives, shape (5, 16, nq), and their physical scaling
+        self.T = np.stack([tables[pq] for pq in DERIVATIVES])
+        self.inv_h = np.stack([1.0 / (hx**p * hy**q) for p, q in DERIVATIVES], axis=1)  # (nel, 5)
+        self.nq = weights.size
+        ne = self.elements.shape[0]
+        self.chunks = [slice(i, min(i + CHUNK, ne)) for i in range(0, ne, CHUNK)]
+        # Where every element of a chunk has the same size (always, on a uniform grid) the
+        # physical scalings are folded into the tables once: T_s[x, k, q] = T[x, k, q] / h_x * c_k
+        self._scaled = {}
+        for i, ch in enumerate(self.chunks):
+            sizes = shell.element_sizes[ch]
+            if np.all(sizes == sizes[0]):
+                kind = np.tile(self.kind_scale[ch.start], 4)  # (16,)
+                self._scaled[i] = self.T * self.inv_h[ch.start][:, None, None] * kind[None, :, None]
+        self._pair_tables = {}
+        by_bytes = {}
+        for i, Ts in self._scaled.items():
+            key = Ts.tobytes()
+            if key not in by_bytes:
+                by_bytes[key] = np.einsum("xkq,ylq->xyqkl", Ts, Ts).reshape(-1, 256)
+            self._pair_tables[i] = by_bytes[key]
+        # rest state at the quadrature points
+        q0 = self.derivative_vectors(shell.rest_dofs, slice(0, ne))  # (ne*nq, 5, 3)
+        G0 = metric(q0[:, 0], q0[:, 1])
+        det = G0[:, 0] * G0[:, 2] - G0[:, 1] ** 2
+        bad = ~(det > 1e-14 * np.max(np.abs(G0)) ** 2)
+        if np.any(bad):
+            e = np.unique(np.nonzero(bad)[0] // self.nq)
+            raise MeshError(
+                f"the rest parametrisation is degenerate (det G0 <= 0) in {e.size} element(s), "
+                f"first element {e[0]}: r_1 and r_2 must be independent everywhere on Omega"
+            )
+        B0, _ = curvature(*(q0[:, i] for i in range(5)))
+        Ginv = np.empty((G0.shape[0], 2, 2))
+        Ginv[:, 0, 0], Ginv[:, 1, 1] = G0[:, 2] / det, G0[:, 0] / det
+        Ginv[:, 0, 1] = Ginv[:, 1, 0] = -G0[:, 1] / det
+        self.G0, self.B0 = G0, B0
+        self.Q = shell.material.quadratic_form(Ginv)  # (ne*nq, 6, 6)
+        # rest area element times quadrature weight and parametric Jacobian, (ne*nq,)
+        self.dA0 = (np.sqrt(det).reshape(ne, self.nq) * (hx * hy)[:, None] * weights[None, :]).ravel()
+        self.rest_area = self.dA0.sum()
+
+    # ----------------------------------------------------------------------------------------
+    def local_coefficients(self, dofs, elements):
+        """Scaled element coefficients, shape (len(elements), 16, 3)."""
+        n = self.shell.node_count
+        nodal = dofs.reshape(n, 4, 3)
+        c = nodal[self.elements[elements]] * self.kind_scale[elements][:, None, :, None]
+        return c.reshape(-1, 16, 3)
+
+    def derivative_vectors(self, dofs, chunk, index=None):
+        """(r_1, r_2, r_11, r_12, r_22) at the quadrature points of a chunk, (n*nq, 5, 3)."""
+        Ts = self._scaled.get(index)
+        if Ts is not None:
+            c = dofs.reshape(self.shell.node_count, 4, 3)[self.elements[chunk]].reshape(-1, 16, 3)
+            q = np.einsum("ekc,akq->eqac", c, Ts, optimize=True)
+        else:
+            c = self.local_coefficients(dofs, chunk)
+            q = np.einsum("ekc,akq->eqac", c, self.T, optimize=True) * self.inv_h[chunk][:, None, :, None]
+        return q.reshape(-1, 5, 3)
+
+    def _rows(self, chunk):
+        return slice(chunk.start * self.nq, chunk.stop * self.nq)
+
+    def energy(self, dofs):
+        total = 0.0
+        for i, chunk in enumerate(self.chunks):
+            rows = self._rows(chunk)
+            q = self.derivative_vectors(dofs, chunk, i)
+            s = strains(q, self.G0[rows], self.B0[rows])
+            W = np.einsum("ni,nij,nj->n", s, self.Q[rows], s)
+            total += W @ self.dA0[rows]
+        return float(total)
+
+    def area(self, dofs):
+        total = 0.0
+        for i, chunk in enumerate(self.chunks):
+            rows = self._rows(chunk)
+            q = self.derivative_vectors(dofs, chunk, i)
+            a = np.linalg.norm(np.cross(q[:, 0], q[:, 1]), axis=1)
+            det0 = self.G0[rows, 0] * self.G0[rows, 2] - self.G0[rows, 1] ** 2
+            total += (a / np.sqrt(det0)) @ self.dA0[rows]
+        return float(total)
+
+    def _to_element_vector(self, gq, chunk, index):
+        """(n*nq, 5, 3) weighted variable gradients -> element dof vectors (n, 48)."""
+        n = chunk.stop - chunk.start
+        gq = gq.reshape(n, self.nq, 5, 3)
+        Ts = self._scaled.get(index)
+        if Ts is not None:
+            return np.einsum("eqac,akq->ekc", gq, Ts, optimize=True).reshape(n, 48)
+        gq = gq * self.inv_h[chunk][:, None, :, None]
+        ge = np.einsum("eqac,akq->ekc", gq, self.T, optimize=True).reshape(n, 4, 4, 3)
+        ge *= self.kind_scale[chunk][:, None, :, None]
+        return ge.reshape(n, 48)
+
+    def _element_matrices(self, H, chunk, index):
+        """Point Hessians (n*nq, 15, 15) -> element matrices (n, 4, 12, 4, 12).
+
+        K[e, ka, lb] = sum_{q, x, y} T[x, k, q] T[y, l, q] H[e, q, xa, yb] as one matrix
+        product with the fixed table P[(x, y, q), (k, l)].
+        """
+        n = chunk.stop - chunk.start
+        nq = self.nq
+        H = H.reshape(n, nq, 5, 3, 5, 3)
+        P = self._pair_tables.get(index)
+        if P is None:
+            ih = self.inv_h[chunk]
+            H = H * (ih[:, None, :, None, None, None] * ih[:, None, None, None, :, None])
+            P = self._pair_tables.setdefault(None, np.einsum("xkq,ylq->xyqkl", self.T, self.T).reshape(-1, 256))
+        Hr = H.transpose(0, 3, 5, 2, 4, 1).reshape(n * 9, 25 * nq)
+        K = (Hr @ P).reshape(n, 3, 3, 4, 4, 4, 4).transpose(0, 3, 4, 1, 5, 6, 2)  # e, node, kind, a, ...
+        if index not in self._scaled:
+            sc = self.kind_scale[chunk]
+            K = K * (sc[:, None, :, None, None, None, None] * sc[:, None, None, None, None, :, None])
+        return K.reshape(n, 4, 12, 4, 12)
+
+    def _point_terms(self, dofs, chunk, index, kind):
+        """Energy, weighted variable gradients (n*nq, 5, 3) and, unless kind is None, weighted
+        15 x 15 Hessians of W dA0 (n*nq, 15, 15) at the quadrature points of a chunk."""
+        rows = self._rows(chunk)
+        q = self.derivative_vectors(dofs, chunk, index)
+        s, ds = strain_jacobian(q, self.G0[rows], self.B0[rows])
+        Q2 = 2.0 * self.Q[rows]
+        sigma = np.einsum("nij,nj->ni", Q2, s)  # dW/ds
+        dA0 = self.dA0[rows]
+        energy = 0.5 * np.einsum("ni,ni->n", s, sigma) @ dA0
+        gq = (np.einsum("nm,nmv->nv", sigma, ds) * dA0[:, None]).reshape(-1, 5, 3)
+        if kind is None:
+            return energy, gq, None
+        H = np.matmul(np.swapaxes(ds, 1, 2), np.matmul(Q2, ds))
+        if kind in ("exact", "projected"):
+            H += strain_second_variation(q, sigma)
+        elif kind != "gauss-newton":
+            raise ValueError(f"kind must be 'exact', 'gauss-newton' or 'projected', got {kind!r}")
+        if kind == "projected":
+            lam, V = np.linalg.eigh(H)
+            H = np.einsum("nij,nj,nkj->nik", V, np.maximum(lam, 0.0), V)
+        H *= dA0[:, None, None]
+        return energy, gq, H
+
+    def gradient(self, dofs):
+        """(E, dE/ddofs)."""
+        energy, g, _ = self.assemble(dofs, kind=None)
+        return energy, g
+
+    def hessian(self, dofs, kind="exact"):
+        return self.assemble(dofs, kind=kind)[2]
+
+    def assemble(self, dofs, kind="exact"):
+        """(E, dE/ddofs, tangent CSR or None when kind is None) in one pass over the elements."""
+        energy = 0.0
+        parts = []
+        data = None if kind is None else self.pattern.zeros()
+        for i, chunk in enumerate(self.chunks):
+            e, gq, H = self._point_terms(dofs, chunk, i, kind)
+            energy += e
+            parts.append(self._to_element_vector(gq, chunk, i))
+            if H is not None:
+                self.pattern.add(data, chunk, self._element_matrices(H, chunk, i))
+        g = self.pattern.scatter_vector(np.concatenate(parts), self.element_dofs, self.shell.dof_count)
+        return float(energy), g, (None if data is None else self.pattern.to_csr(data))

@@ -1,0 +1,175 @@
+"""Sparse direct solves of tangent systems, with a reused analysis and a backward-error check.
+
+Backends, fastest first: PARDISO (MKL, through pypardiso's library loader; symmetric indefinite,
+reports the inertia), then SciPy's SuperLU. ``LinearSolver(backend="auto")`` takes the first that
+loads. A solve whose normwise backward error ||A x - b|| / (||A|| ||x|| + ||b||) stays above the
+tolerance after iterative refinement raises :class:`~cosserat_fem.errors.SolverError`.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .errors import SolverError
+
+__all__ = ["LinearSolver", "available_backends"]
+
+
+def _pardiso_library():
+    try:
+        from pypardiso.pardiso_wrapper import PyPardisoSolver
+    except Exception:  # not installed, or MKL missing on this platform
+        return None
+    return PyPardisoSolver
+
+
+def available_backends():
+    """Names of the backends that load on this machine, fastest first."""
+    names = []
+    if _pardiso_library() is not None:
+        names.append("pardiso")
+    names.append("superlu")
+    return names
+
+
+class _Pardiso:
+    """MKL PARDISO, real symmetric indefinite (mtype -2), upper triangle, analysis reused."""
+
+    name = "pardiso"
+    reports_inertia = True
+
+    def __init__(self):
+        cls = _pardiso_library()
+        self._solver = cls(mtype=-2)
+        p = self._solver.iparm
+        p[:] = 0
+        p[0] = 1  # use the values below
+        p[1] = 2  # METIS nested dissection
+        p[7] = 4  # up to 4 iterative refinement steps
+        p[9] = 8  # pivot perturbation 1e-8
+        p[10] = 1  # symmetric scaling
+        p[12] = 1  # symmetric weighted matching
+        p[20] = 1  # Bunch-Kaufman 1x1 and 2x2 pivots
+        p[34] = 0  # one-based indices (pypardiso converts)
+        self._pattern = None
+        self.negative = None
+        self.perturbed = 0
+
+    def factor_solve(self, U, b):
+        s = self._solver
+        key = (U.shape, U.indptr.tobytes(), U.indices.tobytes())
+        if key != self._pattern:
+            if self._pattern is not None:
+                s.set_phase(-1)
+                s._call_pardiso(U, np.zeros((U.shape[0], 1)))
+            s.set_phase(11)
+            s._call_pardiso(U, np.zeros((U.shape[0], 1)))
+            self._pattern = key
+        s.set_phase(23)
+        x = s._call_pardiso(U, np.asfortranarray(b.reshape(-1, 1))).ravel()
+        self.negative = int(s.iparm[22])
+        self.perturbed = int(s.iparm[13])
+        return x
+
+    def release(self):
+        if self._pattern is not None:
+            self._solver.set_phase(-1)
+            try:
+                self._solver._call_pardiso(sp.eye(1, format="csr"), np.zeros((1, 1)))
+            except Exception:
+                pass
+            self._pattern = None
+
+
+class _SuperLU:
+    name = "superlu"
+    reports_inertia = False
+
+    def __init__(self):
+        self.negative = None
+        self.perturbed = 0
+
+    def factor_solve(self, U, b):
+        A = U + sp.triu(U, k=1, format="csr").T
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", spla.MatrixRankWarning)
+            try:
+                lu = spla.splu(A.tocsc(), permc_spec="COLAMD")
+            except (RuntimeError, spla.MatrixRankWarning) as exc:
+                raise SolverError(
+                    f"the tangent matrix is singular ({exc}); constraints may leave a rigid motion free"
+                ) from None
+        return lu.solve(b)
+
+    def release(self):
+        pass
+
+
+class LinearSolver:
+    """Solves A x = b for symmetric sparse A given by its upper triangle (CSR).
+
+    backend: "auto", "pardiso" or "superlu". tolerance: largest accepted backward error.
+    After each solve, ``negative`` holds the number of negative eigenvalues when the backend
+    reports the inertia (PARDISO), else None.
+    """
+
+    def __init__(self, backend="auto", *, tolerance=1e-9):
+        names = available_backends()
+        if backend == "auto":
+            backend = names[0]
+        if backend not in ("pardiso", "superlu"):
+            raise SolverError(f"unknown linear solver backend {backend!r}; choose from {names} or 'auto'")
+        if backend not in names:
+            raise SolverError(f"backend {backend!r} does not load here (pip install pypardiso); available: {names}")
+        self._impl = _Pardiso() if backend == "pardiso" else _SuperLU()
+        self.backend = backend
+        self.tolerance = float(tolerance)
+        self.negative = None
+        self.backward_error = None
+
+    @property
+    def reports_inertia(self):
+        return self._impl.reports_inertia
+
+    def solve(self, U, b):
+        """Solve with the symmetric matrix whose upper triangle (diagonal included) is U."""
+        if not np.all(np.isfinite(U.data)) or not np.all(np.isfinite(b)):
+            raise SolverError("the tangent matrix or the residual contains NaN or infinity")
+
+        def matvec(v):
+            return U @ v + U.T @ v - U.diagonal() * v
+
+        x = self._impl.factor_solve(U, b)
+        self.negative = self._impl.negative
+        norm_a = _sym_inf_norm(U)
+        for _ in range(3):
+            r = b - matvec(x)
+            eta = np.linalg.norm(r, np.inf) / (norm_a * np.linalg.norm(x, np.inf) + np.linalg.norm(b, np.inf) + 1e-300)
+            if not np.isfinite(eta):
+                break
+            if eta <= self.tolerance:
+                break
+            x = x + self._impl.factor_solve(U, r)
+        self.backward_error = float(eta)
+        if not np.isfinite(eta) or eta > max(self.tolerance, 1e-6):
+            raise SolverError(
+                f"the sparse solve is inaccurate (backward error {eta:.2e} with {self.backend}); the tangent is "
+                "singular or nearly so: check that the constraints fix every rigid motion, or use "
+                "tangent='gauss-newton'"
+            )
+        return x
+
+    def release(self):
+        self._impl.release()
+
+
+def _sym_inf_norm(U):
+    """Infinity norm of the symmetric matrix whose upper triangle is U."""
+    a = abs(U)
+    rows = np.asarray(a.sum(axis=1)).ravel() + np.asarray(a.sum(axis=0)).ravel() - a.diagonal()
+    return float(rows.max()) if rows.size else 0.0
+

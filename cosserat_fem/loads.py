@@ -1,0 +1,229 @@
+"""External loads: small objects with one interface.
+
+``load.terms(shell, dofs, time) -> LoadTerms`` gives the generalised external force on the dofs,
+its stiffness -dF/d(dofs) (None for loads that do not depend on the configuration), and the
+load's potential V with F = -dV/d(dofs) (None for non-conservative loads). Loads multiply by
+``factor`` (a number or a callable of time), and the static solver scales them by the load
+factor. All units as the shell's: force [F], length [L].
+"""
+
+from __future__ import annotations
+
+import numbers
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from .errors import LoadError
+from .selection import select_nodes
+
+__all__ = ["LoadTerms", "SurfaceLoad", "PointLoad", "EdgeLoad", "EdgeMoment"]
+
+
+@dataclass
+class LoadTerms:
+    """force: (dof_count,); stiffness: sparse (dof_count, dof_count) or None; potential: float or
+    None (non-conservative)."""
+
+    force: np.ndarray
+    stiffness: object = None
+    potential: float | None = 0.0
+
+
+def _vector(name, value):
+    try:
+        v = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise LoadError(f"{name} must be a 3-vector (x, y, z) of numbers, got {value!r}") from None
+    if v.shape != (3,):
+        raise LoadError(f"{name} must be a 3-vector (x, y, z), got shape {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise LoadError(f"{name} must be finite, got {v.tolist()}")
+    return v
+
+
+def _factor(factor):
+    if callable(factor):
+        return factor
+    if not isinstance(factor, numbers.Real) or isinstance(factor, bool) or not np.isfinite(factor):
+        raise LoadError(f"factor must be a finite number or a callable of time, got {factor!r}")
+    value = float(factor)
+    return lambda t: value
+
+
+class _Cached:
+    """Per-shell cache of the operators a load needs (a load may serve several shells)."""
+
+    def _setup(self, shell):
+        key = id(shell)
+        cache = self.__dict__.setdefault("_cache", {})
+        if key not in cache:
+            cache.clear()
+            cache[key] = self._build(shell)
+        return cache[key]
+
+    def scale(self, time):
+        f = float(self.factor(time))
+        if not np.isfinite(f):
+            raise LoadError(f"{type(self).__name__}: factor({time}) = {f} is not finite")
+        return f
+
+
+class SurfaceLoad(_Cached):
+    """A dead load per unit rest area [F/L^2], fixed in direction and magnitude.
+
+    traction: 3-vector, or a callable (a1, a2) -> array (..., 3) for a varying load.
+    """
+
+    def __init__(self, traction, *, factor=1.0):
+        self.traction = traction if callable(traction) else _vector("traction", traction)
+        self.factor = _factor(factor)
+
+    def _build(self, shell):
+        a1, a2, w = shell.surface_quadrature()
+        if callable(self.traction):
+            f = np.asarray(self.traction(a1, a2), dtype=float)
+            if f.shape != (a1.size, 3) or not np.all(np.isfinite(f)):
+                raise LoadError("SurfaceLoad: traction(a1, a2) must return finite values of shape (..., 3)")
+        else:
+            f = np.broadcast_to(self.traction, (a1.size, 3))
+        P = shell.point_operator(a1, a2)
+        return P.T @ (f * w[:, None]).ravel()
+
+    def terms(self, shell, dofs, time=0.0):
+        F = self.scale(time) * self._setup(shell)
+        return LoadTerms(F, None, -float(F @ dofs))
+
+    def __repr__(self):
+        return f"SurfaceLoad(traction={self.traction!r})"
+
+
+class PointLoad(_Cached):
+    """A dead force [F] on each selected node.
+
+    where: callable (a1, a2) -> bool array, or node indices (k, l); force: 3-vector.
+    """
+
+    def __init__(self, where, force, *, factor=1.0):
+        self.where = where
+        self.force = _vector("force", force)
+        self.factor = _factor(factor)
+
+    def _build(self, shell):
+        nodes = np.flatnonzero(select_nodes(shell.grid, self.where, what="PointLoad"))
+        P = shell.node_operator(nodes)
+        return P.T @ np.tile(self.force, nodes.size)
+
+    def terms(self, shell, dofs, time=0.0):
+        F = self.scale(time) * self._setup(shell)
+        return LoadTerms(F, None, -float(F @ dofs))
+
+    def __repr__(self):
+        return f"PointLoad(where={self.where!r}, force={self.force.tolist()})"
+
+
+class EdgeLoad(_Cached):
+    """A dead load per unit rest length [F/L] along boundary segments whose two end nodes are
+    selected, as consistent nodal loads."""
+
+    def __init__(self, where, force_per_length, *, factor=1.0):
+        self.where = where
+        self.force_per_length = _vector("force_per_length", force_per_length)
+        self.factor = _factor(factor)
+
+    def _build(self, shell):
+        mask = select_nodes(shell.grid, self.where, what="EdgeLoad")
+        eq = shell.edge_quadrature(mask)
+        if eq.size == 0:
+            raise LoadError("EdgeLoad: where selects no boundary segment (two neighbouring boundary nodes)")
+        P = shell.point_operator(eq.a1, eq.a2)
+        return P.T @ (np.outer(eq.weight, self.force_per_length)).ravel()
+
+    def terms(self, shell, dofs, time=0.0):
+        F = self.scale(time) * self._setup(shell)
+        return LoadTerms(F, None, -float(F @ dofs))
+
+    def __repr__(self):
+        return f"EdgeLoad(where={self.where!r}, force_per_length={self.force_per_length.tolist()})"
+
+
+class EdgeMoment(_Cached):
+    """A conservative end moment per unit rest length [F L / L] about a fixed axis.
+
+    On boundary segments whose two end nodes are selected, the potential is
+    V = -m * integral of theta dl0, where theta is the rotation about ``axis`` of the tangent that
+    crosses the edge outwards (r_1 or r_2), measured from the rest state and continued through
+    full turns (so an edge can roll up by 2 pi and more). Positive m turns that tangent
+    counter-clockwise about the axis.
+    """
+
+    def __init__(self, where, moment_per_length, axis, *, factor=1.0):
+        self.where = where
+        if not isinstance(moment_per_length, numbers.Real) or not np.isfinite(moment_per_length):
+            raise LoadError(f"moment_per_length must be a finite number, got {moment_per_length!r}")
+        self.moment_per_length = float(moment_per_length)
+        axis = _vector("axis", axis)
+        norm = np.linalg.norm(axis)
+        if norm == 0:
+            raise LoadError("axis must be a non-zero 3-vector")
+        self.axis = axis / norm
+        self.factor = _factor(factor)
+
+    def _build(self, shell):
+        mask = select_nodes(shell.grid, self.where, what="EdgeMoment")
+        eq = shell.edge_quadrature(mask)
+        if eq.size == 0:
+            raise LoadError("EdgeMoment: where selects no boundary segment (two neighbouring boundary nodes)")
+        cross1 = np.repeat(eq.along == 1, 3)  # crossing direction a1 where the edge runs along a2
+        sign = np.repeat(eq.outward, 3).astype(float)
+        O1 = shell.point_operator(eq.a1, eq.a2, 1, 0)
+        O2 = shell.point_operator(eq.a1, eq.a2, 0, 1)
+        Op = sp.diags(sign * cross1) @ O1 + sp.diags(sign * ~cross1) @ O2
+        t0 = (Op @ shell.rest_dofs).reshape(-1, 3)
+        return {"op": Op.tocsr(), "weight": eq.weight, "t_ref": t0, "theta_ref": np.zeros(eq.size)}
+
+    def _angles(self, data, t):
+        e = self.axis
+        t_ref = data["t_ref"]
+        y = np.cross(t_ref, t) @ e
+        x = np.einsum("ni,ni->n", t_ref - np.outer(t_ref @ e, e), t - np.outer(t @ e, e))
+        return data["theta_ref"] + np.arctan2(y, x)
+
+    def terms(self, shell, dofs, time=0.0):
+        data = self._setup(shell)
+        m = self.scale(time) * self.moment_per_length
+        Op, w = data["op"], data["weight"]
+        t = (Op @ dofs).reshape(-1, 3)
+        e = self.axis
+        tp = t - np.outer(t @ e, e)
+        rho = np.einsum("ni,ni->n", tp, tp)
+        if np.any(rho <= 0):
+            raise LoadError("EdgeMoment: an edge tangent became parallel to the moment axis")
+        et = np.cross(e, t)
+        theta = self._angles(data, t)
+        dtheta = et / rho[:, None]  # d theta / d t
+        force = Op.T @ ((m * w)[:, None] * dtheta).ravel()
+        E = np.array([[0, -e[2], e[1]], [e[2], 0, -e[0]], [-e[1], e[0], 0]])
+        d2 = E[None] / rho[:, None, None] - 2.0 * np.einsum("ni,nj->nij", et, tp) / rho[:, None, None] ** 2
+        blocks = -(m * w)[:, None, None] * d2  # d2V/dt2
+        Bd = _block_diag(blocks)
+        stiffness = (Op.T @ Bd @ Op).tocsr()
+        return LoadTerms(force, stiffness, -m * float(w @ theta))
+
+    def commit(self, shell, dofs):
+        """Make the current state the reference of the angle continuation."""
+        data = self._setup(shell)
+        t = (data["op"] @ dofs).reshape(-1, 3)
+        data["theta_ref"] = self._angles(data, t)
+        data["t_ref"] = t
+
+    def __repr__(self):
+        return f"EdgeMoment(where={self.where!r}, moment_per_length={self.moment_per_length}, axis={self.axis.tolist()})"
+
+
+def _block_diag(blocks):
+    n = blocks.shape[0]
+    rows = (3 * np.arange(n)[:, None, None] + np.arange(3)[None, :, None]) + np.zeros((1, 1, 3), int)
+    cols = (3 * np.arange(n)[:, None, None] + np.arange(3)[None, None, :]) + np.zeros((1, 3, 1), int)
+    return sp.csr_matrix((blocks.ravel(), (rows.ravel(), cols.ravel())), shape=(3 * n, 3 * n))

@@ -1,0 +1,116 @@
+"""A problem: a shell with its constraints and loads, and the static solve.
+
+The problem turns the shell's energy and the loads into a residual R = dE/dq - F on the free dofs
+and a tangent, condensed (scikit-fem's ``condense``), scaled by the dofs' typical sizes, and handed
+to :class:`~cosserat_fem.linalg.LinearSolver`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from skfem import condense
+
+from .constraints import fixed_dofs
+from .errors import ConstraintError, LoadError
+from .linalg import LinearSolver
+from .state import State
+
+__all__ = ["Problem"]
+
+
+class Problem:
+    """shell: a discretised surface (``Shell``); constraints: ``Pin``/``Clamp``...; loads:
+    ``SurfaceLoad``/``PointLoad``/``EdgeLoad``/``EdgeMoment``...; solver: linear solver backend
+    ("auto", "pardiso", "superlu")."""
+
+    def __init__(self, shell, *, constraints=(), loads=(), solver="auto"):
+        self.shell = shell
+        self.constraints = list(constraints)
+        self.loads = list(loads)
+        for c in self.constraints:
+            if not hasattr(c, "dofs"):
+                raise ConstraintError(f"{c!r} is not a constraint (it has no dofs(shell) method)")
+        for load in self.loads:
+            if not hasattr(load, "terms"):
+                raise LoadError(f"{load!r} is not a load (it has no terms(shell, dofs, time) method)")
+        self.fixed = fixed_dofs(shell, self.constraints)
+        free = np.ones(shell.dof_count, dtype=bool)
+        free[self.fixed] = False
+        self.free = np.flatnonzero(free)
+        self.linear_solver = LinearSolver(solver)
+        self._reduction = None
+
+    # ----------------------------------------------------------------------------------------
+    def initial_state(self):
+        """The rest state, at t = 0."""
+        return State.of(self.shell, self.shell.rest_dofs)
+
+    def load_terms(self, dofs, time=0.0, scale=1.0):
+        """Sum of the loads: (force (dof_count,), stiffness or None, potential or None)."""
+        F = np.zeros(self.shell.dof_count)
+        K = None
+        V = 0.0
+        for load in self.loads:
+            terms = load.terms(self.shell, dofs, time)
+            F += scale * terms.force
+            if terms.stiffness is not None:
+                K = scale * terms.stiffness if K is None else K + scale * terms.stiffness
+            V = None if (V is None or terms.potential is None) else V + scale * terms.potential
+        return F, K, V
+
+    def commit(self, dofs):
+        for load in self.loads:
+            if hasattr(load, "commit"):
+                load.commit(self.shell, dofs)
+
+    # ----------------------------------------------------------------------------------------
+    def reduced_solve(self, K, rhs):
+        """Solve K dx = rhs on the free dofs (dx = 0 on fixed ones), scaled; returns (dx,
+        negative eigenvalue count or None)."""
+        U = self._reduce(K)
+        s = self.shell.dof_scale[self.free]
+        y = self.linear_solver.solve(U, s * rhs[self.free])
+        dx = np.zeros(self.shell.dof_count)
+        dx[self.free] = s * y
+        return dx, self.linear_solver.negative
+
+    def _reduce(self, K):
+        """Upper triangle of S K_II S, with the gather map of the pattern built once."""
+        K = K.tocsr()
+        K.sort_indices()
+        key = (K.indptr.tobytes(), K.indices.tobytes())
+        if self._reduction is None or self._reduction[0] != key:
+            probe = sp.csr_matrix((np.arange(K.nnz, dtype=float) + 1.0, K.indices, K.indptr), shape=K.shape)
+            reduced = condense(probe, D=self.fixed, expand=False) if self.fixed.size else probe
+            reduced = sp.triu(reduced if not isinstance(reduced, tuple) else reduced[0], format="csr")
+            reduced.sort_indices()
+            gather = reduced.data.astype(np.int64) - 1
+            s = self.shell.dof_scale[self.free]
+            rows = np.repeat(np.arange(reduced.shape[0]), np.diff(reduced.indptr))
+            weights = s[rows] * s[reduced.indices]
+            self._reduction = (key, gather, reduced.indptr, reduced.indices, weights, reduced.shape)
+        _, gather, indptr, indices, weights, shape = self._reduction
+        U = sp.csr_matrix((K.data[gather] * weights, indices, indptr), shape=shape)
+        U.has_sorted_indices = True
+        return U
+
+    # ----------------------------------------------------------------------------------------
+    def solve_static(self, *, load_steps=10, initial=None, tangent="exact", tolerance=1e-8,
+                     max_iterations=25, min_step=1e-4, progress=None):
+        """Equilibrium under the full loads, reached by Newton with a line search and adaptive
+        load stepping (the step is cut on failure and grown after easy steps).
+
+        load_steps: initial number of equal load increments; initial: a State or dof vector to
+        start from (default the rest state); tangent: "exact", "gauss-newton" or "projected";
+        tolerance: relative max-norm of the residual; progress: optional callable receiving, after
+        every attempted load step, a dict with ``load_factor``, ``iterations``, ``residuals``,
+        ``converged`` and ``dofs`` (the converged dofs, or None).
+        Returns a :class:`State` with ``record`` (a :class:`SolveRecord`); raises
+        :class:`~cosserat_fem.errors.SolverError` if the load cannot be reached.
+        """
+        from .static import solve_static
+
+        return solve_static(self, load_steps=load_steps, initial=initial, tangent=tangent,
+                            tolerance=tolerance, max_iterations=max_iterations, min_step=min_step,
+                            progress=progress)

@@ -1,0 +1,87 @@
+"""Off-screen pictures of shells with PyVista (imported lazily; no display needed).
+
+On a machine without a display, VTK renders through EGL (Mesa's llvmpipe) when the Debian
+packages libegl1, libegl-mesa0 and libgl1-mesa-dri are installed (see TOOLCHAIN.md).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+__all__ = ["surface_mesh", "render_png", "import_pyvista"]
+
+
+def import_pyvista():
+    """Import pyvista set up for off-screen rendering."""
+    if not os.environ.get("DISPLAY"):
+        os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+    import pyvista as pv
+
+    pv.OFF_SCREEN = True
+    return pv
+
+
+def sample_grid(shell, per_element=4):
+    """Parametric sample points refining every element ``per_element`` times: (A1, A2) of
+    shape (m1, m2)."""
+    g = shell.grid
+
+    def refine(v):
+        s = np.linspace(0.0, 1.0, per_element + 1)[:-1]
+        return np.concatenate([(v[:-1, None] + s[None, :] * np.diff(v)[:, None]).ravel(), v[-1:]])
+
+    return np.meshgrid(refine(g.a1), refine(g.a2), indexing="ij")
+
+
+def surface_mesh(shell, state, *, per_element=4):
+    """A pyvista StructuredGrid of the surface with point data ``mean_curvature``,
+    ``gaussian_curvature`` and ``displacement`` (from the rest state)."""
+    pv = import_pyvista()
+    A1, A2 = sample_grid(shell, per_element)
+    geo = shell.geometry(state, A1, A2)
+    r = geo.r
+    rest = shell.evaluate(shell.rest_dofs, A1, A2)
+    mesh = pv.StructuredGrid(r[..., 0], r[..., 1], r[..., 2])
+    # StructuredGrid point order is Fortran-like over (i, j)
+    mesh.point_data["mean_curvature"] = geo.H.ravel(order="F")
+    mesh.point_data["gaussian_curvature"] = geo.K.ravel(order="F")
+    mesh.point_data["displacement"] = (r - rest).reshape(-1, 3, order="F")
+    return mesh
+
+
+def render_png(shell, state, path, *, scalars="mean_curvature", window_size=(1000, 800), camera=None,
+               extra=None, title=None, clim=None, ghosts=()):
+    """Write a PNG of the surface shaded by ``scalars``; returns the path.
+
+    camera: None (isometric) or a pyvista camera position; extra: callable(plotter) adding
+    supports or tables to the scene; ghosts: other states drawn translucent grey (e.g. the path
+    of a load stepping).
+    """
+    pv = import_pyvista()
+    mesh = surface_mesh(shell, state)
+    plotter = pv.Plotter(off_screen=True, window_size=list(window_size))
+    plotter.set_background("white")
+    values = mesh.point_data[scalars]
+    if clim is None:
+        hi = float(np.percentile(np.abs(values), 98)) or 1.0
+        clim = (-hi, hi) if values.min() < 0 else (0.0, hi)
+    plotter.add_mesh(
+        mesh, scalars=scalars, cmap="coolwarm", clim=clim, smooth_shading=True, specular=0.3,
+        show_scalar_bar=True, scalar_bar_args={"title": scalars.replace("_", " "), "color": "black"},
+    )
+    for ghost in ghosts:
+        plotter.add_mesh(surface_mesh(shell, ghost), color="lightgrey", opacity=0.45, smooth_shading=True)
+    if extra is not None:
+        extra(plotter)
+    if title:
+        plotter.add_text(title, font_size=12, color="black")
+    if camera is None:
+        plotter.view_isometric()
+    else:
+        plotter.camera_position = camera
+    plotter.enable_anti_aliasing("ssaa")
+    plotter.screenshot(str(path))
+    plotter.close()
+    return path

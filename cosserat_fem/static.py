@@ -1,0 +1,204 @@
+"""Static equilibrium: Newton with a line search, Levenberg shifts and adaptive load stepping."""
+
+from __future__ import annotations
+
+import numbers
+import time
+
+import numpy as np
+
+from .errors import SolverError
+from .state import SolveRecord, State
+
+__all__ = ["solve_static", "newton"]
+
+_TANGENTS = ("exact", "gauss-newton", "projected")
+
+
+def _check(name, value, kind, low, high=None):
+    ok = isinstance(value, kind) and not isinstance(value, bool) and np.isfinite(value) and value >= low
+    if high is not None:
+        ok = ok and value <= high
+    if not ok:
+        rng = f">= {low}" if high is None else f"in [{low}, {high}]"
+        raise SolverError(f"{name} must be a {'whole ' if kind is numbers.Integral else ''}number {rng}, got {value!r}")
+
+
+class _Equations:
+    """Residual, merit and tangent at a load factor."""
+
+    def __init__(self, problem, factor, tangent):
+        self.p = problem
+        self.factor = factor
+        self.tangent = tangent
+
+    def evaluate(self, dofs, with_tangent=True):
+        E, g, K = self.p.shell.assemble(dofs, kind=self.tangent if with_tangent else None)
+        F, KL, V = self.p.load_terms(dofs, scale=self.factor)
+        R = g - F
+        R[self.p.fixed] = 0.0
+        if with_tangent and KL is not None:
+            K = K + KL
+        merit = None if V is None else E + V
+        return R, K, merit, max(np.abs(F).max(), np.abs(g).max())
+
+    def merit(self, dofs):
+        R, _, merit, _ = self.evaluate(dofs, with_tangent=False)
+        return R, merit
+
+
+def newton(problem, dofs, factor, *, tangent="exact", tolerance=1e-8, max_iterations=25, force_scale=None):
+    """Newton iterations at a fixed load factor from ``dofs``.
+
+    Returns (dofs, converged, residuals). The tangent is shifted (Levenberg) when it is not
+    positive definite on the free dofs, so that every step is a descent direction of the total
+    potential; a backtracking line search on that potential (or on |R|^2 for non-conservative
+    loads) follows.
+    """
+    eq = _Equations(problem, factor, tangent)
+    x = dofs.copy()
+    residuals = []
+    shift = 0.0
+    R, K, merit, scale = eq.evaluate(x)
+    scale = max(scale, force_scale or 0.0, 1e-300)
+    # forces below this are round-off of the internal forces (stiffness x size x eps)
+    s = problem.shell.dof_scale[problem.free]
+    floor = 16 * np.finfo(float).eps * _size(problem) * float(np.abs(K.diagonal()[problem.free] * s).max(initial=0))
+    for _ in range(max_iterations):
+        rnorm = np.abs(R).max()
+        residuals.append(float(rnorm))
+        if not np.isfinite(rnorm):
+            return x, False, residuals
+        if rnorm <= max(tolerance * scale, floor):
+            return x, True, residuals
+        dx, shift = _descent_step(problem, K, R, shift)
+        if dx is None:
+            return x, False, residuals
+        if np.abs(dx[problem.free] / problem.shell.dof_scale[problem.free]).max() <= 1e-12 * _size(problem) and (
+            rnorm <= np.sqrt(tolerance) * scale
+        ):
+            # the Newton correction is at round-off: the residual cannot get any smaller
+            return x, True, residuals
+        alpha, x_new, R_new, merit_new = _line_search(eq, x, dx, R, merit)
+        if x_new is None:
+            return x, False, residuals
+        x, R, merit = x_new, R_new, merit_new
+        if alpha == 1.0:
+            shift *= 0.1
+        R, K, merit, s = eq.evaluate(x)
+        scale = max(scale, s)
+    rnorm = np.abs(R).max()
+    residuals.append(float(rnorm))
+    return x, bool(rnorm <= max(tolerance * scale, floor)), residuals
+
+
+def _size(problem):
+    x = problem.shell.positions(problem.shell.rest_dofs)
+    return float(np.ptp(x, axis=0).max()) or 1.0
+
+
+def _descent_step(problem, K, R, shift):
+    """Solve (K + mu D) dx = -R, raising mu until the shifted matrix is positive definite (by
+    the solver's inertia) or, without inertia, until dx is a descent direction."""
+    import scipy.sparse as sp
+
+    D = sp.diags(1.0 / problem.shell.dof_scale**2)  # identity in the scaled dofs
+    diag = np.abs(K.diagonal()) * problem.shell.dof_scale**2
+    base = max(np.median(diag[problem.free]) if problem.free.size else 1.0, 1e-300)
+    mu = shift
+    for _ in range(12):
+        A = K if mu == 0.0 else K + (mu * base) * D
+        try:
+            dx, negative = problem.reduced_solve(A, -R)
+        except SolverError:
+            negative, dx = None, None
+        if dx is not None and np.all(np.isfinite(dx)):
+            descent = float(dx @ R) < 0.0
+            if (negative == 0 or (negative is None and descent)) and descent:
+                return dx, mu
+        mu = 1e-6 if mu == 0.0 else mu * 10.0
+    return None, mu
+
+
+def _line_search(eq, x, dx, R, merit):
+    slope = float(dx @ R)
+    r0 = float(R @ R)
+    alpha = 1.0
+    for _ in range(12):
+        x_new = x + alpha * dx
+        R_new, merit_new = eq.merit(x_new)
+        if np.all(np.isfinite(R_new)):
+            if merit is not None and merit_new is not None and np.isfinite(merit_new):
+                tiny = 1e-13 * (abs(merit) + 1e-300)
+                if merit_new <= merit + 1e-4 * alpha * slope or (
+                    abs(merit_new - merit) <= tiny and float(R_new @ R_new) < r0
+                ):
+                    return alpha, x_new, R_new, merit_new
+            elif float(R_new @ R_new) < (1.0 - 1e-4 * alpha) * r0:
+                return alpha, x_new, R_new, merit_new
+        alpha *= 0.5
+    return alpha, None, None, None
+
+
+def solve_static(problem, *, load_steps=10, initial=None, tangent="exact", tolerance=1e-8,
+                 max_iterations=25, min_step=1e-4, progress=None):
+    _check("load_steps", load_steps, numbers.Integral, 1)
+    _check("tolerance", tolerance, numbers.Real, 1e-15, 1e-2)
+    _check("max_iterations", max_iterations, numbers.Integral, 1)
+    _check("min_step", min_step, numbers.Real, 1e-12, 1.0)
+    if tangent not in _TANGENTS:
+        raise SolverError(f"tangent must be one of {_TANGENTS}, got {tangent!r}")
+    shell = problem.shell
+    if initial is None:
+        x = shell.rest_dofs.copy()
+    else:
+        x = np.asarray(getattr(initial, "dofs", initial), dtype=float).copy()
+        if x.shape != (shell.dof_count,):
+            raise SolverError(f"initial state has {x.size} dofs, the shell has {shell.dof_count}")
+    start = time.perf_counter()
+    record = SolveRecord()
+    lam, step = 0.0, 1.0 / load_steps
+    history = [(0.0, x.copy())]
+    F_full, _, _ = problem.load_terms(x, scale=1.0)
+    force_scale = float(np.abs(F_full).max())
+    while lam < 1.0 - 1e-12:
+        step = min(step, 1.0 - lam)
+        target = lam + step
+        guesses = [x]
+        if len(history) >= 2:
+            (l0, x0), (l1, x1) = history[-2], history[-1]
+            # secant predictor first (it follows rotations much better than the last solution)
+            guesses.insert(0, x1 + (target - l1) / (l1 - l0) * (x1 - x0))
+        converged = False
+        for guess in guesses:
+            y, converged, residuals = newton(
+                problem, guess, target, tangent=tangent, tolerance=tolerance,
+                max_iterations=max_iterations, force_scale=force_scale * target,
+            )
+            record.steps.append(
+                {"load_factor": target, "iterations": len(residuals) - 1, "residuals": residuals, "converged": converged}
+            )
+            if progress is not None:
+                progress(dict(record.steps[-1], dofs=y.copy() if converged else None))
+            if converged:
+                break
+        if converged:
+            lam, x = target, y
+            problem.commit(x)
+            history.append((lam, x.copy()))
+            if record.steps[-1]["iterations"] <= 6:
+                step *= 1.5
+        else:
+            step *= 0.5
+            if step < min_step:
+                record.seconds = time.perf_counter() - start
+                last = record.steps[-1]["residuals"][-4:]
+                raise SolverError(
+                    f"static solve failed: no convergence from load factor {lam:.4g} even with a load step of "
+                    f"{2 * step:.2e} (min_step {min_step:g}); last residuals {[f'{r:.3e}' for r in last]}. "
+                    "Try more load_steps, tangent='gauss-newton', a smaller min_step, or check that the "
+                    "constraints fix every rigid motion."
+                )
+    record.seconds = time.perf_counter() - start
+    record.converged = True
+    return State.of(shell, x, record=record)
