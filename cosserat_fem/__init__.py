@@ -2,6 +2,7 @@
 (Hermite) finite elements, with a finite-difference reference of the original scheme."""
 
 from .constraints import Clamp, Pin
+from .domain import Grid, grid, rectangle
 from .errors import (
     ConstraintError,
     CosseratError,
@@ -11,7 +12,6 @@ from .errors import (
     ScenarioError,
     SolverError,
 )
-from .fem.domain import Grid, grid, rectangle
 from .fem.shell import Shell
 from .geometry import SurfaceGeometry
 from .loads import EdgeLoad, EdgeMoment, PointLoad, SurfaceLoad

@@ -34,12 +34,19 @@ def _demo(args):
     exact = example.exact_tip()
     err = float(np.hypot(*(tip - exact))) / example.length
     print(f"  {state.record.summary()}")
-    print(f"  tip (x, z) = ({tip[0]:.5f}, {tip[1]:.5f}); closed form ({exact[0]:.5f}, {exact[1]:.5f}); "
-          f"error {100 * err:.3f} % of L")
+    print(
+        f"  tip (x, z) = ({tip[0]:.5f}, {tip[1]:.5f}); closed form ({exact[0]:.5f}, {exact[1]:.5f}); "
+        f"error {100 * err:.3f} % of L"
+    )
     ghosts = [example.shell.rest_dofs] + [dofs for _, dofs in stages.values() if dofs is not None]
-    png = render_png(example.shell, state, out / "rollup.png", ghosts=ghosts,
-                     title=f"roll-up of a clamped strip by an end moment, k = {args.k:g} (grey: load steps)",
-                     camera=[(4.0, -26.0, 9.0), (3.0, 0.5, 2.5), (0.0, 0.0, 1.0)])
+    png = render_png(
+        example.shell,
+        state,
+        out / "rollup.png",
+        ghosts=ghosts,
+        title=f"roll-up of a clamped strip by an end moment, k = {args.k:g} (grey: load steps)",
+        camera=[(4.0, -26.0, 9.0), (3.0, 0.5, 2.5), (0.0, 0.0, 1.0)],
+    )
     print(f"  picture: {png}")
     return 0
 

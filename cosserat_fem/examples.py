@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .constraints import Clamp
-from .fem.domain import rectangle
+from .domain import rectangle
 from .fem.shell import Shell
 from .loads import EdgeMoment
 from .materials import Material

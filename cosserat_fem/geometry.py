@@ -69,9 +69,7 @@ def surface_geometry(D):
     for i in range(2):
         for j in range(2):
             B[..., i, j] = dot(n, rr[i, j])
-    H = (G[..., 0, 0] * B[..., 1, 1] - 2 * G[..., 0, 1] * B[..., 0, 1] + G[..., 1, 1] * B[..., 0, 0]) / (
-        2 * detG
-    )
+    H = (G[..., 0, 0] * B[..., 1, 1] - 2 * G[..., 0, 1] * B[..., 0, 1] + G[..., 1, 1] * B[..., 0, 0]) / (2 * detG)
     K = (B[..., 0, 0] * B[..., 1, 1] - B[..., 0, 1] ** 2) / detG
     # Gamma^k_ij = G^kl (r_ij . r_l)
     proj = np.empty(r1.shape[:-1] + (2, 2, 2))  # [l, i, j] = r_ij . r_l
@@ -101,11 +99,11 @@ def surface_geometry(D):
 
     g = lambda k, i, j: gamma[..., k, i, j]  # noqa: E731
     b = lambda i, j: B[..., i, j]  # noqa: E731
-    res1 = dB(0, 0, 1) - dB(0, 1, 0) - (
-        b(0, 0) * g(0, 0, 1) + b(0, 1) * (g(1, 0, 1) - g(0, 0, 0)) - b(1, 1) * g(1, 0, 0)
+    res1 = (
+        dB(0, 0, 1) - dB(0, 1, 0) - (b(0, 0) * g(0, 0, 1) + b(0, 1) * (g(1, 0, 1) - g(0, 0, 0)) - b(1, 1) * g(1, 0, 0))
     )
-    res2 = dB(0, 1, 1) - dB(1, 1, 0) - (
-        b(0, 0) * g(0, 1, 1) + b(0, 1) * (g(1, 1, 1) - g(0, 0, 1)) - b(1, 1) * g(1, 0, 1)
+    res2 = (
+        dB(0, 1, 1) - dB(1, 1, 0) - (b(0, 0) * g(0, 1, 1) + b(0, 1) * (g(1, 1, 1) - g(0, 0, 1)) - b(1, 1) * g(1, 0, 1))
     )
     return SurfaceGeometry(
         r=_d(D, 0, 0), n=n, G=G, B=B, H=H, K=K, christoffel=gamma, codazzi=np.stack([res1, res2], axis=-1)

@@ -172,4 +172,3 @@ def _sym_inf_norm(U):
     a = abs(U)
     rows = np.asarray(a.sum(axis=1)).ravel() + np.asarray(a.sum(axis=0)).ravel() - a.diagonal()
     return float(rows.max()) if rows.size else 0.0
-

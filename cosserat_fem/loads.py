@@ -219,7 +219,9 @@ class EdgeMoment(_Cached):
         data["t_ref"] = t
 
     def __repr__(self):
-        return f"EdgeMoment(where={self.where!r}, moment_per_length={self.moment_per_length}, axis={self.axis.tolist()})"
+        return (
+            f"EdgeMoment(where={self.where!r}, moment_per_length={self.moment_per_length}, axis={self.axis.tolist()})"
+        )
 
 
 def _block_diag(blocks):

@@ -71,9 +71,7 @@ class Material:
         for name, arr in (("eta", self.eta), ("xi", self.xi)):
             for pair, v in zip(_PAIRS, arr):
                 if v <= 0:
-                    raise MaterialError(
-                        f"{name}_{pair} = {v:g} must be > 0 for a positive definite energy"
-                    )
+                    raise MaterialError(f"{name}_{pair} = {v:g} must be > 0 for a positive definite energy")
         for pair, e, x, p in zip(_PAIRS, self.eta, self.xi, self.phi):
             if p * p >= 4.0 * e * x:
                 raise MaterialError(

@@ -96,8 +96,17 @@ class Problem:
         return U
 
     # ----------------------------------------------------------------------------------------
-    def solve_static(self, *, load_steps=10, initial=None, tangent="exact", tolerance=1e-8,
-                     max_iterations=25, min_step=1e-4, progress=None):
+    def solve_static(
+        self,
+        *,
+        load_steps=10,
+        initial=None,
+        tangent="exact",
+        tolerance=1e-8,
+        max_iterations=25,
+        min_step=1e-4,
+        progress=None,
+    ):
         """Equilibrium under the full loads, reached by Newton with a line search and adaptive
         load stepping (the step is cut on failure and grown after easy steps).
 
@@ -111,6 +120,13 @@ class Problem:
         """
         from .static import solve_static
 
-        return solve_static(self, load_steps=load_steps, initial=initial, tangent=tangent,
-                            tolerance=tolerance, max_iterations=max_iterations, min_step=min_step,
-                            progress=progress)
+        return solve_static(
+            self,
+            load_steps=load_steps,
+            initial=initial,
+            tangent=tangent,
+            tolerance=tolerance,
+            max_iterations=max_iterations,
+            min_step=min_step,
+            progress=progress,
+        )

@@ -51,8 +51,19 @@ def surface_mesh(shell, state, *, per_element=4):
     return mesh
 
 
-def render_png(shell, state, path, *, scalars="mean_curvature", window_size=(1000, 800), camera=None,
-               extra=None, title=None, clim=None, ghosts=()):
+def render_png(
+    shell,
+    state,
+    path,
+    *,
+    scalars="mean_curvature",
+    window_size=(1000, 800),
+    camera=None,
+    extra=None,
+    title=None,
+    clim=None,
+    ghosts=(),
+):
     """Write a PNG of the surface shaded by ``scalars``; returns the path.
 
     camera: None (isometric) or a pyvista camera position; extra: callable(plotter) adding
@@ -68,8 +79,14 @@ def render_png(shell, state, path, *, scalars="mean_curvature", window_size=(100
         hi = float(np.percentile(np.abs(values), 98)) or 1.0
         clim = (-hi, hi) if values.min() < 0 else (0.0, hi)
     plotter.add_mesh(
-        mesh, scalars=scalars, cmap="coolwarm", clim=clim, smooth_shading=True, specular=0.3,
-        show_scalar_bar=True, scalar_bar_args={"title": scalars.replace("_", " "), "color": "black"},
+        mesh,
+        scalars=scalars,
+        cmap="coolwarm",
+        clim=clim,
+        smooth_shading=True,
+        specular=0.3,
+        show_scalar_bar=True,
+        scalar_bar_args={"title": scalars.replace("_", " "), "color": "black"},
     )
     for ghost in ghosts:
         plotter.add_mesh(surface_mesh(shell, ghost), color="lightgrey", opacity=0.45, smooth_shading=True)

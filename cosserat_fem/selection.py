@@ -40,7 +40,9 @@ def select_nodes(grid, where, *, what="selection"):
         if kl.ndim == 1 and kl.size == 2:
             kl = kl.reshape(1, 2)
         if kl.ndim != 2 or kl.shape[1] != 2 or not np.all(kl == np.round(kl)):
-            raise ConstraintError(f"{what}: node indices must be integer pairs (k, l), shape (m, 2), got shape {kl.shape}")
+            raise ConstraintError(
+                f"{what}: node indices must be integer pairs (k, l), shape (m, 2), got shape {kl.shape}"
+            )
         kl = kl.astype(int)
         bad = (kl[:, 0] < 0) | (kl[:, 0] >= n1) | (kl[:, 1] < 0) | (kl[:, 1] >= n2)
         if np.any(bad):

@@ -140,8 +140,17 @@ def _line_search(eq, x, dx, R, merit):
     return alpha, None, None, None
 
 
-def solve_static(problem, *, load_steps=10, initial=None, tangent="exact", tolerance=1e-8,
-                 max_iterations=25, min_step=1e-4, progress=None):
+def solve_static(
+    problem,
+    *,
+    load_steps=10,
+    initial=None,
+    tangent="exact",
+    tolerance=1e-8,
+    max_iterations=25,
+    min_step=1e-4,
+    progress=None,
+):
     _check("load_steps", load_steps, numbers.Integral, 1)
     _check("tolerance", tolerance, numbers.Real, 1e-15, 1e-2)
     _check("max_iterations", max_iterations, numbers.Integral, 1)
@@ -172,11 +181,21 @@ def solve_static(problem, *, load_steps=10, initial=None, tangent="exact", toler
         converged = False
         for guess in guesses:
             y, converged, residuals = newton(
-                problem, guess, target, tangent=tangent, tolerance=tolerance,
-                max_iterations=max_iterations, force_scale=force_scale * target,
+                problem,
+                guess,
+                target,
+                tangent=tangent,
+                tolerance=tolerance,
+                max_iterations=max_iterations,
+                force_scale=force_scale * target,
             )
             record.steps.append(
-                {"load_factor": target, "iterations": len(residuals) - 1, "residuals": residuals, "converged": converged}
+                {
+                    "load_factor": target,
+                    "iterations": len(residuals) - 1,
+                    "residuals": residuals,
+                    "converged": converged,
+                }
             )
             if progress is not None:
                 progress(dict(record.steps[-1], dofs=y.copy() if converged else None))

@@ -47,8 +47,11 @@ class BlockPattern:
         # CSR layout of the dof-level matrix, and the position of each entry in the BSR data
         n = node_count * block
         probe = sp.bsr_matrix(
-            (np.arange(self.block_count * block * block, dtype=float).reshape(-1, block, block),
-             self.indices, self.indptr),
+            (
+                np.arange(self.block_count * block * block, dtype=float).reshape(-1, block, block),
+                self.indices,
+                self.indptr,
+            ),
             shape=(n, n),
         ).tocsr()
         probe.sort_indices()

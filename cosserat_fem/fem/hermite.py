@@ -17,7 +17,6 @@ __all__ = [
     "CORNERS",
     "KINDS",
     "hermite_1d",
-    "gauss_legendre",
     "basis_2d",
     "DERIVATIVES",
 ]
@@ -77,9 +76,3 @@ def basis_2d(s, t, p=0, q=0):
         for kind, (dx, dy) in enumerate(KINDS):
             out[4 * node + kind] = hs[_index_1d(cx, dx)] * ht[_index_1d(cy, dy)]
     return out
-
-
-def gauss_legendre(n):
-    """Gauss-Legendre points and weights on [0, 1], each shape (n,)."""
-    x, w = np.polynomial.legendre.leggauss(int(n))
-    return 0.5 * (x + 1.0), 0.5 * w

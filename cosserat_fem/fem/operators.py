@@ -5,14 +5,13 @@ Loads and constraints use these so that they never touch element internals.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import scipy.sparse as sp
 
-from .hermite import basis_2d, gauss_legendre
+from ..quadrature import EdgeQuadrature, gauss_legendre
+from .hermite import basis_2d
 
-__all__ = ["point_operator", "EdgeQuadrature", "edge_quadrature", "surface_quadrature"]
+__all__ = ["point_operator", "edge_quadrature", "surface_quadrature"]
 
 
 def point_operator(shell, a1, a2, p=0, q=0):
@@ -45,27 +44,6 @@ def surface_quadrature(shell):
     a1 = origin[:, 0, None] + s[None, :] * h[:, 0, None]
     a2 = origin[:, 1, None] + t[None, :] * h[:, 1, None]
     return a1.ravel(), a2.ravel(), shell.kernel.dA0.copy()
-
-
-@dataclass(frozen=True)
-class EdgeQuadrature:
-    """Gauss points on the boundary segments whose two end nodes are selected.
-
-    a1, a2: parametric coordinates, (npts,). weight: rest length element times Gauss weight
-    [length], (npts,). along: parametric direction of the edge (0: a1, 1: a2), (npts,).
-    outward: +1 or -1, the sign of the parametric direction that crosses the edge outwards
-    (the crossing direction is 1 - along), (npts,).
-    """
-
-    a1: np.ndarray
-    a2: np.ndarray
-    weight: np.ndarray
-    along: np.ndarray
-    outward: np.ndarray
-
-    @property
-    def size(self):
-        return self.a1.size
 
 
 def edge_quadrature(shell, node_mask, points=4):

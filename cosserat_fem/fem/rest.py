@@ -31,9 +31,7 @@ def _call(rest, a1, a2):
     try:
         out = np.stack([np.broadcast_to(np.asarray(c, dtype=float), np.shape(a1)) for c in out], axis=-1)
     except (TypeError, ValueError):
-        raise MeshError(
-            "the rest shape callable must return (x, y, z), three arrays shaped like a1 and a2"
-        ) from None
+        raise MeshError("the rest shape callable must return (x, y, z), three arrays shaped like a1 and a2") from None
     if out.shape[-1] != 3:
         raise MeshError(f"the rest shape callable must return 3 coordinates, got {out.shape[-1]}")
     return out

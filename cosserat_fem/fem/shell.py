@@ -12,11 +12,12 @@ import numbers
 
 import numpy as np
 
+from ..domain import Grid
 from ..errors import MeshError
 from ..geometry import surface_geometry
+from ..quadrature import gauss_legendre
 from .assembly import BlockPattern
-from .domain import Grid
-from .hermite import DERIVATIVES, KINDS, basis_2d, gauss_legendre
+from .hermite import DERIVATIVES, KINDS, basis_2d
 from .kernel import ElementKernel
 from .operators import edge_quadrature, point_operator, surface_quadrature
 from .rest import hermite_data, plane

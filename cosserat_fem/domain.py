@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import MeshError
+from .errors import MeshError
 
 __all__ = ["Grid", "rectangle", "grid"]
 
@@ -80,9 +80,7 @@ class Grid:
         i, j = np.meshgrid(np.arange(n1 - 1), np.arange(n2 - 1), indexing="ij")
         i = i.ravel()
         j = j.ravel()
-        return np.column_stack(
-            [i * n2 + j, (i + 1) * n2 + j, (i + 1) * n2 + j + 1, i * n2 + j + 1]
-        )
+        return np.column_stack([i * n2 + j, (i + 1) * n2 + j, (i + 1) * n2 + j + 1, i * n2 + j + 1])
 
     def element_sizes(self):
         """(hx, hy) of every element, each shape (element_count,)."""
@@ -137,8 +135,7 @@ class Grid:
     def __repr__(self):
         n1, n2 = self.shape
         return (
-            f"Grid({n1} x {n2} nodes, a1 in [{self.a1[0]:g}, {self.a1[-1]:g}], "
-            f"a2 in [{self.a2[0]:g}, {self.a2[-1]:g}])"
+            f"Grid({n1} x {n2} nodes, a1 in [{self.a1[0]:g}, {self.a1[-1]:g}], a2 in [{self.a2[0]:g}, {self.a2[-1]:g}])"
         )
 
 
