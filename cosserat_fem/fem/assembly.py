@@ -77,6 +77,17 @@ class BlockPattern:
             for j in range(m):
                 data[idx[:, i, j]] += blocks[:, i, :, j, :]
 
+    def add_symmetric(self, data, element_slice, blocks, pairs):
+        """Add symmetric element matrices given by their upper node blocks.
+
+        blocks: shape (n, len(pairs), block, block); pairs: local node pairs (i, j), i <= j.
+        """
+        idx = self.element_block[element_slice]
+        for p, (i, j) in enumerate(pairs):
+            data[idx[:, i, j]] += blocks[:, p]
+            if i != j:
+                data[idx[:, j, i]] += blocks[:, p].transpose(0, 2, 1)
+
     def to_csr(self, data):
         """The assembled matrix as a CSR matrix with sorted indices."""
         values = data.ravel()[self.csr_from_bsr]

@@ -18,6 +18,18 @@ __all__ = ["ElementKernel"]
 
 # elements per chunk: bounds the (chunk, quadrature, 15, 15) temporaries to a few tens of MB
 CHUNK = 512
+#: node pairs (i, j), i <= j, of an element's 4 x 4 node blocks: a symmetric element matrix is
+#: computed on these only
+UPPER_PAIRS = tuple((i, j) for i in range(4) for j in range(i, 4))
+
+
+def _upper_pair_table(T):
+    """P[(x, y, q), (pair, kind_k, kind_l)] = T[x, k, q] T[y, l, q] for k, l on the node pairs
+    of :data:`UPPER_PAIRS`; T: (5, 16, nq) tables. Shape (25 nq, 160)."""
+    nq = T.shape[2]
+    Tn = T.reshape(5, 4, 4, nq)  # x, node, kind, q
+    cols = [np.einsum("xkq,ylq->xyqkl", Tn[:, i], Tn[:, j]) for i, j in UPPER_PAIRS]
+    return np.stack(cols, axis=3).reshape(25 * nq, len(UPPER_PAIRS) * 16)
 
 
 class ElementKernel:
@@ -49,7 +61,7 @@ class ElementKernel:
         for i, Ts in self._scaled.items():
             key = Ts.tobytes()
             if key not in by_bytes:
-                by_bytes[key] = np.einsum("xkq,ylq->xyqkl", Ts, Ts).reshape(-1, 256)
+                by_bytes[key] = _upper_pair_table(Ts)
             self._pair_tables[i] = by_bytes[key]
         # rest state at the quadrature points
         q0 = self.derivative_vectors(shell.rest_dofs, slice(0, ne))  # (ne*nq, 5, 3)
@@ -127,10 +139,11 @@ class ElementKernel:
         return ge.reshape(n, 48)
 
     def _element_matrices(self, H, chunk, index):
-        """Point Hessians (n*nq, 15, 15) -> element matrices (n, 4, 12, 4, 12).
+        """Point Hessians (n*nq, 15, 15) -> the element's upper node blocks (n, 10, 12, 12),
+        node pairs as :data:`UPPER_PAIRS` (the lower blocks are their transposes).
 
         K[e, ka, lb] = sum_{q, x, y} T[x, k, q] T[y, l, q] H[e, q, xa, yb] as one matrix
-        product with the fixed table P[(x, y, q), (k, l)].
+        product with the fixed table P[(x, y, q), (k, l)], restricted to node(k) <= node(l).
         """
         n = chunk.stop - chunk.start
         nq = self.nq
@@ -139,13 +152,13 @@ class ElementKernel:
         if P is None:
             ih = self.inv_h[chunk]
             H = H * (ih[:, None, :, None, None, None] * ih[:, None, None, None, :, None])
-            P = self._pair_tables.setdefault(None, np.einsum("xkq,ylq->xyqkl", self.T, self.T).reshape(-1, 256))
+            P = self._pair_tables.setdefault(None, _upper_pair_table(self.T))
         Hr = H.transpose(0, 3, 5, 2, 4, 1).reshape(n * 9, 25 * nq)
-        K = (Hr @ P).reshape(n, 3, 3, 4, 4, 4, 4).transpose(0, 3, 4, 1, 5, 6, 2)  # e, node, kind, a, ...
+        K = (Hr @ P).reshape(n, 3, 3, len(UPPER_PAIRS), 4, 4)  # e, a, b, pair, kind_k, kind_l
         if index not in self._scaled:
-            sc = self.kind_scale[chunk]
-            K = K * (sc[:, None, :, None, None, None, None] * sc[:, None, None, None, None, :, None])
-        return K.reshape(n, 4, 12, 4, 12)
+            sc = self.kind_scale[chunk]  # (n, 4) per kind
+            K = K * (sc[:, None, None, None, :, None] * sc[:, None, None, None, None, :])
+        return K.transpose(0, 3, 4, 1, 5, 2).reshape(n, len(UPPER_PAIRS), 12, 12)
 
     def _point_terms(self, dofs, chunk, index, kind):
         """Energy, weighted variable gradients (n*nq, 5, 3) and, unless kind is None, weighted
@@ -189,6 +202,6 @@ class ElementKernel:
             energy += e
             parts.append(self._to_element_vector(gq, chunk, i))
             if H is not None:
-                self.pattern.add(data, chunk, self._element_matrices(H, chunk, i))
+                self.pattern.add_symmetric(data, chunk, self._element_matrices(H, chunk, i), UPPER_PAIRS)
         g = self.pattern.scatter_vector(np.concatenate(parts), self.element_dofs, self.shell.dof_count)
         return float(energy), g, (None if data is None else self.pattern.to_csr(data))

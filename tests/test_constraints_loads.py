@@ -1,0 +1,141 @@
+"""Constraints and loads: what they hold, what they apply, and the errors they raise."""
+
+import numpy as np
+import pytest
+
+from cosserat_fem import (
+    Clamp,
+    ConstraintError,
+    EdgeLoad,
+    EdgeMoment,
+    LoadError,
+    Material,
+    Pin,
+    PointLoad,
+    Problem,
+    Shell,
+    SolverError,
+    SurfaceLoad,
+    rectangle,
+)
+
+
+@pytest.fixture
+def shell():
+    return Shell(rectangle((0, 3.0), (0, 2.0), nodes=(4, 3)), Material(1.0, 0.01, 0.001))
+
+
+def _kinds(shell, dofs, node):
+    """{kind: components} held at a node."""
+    out = {}
+    for d in dofs[dofs // 12 == node]:
+        out.setdefault((d % 12) // 3, set()).add(d % 3)
+    return out
+
+
+def test_pin_on_an_edge_holds_the_edge_but_not_the_slope(shell):
+    dofs = Pin(lambda a1, a2: np.isclose(a1, 0.0)).dofs(shell)  # the edge k = 0, along a2
+    node = shell.grid.node_index(0, 1)
+    assert _kinds(shell, dofs, node) == {0: {0, 1, 2}, 2: {0, 1, 2}}  # u and u_2 (along the edge)
+    assert dofs.size == 3 * 3 + 3 * 3  # three nodes: values and derivative along the edge
+
+
+def test_pin_single_node_and_components(shell):
+    dofs = Pin([(1, 1)], components="z").dofs(shell)
+    assert dofs.tolist() == [12 * shell.grid.node_index(1, 1) + 2]
+
+
+def test_pin_patch_holds_the_twist_inside(shell):
+    dofs = Pin(lambda a1, a2: (a1 <= 1.0 + 1e-9) & (a2 <= 1.0 + 1e-9)).dofs(shell)
+    assert set(_kinds(shell, dofs, shell.grid.node_index(0, 0))) == {0, 1, 2, 3}
+
+
+def test_clamp_holds_slopes(shell):
+    dofs = Clamp(lambda a1, a2: np.isclose(a1, 0.0)).dofs(shell)
+    assert set(_kinds(shell, dofs, shell.grid.node_index(0, 1))) == {0, 1, 2, 3}
+    point = Clamp([(2, 1)]).dofs(shell)
+    assert set(_kinds(shell, point, shell.grid.node_index(2, 1))) == {0, 1, 2}
+
+
+@pytest.mark.parametrize(
+    "where, message",
+    [
+        (lambda a1, a2: a1 > 100.0, "selects no node"),
+        ([(7, 0)], "outside the 4 x 3 grid"),
+        ([(0.5, 1)], "integer pairs"),
+        (lambda a1, a2: a1, "bool array"),
+        ("left", "callable"),
+    ],
+)
+def test_bad_selections(shell, where, message):
+    with pytest.raises(ConstraintError, match=message):
+        Pin(where).dofs(shell)
+
+
+def test_bad_components():
+    with pytest.raises(ConstraintError, match="components"):
+        Pin([(0, 0)], components="xw")
+
+
+def test_consistent_loads_sum_to_the_resultant(shell):
+    area = shell.rest_area()
+    F = SurfaceLoad((0.0, 0.0, -2.0)).terms(shell, shell.rest_dofs).force
+    assert F.reshape(-1, 4, 3)[:, 0].sum(axis=0) == pytest.approx([0, 0, -2.0 * area])
+    # a load is a potential: F = -dV/dq
+    assert SurfaceLoad((0.0, 0.0, -2.0)).terms(shell, shell.rest_dofs).potential == pytest.approx(-F @ shell.rest_dofs)
+    edge = EdgeLoad(lambda a1, a2: np.isclose(a2, 2.0), (1.0, 0.0, 0.0)).terms(shell, shell.rest_dofs).force
+    assert edge.reshape(-1, 4, 3)[:, 0].sum(axis=0) == pytest.approx([3.0, 0, 0])  # edge length 3
+    point = PointLoad([(1, 1), (2, 1)], (0.0, 1.0, 0.0)).terms(shell, shell.rest_dofs).force
+    assert point.reshape(-1, 4, 3)[:, 0].sum(axis=0) == pytest.approx([0, 2.0, 0])
+
+
+def test_edge_moment_derivatives(shell, rng):
+    load = EdgeMoment(lambda a1, a2: np.isclose(a1, 3.0), 0.7, (0, -1, 0))
+    x = shell.rest_dofs + 0.05 * rng.normal(size=shell.dof_count) * shell.dof_scale
+    terms = load.terms(shell, x)
+    h = 1e-6
+    d = rng.normal(size=x.size)
+    Vp, Vm = load.terms(shell, x + h * d).potential, load.terms(shell, x - h * d).potential
+    assert (Vp - Vm) / (2 * h) == pytest.approx(-terms.force @ d, rel=1e-6)
+    dF = (load.terms(shell, x + h * d).force - load.terms(shell, x - h * d).force) / (2 * h)
+    assert np.abs(-dF - terms.stiffness @ d).max() < 1e-6 * np.abs(terms.stiffness @ d).max()
+
+
+@pytest.mark.parametrize(
+    "build, message",
+    [
+        (lambda: SurfaceLoad((0, 0)), "3-vector"),
+        (lambda: PointLoad([(0, 0)], (0, 0, np.inf)), "finite"),
+        (lambda: EdgeMoment([(0, 0)], 1.0, (0, 0, 0)), "non-zero"),
+        (lambda: SurfaceLoad((0, 0, 1), factor="fast"), "factor"),
+    ],
+)
+def test_bad_loads(build, message):
+    with pytest.raises(LoadError, match=message):
+        build()
+
+
+def test_edge_load_on_interior_nodes_is_refused(shell):
+    with pytest.raises(LoadError, match="no boundary segment"):
+        EdgeLoad([(1, 1), (2, 1)], (1, 0, 0)).terms(shell, shell.rest_dofs)
+
+
+def test_unconstrained_static_solve_fails_clearly(shell):
+    problem = Problem(shell, loads=[SurfaceLoad((0, 0, -1.0))])
+    with pytest.raises(SolverError, match="constraints"):
+        problem.solve_static(load_steps=1, max_iterations=3, min_step=0.5)
+
+
+def test_linear_solver_backends_agree():
+    from cosserat_fem.linalg import available_backends
+
+    if "pardiso" not in available_backends():
+        pytest.skip("PARDISO (pypardiso) does not load on this machine")
+    mesh = rectangle((0, 1), (0, 1), nodes=(7, 7))
+    results = []
+    for backend in ("pardiso", "superlu"):
+        shell = Shell(mesh, Material.isotropic(1e3, 0.3, 0.01))
+        edge = lambda a1, a2: np.isclose(a1, 0)  # noqa: E731
+        problem = Problem(shell, constraints=[Clamp(edge)], loads=[SurfaceLoad((0, 0, -1e-3))], solver=backend)
+        results.append(problem.solve_static(load_steps=2).dofs)
+    assert np.abs(results[0] - results[1]).max() < 1e-9 * np.abs(results[0]).max()

@@ -1,0 +1,105 @@
+"""Cost of one Newton iteration of the Hermite shell, and its assembly against scikit-fem's.
+
+For each grid: dofs; seconds for energy + gradient, for the exact Hessian (assembled together
+with the gradient, as the Newton loop does), for the sparse solve; one whole Newton iteration;
+and the speed ratio of this Hessian assembly against scikit-fem's own ``BilinearForm`` assembly
+of a linear biharmonic + membrane operator on the same vector basis (ElementVector of the
+element-local BFS element), measured in the same run. Peak memory (max RSS) is printed at the end.
+
+    python validation/bench_newton.py            # 31, 61, 101 (and 201 without the skfem run)
+    python validation/bench_newton.py --quick    # 31 only
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import time
+
+import numpy as np
+
+
+def timed(f, repeat=1):
+    best = np.inf
+    out = None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = f()
+        best = min(best, time.perf_counter() - t)
+    return best, out
+
+
+def skfem_bilinear_seconds(grid):
+    import skfem
+    from skfem.helpers import dd, grad
+
+    from cosserat_fem.fem.element import ElementQuadHermite
+
+    basis = skfem.CellBasis(grid.to_skfem(), skfem.ElementVector(ElementQuadHermite(), 3), intorder=7)
+
+    @skfem.BilinearForm
+    def plate_membrane(u, v, w):
+        # vector fields: hessians (3, 2, 2, ...), gradients (3, 2, ...)
+        return np.einsum("ijk...,ijk...->...", dd(u), dd(v)) + np.einsum("ij...,ij...->...", grad(u), grad(v))
+
+    seconds, K = timed(lambda: plate_membrane.assemble(basis))
+    return seconds, K.shape[0]
+
+
+def bench(n, compare):
+    import cosserat_fem as cf
+
+    mesh = cf.rectangle((0.0, 1.0), (0.0, 1.0), nodes=(n, n))
+    shell = cf.Shell(mesh, cf.Material(1.0, 1e-3, 1e-4))
+    problem = cf.Problem(shell, constraints=[cf.Clamp(lambda a1, a2: np.isclose(a1, 0.0))],
+                         loads=[cf.SurfaceLoad((0.0, 0.0, -1e-3))])
+    # a smooth, curved, deformed state
+    x = shell.interpolate(lambda a1, a2: (a1, a2, 0.1 * np.sin(np.pi * a1) * np.cos(np.pi * a2)))
+    t_grad, _ = timed(lambda: shell.assemble(x, kind=None), repeat=2)
+    t_both, (E, g, K) = timed(lambda: shell.assemble(x, kind="exact"), repeat=2)
+    R = g.copy()
+    R[problem.fixed] = 0.0
+    problem.reduced_solve(K, -R)  # first call: symbolic analysis (done once per pattern)
+    t_solve, _ = timed(lambda: problem.reduced_solve(K, -R), repeat=2)
+
+    def iteration():
+        _, g, K = shell.assemble(x, kind="exact")
+        R = g.copy()
+        R[problem.fixed] = 0.0
+        return problem.reduced_solve(K, -R)
+
+    t_iter, _ = timed(iteration, repeat=2)
+    row = {
+        "nodes": f"{n} x {n}", "dofs": shell.dof_count, "energy+gradient s": t_grad,
+        "hessian s": t_both - t_grad, "solve s": t_solve, "newton iteration s": t_iter,
+        "backend": problem.linear_solver.backend,
+    }
+    if compare:
+        t_skfem, ndofs = skfem_bilinear_seconds(mesh)
+        assert ndofs == shell.dof_count
+        row["skfem BilinearForm s"] = t_skfem
+        row["speed-up"] = t_skfem / (t_both - t_grad)
+    return row
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true")
+    args = parser.parse_args(argv)
+    sizes = [(31, True)] if args.quick else [(31, True), (61, True), (101, True), (201, False)]
+    cols = ["nodes", "dofs", "energy+gradient s", "hessian s", "solve s", "newton iteration s",
+            "skfem BilinearForm s", "speed-up", "backend"]
+    print(" | ".join(cols))
+    for n, compare in sizes:
+        row = bench(n, compare)
+        cells = []
+        for c in cols:
+            v = row.get(c, "-")
+            cells.append(f"{v:.3f}" if isinstance(v, float) else str(v))
+        print(" | ".join(cells), flush=True)
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"peak memory (max RSS of this process): {peak:.0f} MB")
+
+
+if __name__ == "__main__":
+    main()
