@@ -1,0 +1,98 @@
+"""One step of the paper's semi-implicit time discretisation (eq. 34, after Terzopoulos et al.
+1987).
+
+Time discretisation: linearly implicit (backward) Euler with the rigidity lagged,
+
+    M (v' - v) / dt + C v' + K(r) r' - t0(r) = F(r, v) - l_prev,    r' = r + dt v',
+
+i.e. one sparse solve of (M / dt^2 + C / dt + K(r)) r' = M (r + dt v) / dt^2 + C r / dt + F + t0 - l_prev.
+K(r) and t0 are built from the current (previous-step) state r, the coupling force l is lagged one
+more step (the paper uses l of iteration t_{i-1}), and the external force is explicit. It is
+unconditionally stable for the frozen K, but the part of the stretch stiffness that lives in the
+dependence of K on r (the stress change) is explicit, so dt must resolve the fastest membrane
+waves: dt < ~h / c with c = sqrt(2 Q_11 / mu) (Q_11 = 3 eta_11 (G0^11)^2 for the simplified
+model; e.g. h = 0.1, eta = 1, mu = 1: dt < ~0.04, observed). The paper: "if the time step is
+sufficiently small".
+"""
+
+from __future__ import annotations
+
+import numbers
+from typing import NamedTuple
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..errors import SolverError
+
+__all__ = ["semi_implicit_step", "StepResult"]
+
+
+class StepResult(NamedTuple):
+    """x: new dofs (N,) [length]; v: new velocities (N,) [length/time]; l: the coupling force at
+    the step's starting state (N,) [force], to pass as ``l_prev`` to the next step; normals: the
+    normals used (node_count, 3), to pass as ``previous_normals``."""
+
+    x: np.ndarray
+    v: np.ndarray
+    l: np.ndarray
+    normals: np.ndarray
+
+
+def _diagonal(name, value, size):
+    arr = np.broadcast_to(np.asarray(value, dtype=float), (size,)) if np.ndim(value) == 0 else np.asarray(value, float)
+    if arr.shape != (size,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise SolverError(f"{name} must be a scalar or a ({size},) array of finite values >= 0, got shape {arr.shape}")
+    return arr
+
+
+def semi_implicit_step(
+    shell, x, v, dt, force, *, mass_lumped, damping_lumped, l_prev=None, fixed=None, previous_normals=None
+):
+    """Advance (x, v) by dt; returns a :class:`StepResult` (x, v, l, normals).
+
+    shell: an :class:`~cosserat_fem.fd.FDShell`; x, v: dofs and velocities (N,); dt > 0 [time];
+    force: external force (N,) [force] or a callable (x, v) -> (N,); mass_lumped,
+    damping_lumped: diagonals of M [mass] and C [mass/time] (N,) (``shell.lumped_mass()``,
+    ``shell.lumped_damping()``); l_prev: coupling force of the previous step (default: l at x, for
+    the first step); fixed: dof indices held at their values in x (velocity 0);
+    previous_normals: (node_count, 3) normals kept where the surface is flat (paper section 5).
+    """
+    N = shell.dof_count
+    x = np.asarray(x, dtype=float)
+    v = np.asarray(v, dtype=float)
+    if x.shape != (N,) or v.shape != (N,):
+        raise SolverError(f"x and v must have shape ({N},), got {x.shape} and {v.shape}")
+    if not isinstance(dt, numbers.Real) or isinstance(dt, bool) or not np.isfinite(dt) or dt <= 0:
+        raise SolverError(f"dt must be a finite number > 0, got {dt!r}")
+    m = _diagonal("mass_lumped", mass_lumped, N)
+    c = _diagonal("damping_lumped", damping_lumped, N)
+    F = np.asarray(force(x, v) if callable(force) else force, dtype=float)
+    if F.shape != (N,) or not np.all(np.isfinite(F)):
+        raise SolverError(f"force must be finite with shape ({N},), got shape {F.shape}")
+    K, t0, l_now, normals = shell.paper_terms(x, previous_normals)
+    lagged = l_now if l_prev is None else np.asarray(l_prev, dtype=float)
+    A = (sp.diags(m / dt**2 + c / dt) + K).tocsr()
+    rhs = m * (x + dt * v) / dt**2 + c * x / dt + F + t0 - lagged
+    x_new = x.copy()
+    free = np.ones(N, dtype=bool)
+    if fixed is not None:
+        fixed = np.asarray(fixed, dtype=int).ravel()
+        if np.any((fixed < 0) | (fixed >= N)):
+            raise SolverError(f"fixed dof indices must lie in 0..{N - 1}")
+        free[fixed] = False
+    fr = np.flatnonzero(free)
+    held = np.flatnonzero(~free)
+    rhs_f = rhs[fr] - (A[fr][:, held] @ x[held] if held.size else 0.0)
+    try:
+        sol = spla.spsolve(A[fr][:, fr].tocsc(), rhs_f)
+    except RuntimeError as exc:  # SuperLU: exactly singular
+        raise SolverError(
+            f"semi-implicit step: the system matrix is singular ({exc}); add mass or constraints"
+        ) from exc
+    if not np.all(np.isfinite(sol)):
+        raise SolverError("semi-implicit step: the linear solve gave non-finite positions; reduce dt")
+    x_new[fr] = sol
+    v_new = (x_new - x) / dt
+    return StepResult(x_new, v_new, l_now, normals)
