@@ -14,7 +14,7 @@ from .errors import (
 )
 from .fem.shell import Shell
 from .geometry import SurfaceGeometry
-from .loads import EdgeLoad, EdgeMoment, PointLoad, SurfaceLoad
+from .loads import EdgeLoad, EdgeMoment, Fluid, Gravity, NormalLoad, PointLoad, SurfaceLoad
 from .materials import Material, MixedMaterial
 from .problem import Problem
 from .state import SolveRecord, State
@@ -27,6 +27,9 @@ __all__ = [
     "CosseratError",
     "EdgeLoad",
     "EdgeMoment",
+    "Fluid",
+    "Gravity",
+    "NormalLoad",
     "Grid",
     "LoadError",
     "Material",

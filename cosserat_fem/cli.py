@@ -1,4 +1,4 @@
-"""The ``cosserat-fem`` command line."""
+"""The ``cosserat-fem`` command line: run, list, show and render scenarios, and a static demo."""
 
 from __future__ import annotations
 
@@ -9,6 +9,14 @@ from pathlib import Path
 from .errors import CosseratError
 
 __all__ = ["main"]
+
+
+def _nodes(text):
+    try:
+        a, b = text.lower().split("x")
+        return int(a), int(b)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--nodes takes N1xN2, e.g. 31x31, got {text!r}") from None
 
 
 def _demo(args):
@@ -51,15 +59,116 @@ def _demo(args):
     return 0
 
 
+def _run(args):
+    from .run import run_scenario
+    from .scenarios import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    out = Path(args.out) if args.out else Path("results") / scenario.name
+    print(f"running {scenario.name}: {scenario.description}")
+    summary = run_scenario(
+        scenario,
+        out,
+        nodes=args.nodes,
+        t_end=args.t_end,
+        dt=args.dt,
+        discretization=args.discretization,
+        static=True if args.static else None,
+        animate=args.animate,
+    )
+    m = summary["metrics"]
+    print(
+        f"  {summary['nodes'][0]} x {summary['nodes'][1]} nodes, {summary['dofs']} dofs, {summary['mode']}, "
+        f"{summary['wall_seconds']:.1f} s wall"
+    )
+    if "energies" in summary:
+        e = summary["energies"]
+        print(
+            f"  t = {summary['t']:g}: kinetic {e['kinetic']:.4g}, elastic {e['elastic']:.4g}, "
+            f"external work {e['external_work']:.4g}, dissipated {e['dissipated']:.4g}"
+        )
+    print(f"  lowest point z = {m['lowest_point']:.4g}; area {m['area']:.4g} (rest {m['rest_area']:.4g})")
+    print(f"  results: {out}/result.pvd (ParaView), {out}/summary.json")
+    if "picture" in summary:
+        print(f"  picture: {summary['picture']}")
+    if "animation" in summary:
+        print(f"  animation: {summary['animation']}")
+    return 0
+
+
+def _list(args):
+    from .scenarios import builtin_names, load_scenario
+
+    for name in builtin_names():
+        s = load_scenario(name)
+        print(f"{name:20s} {s.description}")
+    return 0
+
+
+def _show(args):
+    from .scenarios import builtin_text
+
+    print(builtin_text(args.name), end="")
+    return 0
+
+
+def _render(args):
+    import json
+
+    from .render import render_mesh
+    from .run import read_frame
+
+    folder = Path(args.result)
+    index = -1
+    if folder.suffix == ".vtu":
+        from .render import import_pyvista
+
+        mesh = import_pyvista().read(str(folder))
+        folder = folder.parent.parent
+    else:
+        mesh = read_frame(folder, index)
+    cfg = {"camera": None, "table": None}
+    summary = folder / "summary.json"
+    if summary.exists():
+        cfg.update(json.loads(summary.read_text()).get("render", {}))
+    out = render_mesh(mesh, Path(args.out), camera=cfg.get("camera"), table=cfg.get("table"), scalars=args.scalars)
+    print(f"picture: {out}")
+    return 0
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="cosserat-fem", description=__doc__)
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = parser.add_subparsers(dest="command", required=True)
+
+    run = sub.add_parser("run", help="run a scenario (a built-in name or a TOML file)")
+    run.add_argument("scenario")
+    run.add_argument("--nodes", type=_nodes, default=None, help="grid, e.g. 31x31 (default: the scenario's)")
+    run.add_argument("--out", default=None, help="output folder (default results/NAME)")
+    run.add_argument("--t-end", type=float, default=None, help="simulated duration")
+    run.add_argument("--dt", type=float, default=None, help="time step")
+    run.add_argument("--discretization", default="fem", help="fem (default) or fd[:paper|one-sided|conservative]")
+    run.add_argument("--static", action="store_true", help="solve for the rest state instead of the motion")
+    run.add_argument("--animate", action="store_true", help="also write animation.gif")
+    run.set_defaults(func=_run)
+
+    lst = sub.add_parser("list", help="list the built-in scenarios")
+    lst.set_defaults(func=_list)
+    show = sub.add_parser("show", help="print a built-in scenario's TOML (a start for your own)")
+    show.add_argument("name")
+    show.set_defaults(func=_show)
+    ren = sub.add_parser("render", help="render a run folder (its last frame) or a frame .vtu to a PNG")
+    ren.add_argument("result")
+    ren.add_argument("--out", required=True)
+    ren.add_argument("--scalars", default="mean_curvature")
+    ren.set_defaults(func=_render)
+
     demo = sub.add_parser("demo", help="a built-in static example (roll-up of a strip) with a picture")
     demo.add_argument("--k", type=float, default=1.0, help="moment as a fraction of the one that closes a circle")
     demo.add_argument("--nodes", type=int, default=25, help="nodes along the strip")
     demo.add_argument("--out", default="results/demo", help="output folder")
     demo.set_defaults(func=_demo)
+
     args = parser.parse_args(argv)
     try:
         return args.func(args)
@@ -68,6 +177,9 @@ def main(argv=None):
             raise
         print(f"cosserat-fem: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("cosserat-fem: interrupted; the frames written so far are kept", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

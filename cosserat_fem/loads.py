@@ -1,10 +1,12 @@
 """External loads: small objects with one interface.
 
-``load.terms(shell, dofs, time) -> LoadTerms`` gives the generalised external force on the dofs,
-its stiffness -dF/d(dofs) (None for loads that do not depend on the configuration), and the
-load's potential V with F = -dV/d(dofs) (None for non-conservative loads). Loads multiply by
-``factor`` (a number or a callable of time), and the static solver scales them by the load
-factor. All units as the shell's: force [F], length [L].
+``load.terms(shell, dofs, time, velocity) -> LoadTerms`` gives the generalised external force on
+the dofs, its stiffness -dF/d(dofs) (None for loads that do not depend on the configuration, or
+whose configuration derivative is not symmetric and is left out), its damping -dF/d(velocity)
+(None if it does not depend on the velocity), and the load's potential V with F = -dV/d(dofs)
+(None for non-conservative loads). Loads multiply by ``factor`` (a number or a callable of time),
+and the static solver scales them by the load factor. Units as the shell's: force [F], length
+[L], time [T].
 """
 
 from __future__ import annotations
@@ -18,17 +20,18 @@ import scipy.sparse as sp
 from .errors import LoadError
 from .selection import select_nodes
 
-__all__ = ["LoadTerms", "SurfaceLoad", "PointLoad", "EdgeLoad", "EdgeMoment"]
+__all__ = ["LoadTerms", "SurfaceLoad", "PointLoad", "EdgeLoad", "EdgeMoment", "Gravity", "Fluid", "NormalLoad"]
 
 
 @dataclass
 class LoadTerms:
     """force: (dof_count,); stiffness: sparse (dof_count, dof_count) or None; potential: float or
-    None (non-conservative)."""
+    None (non-conservative); damping: sparse -dF/d(velocity) or None."""
 
     force: np.ndarray
     stiffness: object = None
     potential: float | None = 0.0
+    damping: object = None
 
 
 def _vector(name, value):
@@ -91,7 +94,7 @@ class SurfaceLoad(_Cached):
         P = shell.point_operator(a1, a2)
         return P.T @ (f * w[:, None]).ravel()
 
-    def terms(self, shell, dofs, time=0.0):
+    def terms(self, shell, dofs, time=0.0, velocity=None):
         F = self.scale(time) * self._setup(shell)
         return LoadTerms(F, None, -float(F @ dofs))
 
@@ -115,7 +118,7 @@ class PointLoad(_Cached):
         P = shell.node_operator(nodes)
         return P.T @ np.tile(self.force, nodes.size)
 
-    def terms(self, shell, dofs, time=0.0):
+    def terms(self, shell, dofs, time=0.0, velocity=None):
         F = self.scale(time) * self._setup(shell)
         return LoadTerms(F, None, -float(F @ dofs))
 
@@ -140,7 +143,7 @@ class EdgeLoad(_Cached):
         P = shell.point_operator(eq.a1, eq.a2)
         return P.T @ (np.outer(eq.weight, self.force_per_length)).ravel()
 
-    def terms(self, shell, dofs, time=0.0):
+    def terms(self, shell, dofs, time=0.0, velocity=None):
         F = self.scale(time) * self._setup(shell)
         return LoadTerms(F, None, -float(F @ dofs))
 
@@ -190,7 +193,7 @@ class EdgeMoment(_Cached):
         x = np.einsum("ni,ni->n", t_ref - np.outer(t_ref @ e, e), t - np.outer(t @ e, e))
         return data["theta_ref"] + np.arctan2(y, x)
 
-    def terms(self, shell, dofs, time=0.0):
+    def terms(self, shell, dofs, time=0.0, velocity=None):
         data = self._setup(shell)
         m = self.scale(time) * self.moment_per_length
         Op, w = data["op"], data["weight"]
@@ -222,6 +225,104 @@ class EdgeMoment(_Cached):
         return (
             f"EdgeMoment(where={self.where!r}, moment_per_length={self.moment_per_length}, axis={self.axis.tolist()})"
         )
+
+
+class Gravity(_Cached):
+    """Weight mu0 g per unit rest area, mu0 = mass / rest area (the paper's f = mu g, eq. 37,
+    with the mass conserved). g: acceleration 3-vector [L/T^2]."""
+
+    def __init__(self, g, *, factor=1.0):
+        self.g = _vector("g", g)
+        self.factor = _factor(factor)
+
+    def _build(self, shell):
+        a1, a2, w = shell.surface_quadrature()
+        mu0 = shell.mass / shell.rest_area()
+        P = shell.point_operator(a1, a2)
+        return P.T @ np.outer(mu0 * w, self.g).ravel()
+
+    def terms(self, shell, dofs, time=0.0, velocity=None):
+        F = self.scale(time) * self._setup(shell)
+        return LoadTerms(F, None, -float(F @ dofs))
+
+    def __repr__(self):
+        return f"Gravity(g={self.g.tolist()})"
+
+
+class Fluid(_Cached):
+    """A fluid stream (eq. 36): f = k [n . (u - dr/dt)] n per unit current area.
+
+    k: coefficient [F T / L^3] (the paper uses 0.032); velocity: stream velocity u [L/T].
+    The force is evaluated at the current positions and velocity; its velocity derivative (an
+    aerodynamic damping, symmetric) goes into the tangent, its position derivative (not
+    symmetric) is left out, so Newton converges linearly in that part.
+    """
+
+    def __init__(self, k, velocity, *, factor=1.0):
+        if not isinstance(k, numbers.Real) or isinstance(k, bool) or not np.isfinite(k) or k < 0:
+            raise LoadError(f"k must be a finite number >= 0, got {k!r}")
+        self.k = float(k)
+        self.velocity = _vector("velocity", velocity)
+        self.factor = _factor(factor)
+
+    def _build(self, shell):
+        a1, a2, w = shell.surface_quadrature()
+        P = shell.point_operator(a1, a2)
+        P1 = shell.point_operator(a1, a2, 1, 0)
+        P2 = shell.point_operator(a1, a2, 0, 1)
+        r1 = (P1 @ shell.rest_dofs).reshape(-1, 3)
+        r2 = (P2 @ shell.rest_dofs).reshape(-1, 3)
+        a0 = np.linalg.norm(np.cross(r1, r2), axis=1)
+        return {"P": P, "P1": P1, "P2": P2, "w": w / a0}  # w / |a0| = da1 da2 weights
+
+    def terms(self, shell, dofs, time=0.0, velocity=None):
+        d = self._setup(shell)
+        k = self.scale(time) * self.k
+        a = np.cross((d["P1"] @ dofs).reshape(-1, 3), (d["P2"] @ dofs).reshape(-1, 3))
+        v = np.zeros_like(a) if velocity is None else (d["P"] @ velocity).reshape(-1, 3)
+        na = np.linalg.norm(a, axis=1)
+        rel = np.einsum("ni,ni->n", a, self.velocity[None, :] - v)
+        # per current area: k (n . (u - v)) n |a| da1 da2 = k (a . (u - v)) a / |a| da1 da2
+        c = k * d["w"] / na
+        f = (c * rel)[:, None] * a
+        force = d["P"].T @ f.ravel()
+        damping = d["P"].T @ _block_diag(c[:, None, None] * np.einsum("ni,nj->nij", a, a)) @ d["P"]
+        return LoadTerms(force, None, None, damping.tocsr())
+
+    def __repr__(self):
+        return f"Fluid(k={self.k}, velocity={self.velocity.tolist()})"
+
+
+class NormalLoad(_Cached):
+    """A follower force of given magnitude [F] along the surface normal at each selected node
+    (positive along n = r_1 x r_2 / |r_1 x r_2|). Non-conservative; its configuration derivative
+    is left out of the tangent."""
+
+    def __init__(self, where, magnitude, *, factor=1.0):
+        if not isinstance(magnitude, numbers.Real) or not np.isfinite(magnitude):
+            raise LoadError(f"magnitude must be a finite number, got {magnitude!r}")
+        self.where = where
+        self.magnitude = float(magnitude)
+        self.factor = _factor(factor)
+
+    def _build(self, shell):
+        nodes = np.flatnonzero(select_nodes(shell.grid, self.where, what="NormalLoad"))
+        a = shell.grid.nodes()[nodes]
+        return {
+            "P": shell.node_operator(nodes),
+            "P1": shell.point_operator(a[:, 0], a[:, 1], 1, 0),
+            "P2": shell.point_operator(a[:, 0], a[:, 1], 0, 1),
+        }
+
+    def terms(self, shell, dofs, time=0.0, velocity=None):
+        d = self._setup(shell)
+        a = np.cross((d["P1"] @ dofs).reshape(-1, 3), (d["P2"] @ dofs).reshape(-1, 3))
+        n = a / np.linalg.norm(a, axis=1)[:, None]
+        force = d["P"].T @ (self.scale(time) * self.magnitude * n).ravel()
+        return LoadTerms(force, None, None)
+
+    def __repr__(self):
+        return f"NormalLoad(where={self.where!r}, magnitude={self.magnitude})"
 
 
 def _block_diag(blocks):

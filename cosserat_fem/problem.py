@@ -46,17 +46,23 @@ class Problem:
         """The rest state, at t = 0."""
         return State.of(self.shell, self.shell.rest_dofs)
 
-    def load_terms(self, dofs, time=0.0, scale=1.0):
-        """Sum of the loads: (force (dof_count,), stiffness or None, potential or None)."""
+    def load_terms(self, dofs, time=0.0, scale=1.0, velocity=None, with_damping=False):
+        """Sum of the loads: (force (dof_count,), stiffness or None, potential or None), and the
+        load damping -dF/dv (or None) when ``with_damping``."""
         F = np.zeros(self.shell.dof_count)
         K = None
+        C = None
         V = 0.0
         for load in self.loads:
-            terms = load.terms(self.shell, dofs, time)
+            terms = load.terms(self.shell, dofs, time, velocity)
             F += scale * terms.force
             if terms.stiffness is not None:
                 K = scale * terms.stiffness if K is None else K + scale * terms.stiffness
+            if terms.damping is not None:
+                C = scale * terms.damping if C is None else C + scale * terms.damping
             V = None if (V is None or terms.potential is None) else V + scale * terms.potential
+        if with_damping:
+            return F, K, V, C
         return F, K, V
 
     def commit(self, dofs):
@@ -130,3 +136,11 @@ class Problem:
             min_step=min_step,
             progress=progress,
         )
+
+    def simulate(self, t_end, dt, *, every=None, integrator="newmark", **options):
+        """Integrate the motion to ``t_end`` with step ``dt``; a generator of States (with
+        ``t``, ``x``, ``v``, ``energies``). See :func:`cosserat_fem.dynamics.simulate` for the
+        options (rho_inf, initial, velocity, lumped_mass, damping_rule, adaptive, progress)."""
+        from .dynamics import simulate
+
+        return simulate(self, t_end, dt, every=every, integrator=integrator, **options)

@@ -10,7 +10,7 @@ import os
 
 import numpy as np
 
-__all__ = ["surface_mesh", "render_png", "import_pyvista"]
+__all__ = ["surface_mesh", "render_png", "render_mesh", "import_pyvista", "add_table"]
 
 
 def import_pyvista():
@@ -49,6 +49,65 @@ def surface_mesh(shell, state, *, per_element=4):
     mesh.point_data["gaussian_curvature"] = geo.K.ravel(order="F")
     mesh.point_data["displacement"] = (r - rest).reshape(-1, 3, order="F")
     return mesh
+
+
+def add_table(plotter, table):
+    """Draw a table (dict with shape "disk" or "box", center (a1, a2), radius or half_size,
+    height of the top, thickness) under the cloth."""
+    pv = import_pyvista()
+    cx, cy = table["center"]
+    top, thick = table.get("height", 0.0), table.get("thickness", 1.0)
+    if table["shape"] == "disk":
+        solid = pv.Cylinder(
+            center=(cx, cy, top - thick / 2 - 0.05),
+            direction=(0, 0, 1),
+            radius=table["radius"],
+            height=thick,
+            resolution=96,
+        )
+    else:
+        hx, hy = table["half_size"]
+        solid = pv.Box(bounds=(cx - hx, cx + hx, cy - hy, cy + hy, top - thick - 0.05, top - 0.05))
+    plotter.add_mesh(solid, color="#8b5a2b", smooth_shading=True, specular=0.2)
+
+
+def render_mesh(
+    mesh, path, *, scalars="mean_curvature", window_size=(1000, 800), camera=None, table=None, title=None, clim=None
+):
+    """Write a PNG of a pyvista surface mesh (e.g. a VTU frame) shaded by a point array."""
+    pv = import_pyvista()
+    plotter = pv.Plotter(off_screen=True, window_size=list(window_size))
+    plotter.set_background("white")
+    values = np.asarray(mesh.point_data[scalars])
+    if values.ndim > 1:
+        values = np.linalg.norm(values, axis=1)
+        mesh.point_data[scalars + "_norm"] = values
+        scalars = scalars + "_norm"
+    if clim is None:
+        hi = float(np.percentile(np.abs(values), 98)) or 1.0
+        clim = (-hi, hi) if values.min() < 0 else (0.0, hi)
+    plotter.add_mesh(
+        mesh,
+        scalars=scalars,
+        cmap="coolwarm",
+        clim=clim,
+        smooth_shading=True,
+        specular=0.3,
+        show_scalar_bar=True,
+        scalar_bar_args={"title": scalars.replace("_", " "), "color": "black"},
+    )
+    if table is not None:
+        add_table(plotter, table)
+    if title:
+        plotter.add_text(title, font_size=12, color="black")
+    if camera is None:
+        plotter.view_isometric()
+    else:
+        plotter.camera_position = [tuple(c) for c in camera]
+    plotter.enable_anti_aliasing("ssaa")
+    plotter.screenshot(str(path))
+    plotter.close()
+    return path
 
 
 def render_png(

@@ -43,7 +43,9 @@ class State:
     dofs: the discretisation's unknowns (for FEM the Hermite coefficients), (dof_count,).
     x: node positions [L], (node_count, 3). t: time [T].
     velocity: time derivative of dofs, (dof_count,) or None; v: node velocities [L/T],
-    (node_count, 3) or None. record: a :class:`SolveRecord` or None.
+    (node_count, 3) or None. record: a :class:`SolveRecord` or None. acceleration: second time
+    derivative of dofs, or None. energies: from a simulation, kinetic, elastic, external_work,
+    dissipated and balance [energy], or None.
     """
 
     dofs: np.ndarray
@@ -52,6 +54,8 @@ class State:
     velocity: np.ndarray | None = None
     v: np.ndarray | None = None
     record: SolveRecord | None = None
+    acceleration: np.ndarray | None = None
+    energies: dict | None = None
 
     @staticmethod
     def of(shell, dofs, *, t=0.0, velocity=None, record=None):

@@ -10,7 +10,7 @@ import numpy as np
 from .errors import SolverError
 from .state import SolveRecord, State
 
-__all__ = ["solve_static", "newton"]
+__all__ = ["solve_static", "newton", "StaticEquations"]
 
 _TANGENTS = ("exact", "gauss-newton", "projected")
 
@@ -24,8 +24,12 @@ def _check(name, value, kind, low, high=None):
         raise SolverError(f"{name} must be a {'whole ' if kind is numbers.Integral else ''}number {rng}, got {value!r}")
 
 
-class _Equations:
-    """Residual, merit and tangent at a load factor."""
+class StaticEquations:
+    """Residual R = dE/dq - lambda F, merit (total potential), tangent at a load factor.
+
+    Any object with ``evaluate(dofs, with_tangent) -> (R, K, merit or None, force scale)`` and
+    ``merit(dofs) -> (R, merit)`` can be handed to :func:`newton` (the time integrators do).
+    """
 
     def __init__(self, problem, factor, tangent):
         self.p = problem
@@ -47,15 +51,14 @@ class _Equations:
         return R, merit
 
 
-def newton(problem, dofs, factor, *, tangent="exact", tolerance=1e-8, max_iterations=25, force_scale=None):
-    """Newton iterations at a fixed load factor from ``dofs``.
+def newton(problem, dofs, eq, *, tolerance=1e-8, max_iterations=25, force_scale=None):
+    """Newton iterations on the equations ``eq`` (e.g. :class:`StaticEquations`) from ``dofs``.
 
     Returns (dofs, converged, residuals). The tangent is shifted (Levenberg) when it is not
     positive definite on the free dofs, so that every step is a descent direction of the total
     potential; a backtracking line search on that potential (or on |R|^2 for non-conservative
     loads) follows.
     """
-    eq = _Equations(problem, factor, tangent)
     x = dofs.copy()
     residuals = []
     shift = 0.0
@@ -183,8 +186,7 @@ def solve_static(
             y, converged, residuals = newton(
                 problem,
                 guess,
-                target,
-                tangent=tangent,
+                StaticEquations(problem, target, tangent),
                 tolerance=tolerance,
                 max_iterations=max_iterations,
                 force_scale=force_scale * target,

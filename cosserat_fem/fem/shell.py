@@ -78,7 +78,7 @@ class Shell:
         self.quadrature = (S.ravel(), T.ravel(), W)
         self.pattern = BlockPattern(self.elements, self.node_count, BLOCK)
         self.rest_dofs = self.interpolate(self.rest)
-        tables = {pq: basis_2d(S.ravel(), T.ravel(), *pq) for pq in DERIVATIVES}
+        tables = {pq: basis_2d(S.ravel(), T.ravel(), *pq) for pq in ((0, 0),) + DERIVATIVES}
         self.kernel = ElementKernel(self, tables, W)
 
     # ----------------------------------------------------------------------------------------
@@ -233,6 +233,48 @@ class Shell:
         """(E, dE/ddofs, tangent) in one pass; kind as in :meth:`hessian`, or None for no
         tangent."""
         return self.kernel.assemble(np.asarray(dofs, dtype=float), kind=kind)
+
+    def mass_matrix(self, *, lumped=False):
+        """Mass matrix [mass] from the total mass: density mu0 = mass / rest area per unit rest
+        area (eq. 35; mass is conserved, so it is constant). lumped: diagonal, HRZ-scaled so that
+        each component's value dofs carry the total mass. CSR (dof_count, dof_count)."""
+        mu0 = self.mass / self.rest_area()
+        M = self.kernel.weighted_mass(np.full(self.kernel.dA0.size, mu0))
+        if not lumped:
+            return M
+        import scipy.sparse as sp
+
+        d = M.diagonal()
+        values = self.dof_index(np.arange(self.node_count), (0,), (0,))
+        return sp.diags(d * (self.mass / d[values].sum())).tocsr()
+
+    def damping_matrix(self, dofs=None, *, rule="paper", lumped=False):
+        """Damping matrix [mass/time] from the total damping c, lambda0 = c / rest area.
+
+        rule "paper": the density per unit current area follows eq. 35,
+        lambda = lambda0 A(t) / A(0), integrated over the current area (so the matrix depends on
+        the state ``dofs``); "constant": lambda0 per unit rest area, state independent.
+        """
+        if self.damping == 0.0:
+            import scipy.sparse as sp
+
+            return sp.csr_matrix((self.dof_count, self.dof_count))
+        lam0 = self.damping / self.rest_area()
+        if rule == "constant" or dofs is None:
+            density = np.full(self.kernel.dA0.size, lam0)
+        elif rule == "paper":
+            J = self.kernel.area_ratios(np.asarray(dofs, dtype=float))
+            density = lam0 * (self.area(dofs) / self.rest_area()) * J
+        else:
+            raise MeshError(f"damping rule must be 'paper' or 'constant', got {rule!r}")
+        C = self.kernel.weighted_mass(density)
+        if lumped:
+            import scipy.sparse as sp
+
+            d = C.diagonal()
+            values = self.dof_index(np.arange(self.node_count), (0,), (0,))
+            return sp.diags(d * (self.damping / d[values].sum())).tocsr() if d[values].sum() > 0 else C
+        return C
 
     def rest_area(self):
         """Area of the rest surface [length^2]."""

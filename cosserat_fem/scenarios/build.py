@@ -1,0 +1,350 @@
+"""Scenario files (TOML) -> shells, problems and run settings. The schema is in the README."""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from ..constraints import Clamp, Pin
+from ..domain import rectangle
+from ..errors import CosseratError, ScenarioError
+from ..loads import EdgeLoad, Fluid, Gravity, NormalLoad, PointLoad, SurfaceLoad
+from ..materials import Material
+from ..problem import Problem
+from .schema import Fields
+
+__all__ = ["Scenario", "load_scenario", "builtin_names", "builtin_text"]
+
+_TOP = {"scenario", "mesh", "material", "body", "constraints", "loads", "initial", "time", "render"}
+_WHERE = {"all", "disk", "box", "edge", "nodes", "points"}
+_EDGES = ("a1_min", "a1_max", "a2_min", "a2_max")
+
+
+def builtin_names():
+    """Names of the scenarios shipped with the package."""
+    return sorted(p.name[:-5] for p in resources.files(__package__).iterdir() if p.name.endswith(".toml"))
+
+
+def builtin_text(name):
+    if name not in builtin_names():
+        raise ScenarioError(f"no built-in scenario {name!r}; built-in: {', '.join(builtin_names())}")
+    return resources.files(__package__).joinpath(f"{name}.toml").read_text()
+
+
+def load_scenario(source):
+    """A :class:`Scenario` from a built-in name or a path to a TOML file."""
+    path = Path(str(source))
+    if path.suffix == ".toml" or path.exists():
+        if not path.is_file():
+            raise ScenarioError(f"scenario file {str(path)!r} not found")
+        text, origin = path.read_text(), str(path)
+    else:
+        text, origin = builtin_text(str(source)), str(source)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{origin}: not valid TOML: {exc}") from None
+    return Scenario.from_dict(data, origin=origin)
+
+
+@dataclass
+class Scenario:
+    """A validated scenario. ``build()`` makes the shell and problem."""
+
+    name: str
+    description: str
+    size: list
+    origin: list
+    nodes: list
+    material: object
+    mass: float
+    damping: float
+    damping_rule: str
+    constraints: list
+    loads: list
+    perturbation: dict | None
+    time: dict
+    render: dict
+    source: str = ""
+    raw: dict = field(default_factory=dict, repr=False)
+
+    @staticmethod
+    def from_dict(data, *, origin=""):
+        top = Fields("", data, _TOP)
+        meta = top.table("scenario", {"name", "description", "figure", "notes"})
+        name = meta.text("name", default=Path(origin).stem or "scenario")
+        description = meta.text("description", default="")
+        meta.number("figure", integer=True, low=1)
+        meta.text("notes")
+        mesh = top.table("mesh", {"size", "nodes", "origin"}, required=True)
+        size = mesh.vector("size", 2, required=True, positive=True)
+        nodes = mesh.vector("nodes", 2, required=True, integer=True)
+        if min(nodes) < 2:
+            raise ScenarioError(f"mesh.nodes must be at least [2, 2], got {nodes}")
+        origin_ = mesh.vector("origin", 2, default=[0.0, 0.0])
+        material = _material(
+            top.table("material", {"model", "eta", "xi", "phi", "young", "poisson", "thickness"}, required=True)
+        )
+        body = top.table("body", {"mass", "damping", "damping_rule"}, required=True)
+        mass = body.number("mass", required=True, low=0.0, low_open=True)
+        damping = body.number("damping", default=0.0, low=0.0)
+        damping_rule = body.choice("damping_rule", ("paper", "constant"), default="paper")
+        constraints = [_constraint(f"constraints[{i}]", c) for i, c in enumerate(top.tables("constraints"))]
+        loads = [_load(f"loads[{i}]", ld) for i, ld in enumerate(top.tables("loads"))]
+        initial = top.table("initial", {"perturbation"})
+        perturbation = None
+        if initial.has("perturbation"):
+            p = initial.table("perturbation", {"amplitude", "modes", "component"})
+            perturbation = {
+                "amplitude": p.number("amplitude", required=True),
+                "modes": p.vector("modes", 2, default=[1.0, 1.0]),
+                "component": p.choice("component", ("x", "y", "z"), default="z"),
+            }
+        t = top.table("time", {"t_end", "dt", "every", "integrator", "rho_inf", "static"}, required=True)
+        time = {
+            "t_end": t.number("t_end", required=True, low=0.0, low_open=True),
+            "dt": t.number("dt", required=True, low=0.0, low_open=True),
+            "every": t.number("every", default=None, low=0.0, low_open=True),
+            "integrator": t.choice("integrator", ("newmark", "generalized-alpha"), default="newmark"),
+            "rho_inf": t.number("rho_inf", default=0.8, low=0.0, high=1.0),
+            "static": bool(t.choice("static", (True, False), default=False)),
+        }
+        r = top.table("render", {"camera", "table", "scalars"})
+        render = {
+            "camera": None,
+            "table": None,
+            "scalars": r.choice(
+                "scalars", ("mean_curvature", "gaussian_curvature", "displacement"), default="mean_curvature"
+            ),
+        }
+        if r.has("camera"):
+            cam = r.data["camera"]
+            if not (isinstance(cam, list) and len(cam) == 3):
+                raise ScenarioError("render.camera must be [position, focal_point, view_up], three 3-vectors")
+            cf = Fields(
+                "render",
+                {"position": cam[0], "focal_point": cam[1], "view_up": cam[2]},
+                {"position", "focal_point", "view_up"},
+            )
+            render["camera"] = [cf.vector(k, 3) for k in ("position", "focal_point", "view_up")]
+        if r.has("table"):
+            tb = r.table("table", {"shape", "center", "radius", "half_size", "height", "thickness"})
+            render["table"] = {
+                "shape": tb.choice("shape", ("disk", "box"), required=True),
+                "center": tb.vector("center", 2, required=True),
+                "radius": tb.number("radius", default=None, low=0.0, low_open=True),
+                "half_size": tb.vector("half_size", 2, default=None, positive=True),
+                "height": tb.number("height", default=0.0),
+                "thickness": tb.number("thickness", default=1.0, low=0.0, low_open=True),
+            }
+        return Scenario(
+            name,
+            description,
+            size,
+            origin_,
+            nodes,
+            material,
+            mass,
+            damping,
+            damping_rule,
+            constraints,
+            loads,
+            perturbation,
+            time,
+            render,
+            origin,
+            data,
+        )
+
+    # ------------------------------------------------------------------------------------------
+    def mesh(self, nodes=None):
+        n = self.nodes if nodes is None else list(nodes)
+        (o1, o2), (s1, s2) = self.origin, self.size
+        return rectangle((o1, o1 + s1), (o2, o2 + s2), nodes=tuple(n))
+
+    def build(self, *, nodes=None, discretization="fem", solver="auto"):
+        """(shell, problem, initial dofs)."""
+        grid = self.mesh(nodes)
+        if discretization == "fem":
+            from ..fem.shell import Shell
+
+            shell = Shell(grid, self.material, mass=self.mass, damping=self.damping)
+        elif discretization.startswith("fd"):
+            from ..fd import FDShell
+
+            variant = discretization.split(":", 1)[1] if ":" in discretization else "conservative"
+            shell = FDShell(grid, self.material, mass=self.mass, damping=self.damping, variant=variant)
+        else:
+            raise ScenarioError(f"discretization must be 'fem' or 'fd[:variant]', got {discretization!r}")
+        constraints = [build(grid) for build in self.constraints]
+        loads = [build(grid) for build in self.loads]
+        problem = Problem(shell, constraints=constraints, loads=loads, solver=solver)
+        x0 = shell.rest_dofs.copy()
+        if self.perturbation:
+            p = self.perturbation
+            (o1, o2), (s1, s2) = self.origin, self.size
+            m1, m2 = p["modes"]
+            c = "xyz".index(p["component"])
+
+            def bump(a1, a2):
+                u = [0 * a1, 0 * a1, 0 * a1]
+                u[c] = p["amplitude"] * np.sin(np.pi * m1 * (a1 - o1) / s1) * np.sin(np.pi * m2 * (a2 - o2) / s2)
+                return tuple(u)
+
+            rest = shell.interpolate(shell.rest)
+            x0 = x0 + (shell.interpolate(lambda a1, a2: tuple(np.add(shell.rest(a1, a2), bump(a1, a2)))) - rest)
+            x0[problem.fixed] = shell.rest_dofs[problem.fixed]
+        return shell, problem, x0
+
+
+# ----------------------------------------------------------------------------------------------
+def _material(f):
+    model = f.choice("model", ("simplified", "isotropic"), default="simplified")
+    try:
+        if model == "simplified":
+            for k in ("young", "poisson", "thickness"):
+                if f.has(k):
+                    raise ScenarioError(
+                        f"material.{k} belongs to model = 'isotropic'; the simplified model takes eta, xi, phi"
+                    )
+            return Material(
+                f.scalar_or_triple("eta", required=True),
+                f.scalar_or_triple("xi", required=True),
+                f.scalar_or_triple("phi", default=0.0),
+            )
+        for k in ("eta", "xi", "phi"):
+            if f.has(k):
+                raise ScenarioError(
+                    f"material.{k} belongs to model = 'simplified'; the isotropic model takes young, poisson, thickness"
+                )
+        return Material.isotropic(
+            f.number("young", required=True), f.number("poisson", required=True), f.number("thickness", required=True)
+        )
+    except ScenarioError:
+        raise
+    except CosseratError as exc:
+        raise ScenarioError(f"material: {exc}") from None
+
+
+def _where(path, spec):
+    """A selector -> callable(grid) returning a ``where`` for constraints and loads."""
+    f = Fields(path, spec, _WHERE)
+    kinds = [k for k in _WHERE if f.has(k)]
+    if len(kinds) != 1:
+        raise ScenarioError(f"{path} must have exactly one of {', '.join(sorted(_WHERE))}, got {sorted(spec)}")
+    kind = kinds[0]
+    if kind == "all":
+        f.choice("all", (True,))
+        return lambda grid: lambda a1, a2: np.ones(a1.shape, dtype=bool)
+    if kind == "disk":
+        d = f.table("disk", {"center", "radius"})
+        c, r = d.vector("center", 2, required=True), d.number("radius", required=True, low=0.0, low_open=True)
+        return lambda grid: lambda a1, a2: (a1 - c[0]) ** 2 + (a2 - c[1]) ** 2 <= r * r * (1 + 1e-12)
+    if kind == "box":
+        b = f.table("box", {"a1", "a2"})
+        r1, r2 = b.vector("a1", 2, required=True), b.vector("a2", 2, required=True)
+        return lambda grid: (
+            lambda a1, a2: (a1 >= r1[0] - 1e-9) & (a1 <= r1[1] + 1e-9) & (a2 >= r2[0] - 1e-9) & (a2 <= r2[1] + 1e-9)
+        )
+    if kind == "edge":
+        edges = spec["edge"] if isinstance(spec["edge"], list) else [spec["edge"]]
+        for e in edges:
+            if e not in _EDGES:
+                raise ScenarioError(f"{path}.edge = {e!r} is not allowed; choose from {', '.join(_EDGES)}")
+
+        def edge(grid):
+            def sel(a1, a2):
+                m = np.zeros(a1.shape, dtype=bool)
+                for e in edges:
+                    v, lo, hi = (a1, grid.a1[0], grid.a1[-1]) if e.startswith("a1") else (a2, grid.a2[0], grid.a2[-1])
+                    m |= np.isclose(v, lo if e.endswith("min") else hi)
+                return m
+
+            return sel
+
+        return edge
+    if kind == "nodes":
+        kl = spec["nodes"]
+        if not isinstance(kl, list) or not all(isinstance(p, list) and len(p) == 2 for p in kl):
+            raise ScenarioError(f"{path}.nodes must be a list of [k, l] pairs, got {kl!r}")
+        return lambda grid: kl
+    pts = spec["points"]
+    if not isinstance(pts, list) or not all(isinstance(p, list) and len(p) == 2 for p in pts):
+        raise ScenarioError(f"{path}.points must be a list of [a1, a2] pairs, got {pts!r}")
+
+    def nearest(grid):
+        out = []
+        for a1, a2 in pts:
+            out.append([int(np.argmin(np.abs(grid.a1 - a1))), int(np.argmin(np.abs(grid.a2 - a2)))])
+        return out
+
+    return nearest
+
+
+def _constraint(path, spec):
+    f = Fields(path, spec, {"type", "where", "components"})
+    kind = f.choice("type", ("pin", "clamp"), required=True)
+    where = _where(f"{path}.where", f.data.get("where", None) if f.has("where") else _missing(path, "where"))
+    if kind == "pin":
+        comps = f.text("components", default="xyz")
+        return lambda grid: Pin(where(grid), components=comps)
+    if f.has("components"):
+        raise ScenarioError(f"{path}.components applies to type = 'pin' only")
+    return lambda grid: Clamp(where(grid))
+
+
+def _missing(path, key):
+    raise ScenarioError(f"{path}.{key} is missing (required)")
+
+
+def _factor(f):
+    ramp = f.number("ramp", default=0.0, low=0.0)
+    until = f.number("until", default=None, low=0.0, low_open=True)
+
+    def factor(t):
+        value = 1.0 if ramp == 0.0 else min(1.0, t / ramp)
+        return 0.0 if (until is not None and t > until) else value
+
+    return factor
+
+
+def _load(path, spec):
+    common = {"type", "ramp", "until"}
+    kind = Fields(path, {"type": spec.get("type")} if "type" in spec else {}, {"type"}).choice(
+        "type", ("gravity", "fluid", "point", "normal", "surface", "edge"), required=True
+    )
+    allowed = (
+        common
+        | {
+            "gravity": {"g"},
+            "fluid": {"k", "velocity"},
+            "point": {"where", "force"},
+            "normal": {"where", "magnitude"},
+            "surface": {"traction"},
+            "edge": {"where", "force_per_length"},
+        }[kind]
+    )
+    f = Fields(path, spec, allowed)
+    factor = _factor(f)
+    if kind == "gravity":
+        g = f.vector("g", 3, required=True)
+        return lambda grid: Gravity(g, factor=factor)
+    if kind == "fluid":
+        k, u = f.number("k", required=True, low=0.0), f.vector("velocity", 3, required=True)
+        return lambda grid: Fluid(k, u, factor=factor)
+    if kind == "surface":
+        tr = f.vector("traction", 3, required=True)
+        return lambda grid: SurfaceLoad(tr, factor=factor)
+    where = _where(f"{path}.where", spec["where"] if f.has("where") else _missing(path, "where"))
+    if kind == "point":
+        force = f.vector("force", 3, required=True)
+        return lambda grid: PointLoad(where(grid), force, factor=factor)
+    if kind == "normal":
+        mag = f.number("magnitude", required=True)
+        return lambda grid: NormalLoad(where(grid), mag, factor=factor)
+    fpl = f.vector("force_per_length", 3, required=True)
+    return lambda grid: EdgeLoad(where(grid), fpl, factor=factor)
