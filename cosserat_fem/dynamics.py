@@ -152,8 +152,15 @@ def simulate(
     t_end = _positive("t_end", t_end)
     dt_max = _positive("dt", dt)
     every = dt_max if every is None else _positive("every", every)
+    native = getattr(problem.shell, "native_integrators", {})
+    if integrator in native:
+        # a discretisation's own scheme (the paper's semi-implicit step for finite differences)
+        yield from native[integrator](problem, t_end, dt_max, every=every, initial=initial, velocity=velocity,
+                                      damping_rule=damping_rule, progress=progress)
+        return
     if integrator not in INTEGRATORS:
-        raise SolverError(f"integrator must be one of {sorted(INTEGRATORS)}, got {integrator!r}")
+        allowed = sorted(INTEGRATORS) + sorted(native)
+        raise SolverError(f"integrator must be one of {allowed}, got {integrator!r}")
     scheme = Newmark() if integrator == "newmark" else GeneralizedAlpha(rho_inf)
     shell = problem.shell
     min_dt = dt_max * 2.0**-12 if min_dt is None else _positive("min_dt", min_dt)
