@@ -1,0 +1,127 @@
+"""The built-in scenarios run from the CLI; their outputs are complete and readable."""
+
+import json
+import re
+import xml.etree.ElementTree as ET
+
+import meshio
+import numpy as np
+import pytest
+from test_cli_demo import png_pixels
+
+from cosserat_fem.cli import main
+from cosserat_fem.scenarios import builtin_names, load_scenario
+
+# Regression values: lowest point and elastic energy after 1 time unit at the reduced grid,
+# measured with this code when the scenarios were written (Newmark, the scenario's dt). They pin
+# the whole pipeline (loader, loads, supports, integrator); a change beyond the tolerance means the
+# physics or the numerics changed and must be explained in the commit that updates them.
+PINNED = {
+    "tablecloth": ("9x9", -0.5387277936824423, 5.856156948152775),
+    "square-tablecloth": ("9x9", -0.4718615489206408, 5.688268074214153),
+    "flag": ("8x8", -0.006185351960307291, 0.0011410959908744768),
+    "flag-20": ("8x8", -0.006185351960307291, 0.0011410959908744768),
+    "folds": ("8x8", -0.0002083931577730119, 0.0002026941367114546),
+    "creases": ("8x8", -0.0002108214927647781, 0.00020656019243388727),
+    "handkerchief": ("8x8", -0.5150324605049968, 1.8421494219522736),
+}
+
+
+def test_every_builtin_scenario_is_pinned():
+    assert sorted(PINNED) == builtin_names()
+
+
+@pytest.mark.parametrize("name", sorted(PINNED))
+def test_scenario_runs_from_the_cli(name, tmp_path, capsys):
+    nodes, lowest, elastic = PINNED[name]
+    assert main(["run", name, "--nodes", nodes, "--t-end", "1.0", "--out", str(tmp_path)]) == 0
+    assert "result.pvd" in capsys.readouterr().out
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "finished"
+    assert summary["metrics"]["lowest_point"] == pytest.approx(lowest, rel=1e-5, abs=1e-9)
+    assert summary["metrics"]["elastic_energy"] == pytest.approx(elastic, rel=1e-5)
+    # the time series is complete and every frame is readable, with the promised point data
+    entries = ET.parse(tmp_path / "result.pvd").getroot().findall(".//DataSet")
+    every = load_scenario(name).time["every"]
+    assert len(entries) == round(1.0 / every) + 1
+    for entry in entries:
+        mesh = meshio.read(tmp_path / entry.get("file"))
+        for field in ("displacement", "mean_curvature", "gaussian_curvature", "energy_density", "codazzi"):
+            assert np.all(np.isfinite(mesh.point_data[field]))
+    assert "velocity" in mesh.point_data
+    # energy bookkeeping is written and balances to the integration error
+    e = summary["energies"]
+    assert abs(e["balance"]) <= 1e-3 * max(e["kinetic"] + e["elastic"], e["external_work"], 1e-300)
+    pixels = png_pixels(tmp_path / "final.png")[..., :3].astype(float)
+    assert 0.005 < 1.0 - np.all(pixels > 250, axis=-1).mean() < 0.95
+
+
+def test_tablecloth_comes_to_rest_with_fourfold_symmetry():
+    """The drape of a square cloth on a round table, at rest (31 x 31, static): the shape must
+    be invariant under the symmetries of the square (D4) to near the solver tolerance."""
+    scenario = load_scenario("tablecloth")
+    shell, problem, x0 = scenario.build()
+    state = problem.solve_static(load_steps=10, initial=x0)
+    n1, n2 = shell.grid.shape
+    X = state.x.reshape(n1, n2, 3) - np.array([30.0, 30.0, 0.0])
+    size = np.abs(X).max()
+    images = {
+        "mirror a1": X[::-1, :, :] * [-1, 1, 1],
+        "mirror a2": X[:, ::-1, :] * [1, -1, 1],
+        "diagonal": X.transpose(1, 0, 2)[:, :, [1, 0, 2]],
+    }
+    for what, Y in images.items():
+        deviation = np.abs(Y - X).max() / size
+        assert deviation < 1e-8, f"{what}: {deviation:.2e}"
+    assert X[:, :, 2].min() < -15.0  # it did drape: the corners hang well below the table
+
+
+def test_list_and_show(capsys):
+    assert main(["list"]) == 0
+    listed = capsys.readouterr().out
+    for name in builtin_names():
+        assert name in listed
+    assert main(["show", "flag"]) == 0
+    shown = capsys.readouterr().out
+    assert "[mesh]" in shown and "velocity = [0.0, 3.0, 0.0]" in shown
+
+
+def test_render_a_run_folder(tmp_path):
+    run = tmp_path / "run"
+    assert main(["run", "folds", "--nodes", "6x6", "--t-end", "0.25", "--out", str(run)]) == 0
+    out = tmp_path / "again.png"
+    assert main(["render", str(run), "--out", str(out)]) == 0
+    assert out.exists() and out.stat().st_size > 10_000
+
+
+def test_a_users_own_scenario_file(tmp_path):
+    """``cosserat-fem show`` prints a starting point; an edited copy runs from its path."""
+    from cosserat_fem.scenarios import builtin_text
+
+    mine = tmp_path / "mine.toml"
+    mine.write_text(builtin_text("flag").replace("nodes = [15, 15]", "nodes = [6, 6]"))
+    assert main(["run", str(mine), "--t-end", "0.25", "--out", str(tmp_path / "out")]) == 0
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["nodes"] == [6, 6]
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (("nodes = [15, 15]", "nodez = [15, 15]"), "did you mean 'nodes'"),
+        (("eta = 0.8", "eta = -0.8"), "eta_11"),
+        (("mass = 5.0", "mass = 0.0"), "body.mass must be > 0"),
+        (('type = "fluid"', 'type = "wind"'), "loads\\[0\\].type"),
+        (("dt = 0.05", 'dt = "small"'), "time.dt must be a number"),
+    ],
+)
+def test_scenario_errors_name_the_field(tmp_path, capsys, edit, message):
+    from cosserat_fem.scenarios import builtin_text
+
+    bad = tmp_path / "bad.toml"
+    text = builtin_text("flag")
+    assert edit[0] in text
+    bad.write_text(text.replace(edit[0], edit[1]))
+    assert main(["run", str(bad), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    assert re.search(message, err), err
