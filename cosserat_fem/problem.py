@@ -112,6 +112,7 @@ class Problem:
         max_iterations=25,
         min_step=1e-4,
         progress=None,
+        relaxation=True,
     ):
         """Equilibrium under the full loads, reached by Newton with a line search and adaptive
         load stepping (the step is cut on failure and grown after easy steps).
@@ -120,7 +121,8 @@ class Problem:
         start from (default the rest state); tangent: "exact", "gauss-newton" or "projected";
         tolerance: relative max-norm of the residual; progress: optional callable receiving, after
         every attempted load step, a dict with ``load_factor``, ``iterations``, ``residuals``,
-        ``converged`` and ``dofs`` (the converged dofs, or None).
+        ``converged`` and ``dofs`` (the converged dofs, or None); relaxation: where load stepping
+        stalls, continue with damping-driven relaxation (proximal steps in the mass metric).
         Returns a :class:`State` with ``record`` (a :class:`SolveRecord`); raises
         :class:`~cosserat_fem.errors.SolverError` if the load cannot be reached.
         """
@@ -135,6 +137,7 @@ class Problem:
             max_iterations=max_iterations,
             min_step=min_step,
             progress=progress,
+            relaxation=relaxation,
         )
 
     def simulate(self, t_end, dt, *, every=None, integrator="newmark", **options):

@@ -52,23 +52,36 @@ def surface_mesh(shell, state, *, per_element=4):
 
 
 def add_table(plotter, table):
-    """Draw a table (dict with shape "disk" or "box", center (a1, a2), radius or half_size,
-    height of the top, thickness) under the cloth."""
+    """Draw a table under the cloth: a top (a disk or a box; dict with shape, center (a1, a2),
+    radius or half_size, height of the top) and a pedestal down to ``height - thickness``."""
     pv = import_pyvista()
     cx, cy = table["center"]
-    top, thick = table.get("height", 0.0), table.get("thickness", 1.0)
+    top, depth = table.get("height", 0.0), table.get("thickness", 1.0)
+    slab = min(1.5, 0.2 * depth)
+    wood = {"color": "#8b5a2b", "smooth_shading": True, "specular": 0.2}
     if table["shape"] == "disk":
-        solid = pv.Cylinder(
-            center=(cx, cy, top - thick / 2 - 0.05),
-            direction=(0, 0, 1),
-            radius=table["radius"],
-            height=thick,
-            resolution=96,
+        r = table["radius"]
+        plotter.add_mesh(
+            pv.Cylinder(
+                center=(cx, cy, top - slab / 2 - 0.05), direction=(0, 0, 1), radius=r, height=slab, resolution=96
+            ),
+            **wood,
         )
+        size = r
     else:
         hx, hy = table["half_size"]
-        solid = pv.Box(bounds=(cx - hx, cx + hx, cy - hy, cy + hy, top - thick - 0.05, top - 0.05))
-    plotter.add_mesh(solid, color="#8b5a2b", smooth_shading=True, specular=0.2)
+        plotter.add_mesh(pv.Box(bounds=(cx - hx, cx + hx, cy - hy, cy + hy, top - slab - 0.05, top - 0.05)), **wood)
+        size = min(hx, hy)
+    plotter.add_mesh(
+        pv.Cylinder(
+            center=(cx, cy, top - slab - depth / 2),
+            direction=(0, 0, 1),
+            radius=0.12 * size,
+            height=depth,
+            resolution=48,
+        ),
+        **wood,
+    )
 
 
 def render_mesh(

@@ -153,14 +153,14 @@ def run_scenario(
     if render:
         from .render import render_mesh
 
-        import_title = f"{scenario.name} ({shell.grid.shape[0]} x {shell.grid.shape[1]}, {summary['discretization']})"
+        title = f"{scenario.name} ({shell.grid.shape[0]} x {shell.grid.shape[1]}, {summary['discretization']})"
         render_mesh(
             read_frame(out),
             out / "final.png",
             camera=scenario.render["camera"],
             table=scenario.render["table"],
             scalars=scenario.render["scalars"],
-            title=f"{import_title}, t = {last.t:g}",
+            title=f"{title}, " + ("at rest" if static else f"t = {last.t:g}"),
         )
         summary["picture"] = str(out / "final.png")
         if animate:

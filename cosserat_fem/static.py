@@ -143,6 +143,72 @@ def _line_search(eq, x, dx, R, merit):
     return alpha, None, None, None
 
 
+class ProximalEquations(StaticEquations):
+    """Static equations plus a mass-weighted proximal term (x - x_k)^T M (x - x_k) / (2 tau):
+    one backward-Euler step of a damped pseudo-motion towards equilibrium."""
+
+    def __init__(self, problem, factor, tangent, M, anchor, tau):
+        super().__init__(problem, factor, tangent)
+        self.M, self.anchor, self.tau = M, anchor, tau
+
+    def evaluate(self, dofs, with_tangent=True):
+        R, K, merit, scale = super().evaluate(dofs, with_tangent)
+        d = dofs - self.anchor
+        Md = self.M @ d / self.tau
+        Md[self.p.fixed] = 0.0
+        R = R + Md
+        if merit is not None:
+            merit = merit + 0.5 * float(d @ Md)
+        if K is not None:
+            K = (K + self.M / self.tau).tocsr()
+        return R, K, merit, scale
+
+
+def _relax(problem, x, lam, tangent, tolerance, max_iterations, force_scale, record, progress):
+    """Damping-driven relaxation (pseudo-transient continuation) from the last equilibrium at
+    load factor ``lam`` to the full load, where plain load stepping stalls: proximal Newton
+    steps in the mass metric with a pseudo time step tau that grows 4x after every success and
+    halves after every failure, until plain Newton converges. Returns the dofs or None."""
+    M = problem.shell.mass_matrix()
+    diag = problem.shell.hessian(x, kind="gauss-newton").diagonal()[problem.free]
+    mass = M.diagonal()[problem.free]
+    tau = float(np.median(mass / np.maximum(np.abs(diag), 1e-300)))  # the stiffest time scale
+    for _ in range(200):
+        eq = ProximalEquations(problem, 1.0, tangent, M, x, tau)
+        y, ok, residuals = newton(
+            problem, x, eq, tolerance=tolerance, max_iterations=max_iterations, force_scale=force_scale
+        )
+        record.steps.append(
+            {
+                "load_factor": 1.0,
+                "iterations": len(residuals) - 1,
+                "residuals": residuals,
+                "converged": False,
+                "relaxation_tau": tau,
+            }
+        )
+        if progress is not None:
+            progress(dict(record.steps[-1], dofs=None))
+        if not ok:
+            tau *= 0.5
+            continue
+        x = y
+        plain, done, res = newton(
+            problem,
+            x,
+            StaticEquations(problem, 1.0, tangent),
+            tolerance=tolerance,
+            max_iterations=max_iterations,
+            force_scale=force_scale,
+        )
+        if done:
+            record.steps.append({"load_factor": 1.0, "iterations": len(res) - 1, "residuals": res, "converged": True})
+            problem.commit(plain)
+            return plain
+        tau *= 4.0
+    return None
+
+
 def solve_static(
     problem,
     *,
@@ -153,6 +219,7 @@ def solve_static(
     max_iterations=25,
     min_step=1e-4,
     progress=None,
+    relaxation=True,
 ):
     _check("load_steps", load_steps, numbers.Integral, 1)
     _check("tolerance", tolerance, numbers.Real, 1e-15, 1e-2)
@@ -212,6 +279,11 @@ def solve_static(
         else:
             step *= 0.5
             if step < min_step:
+                if relaxation:
+                    relaxed = _relax(problem, x, lam, tangent, tolerance, max_iterations, force_scale, record, progress)
+                    if relaxed is not None:
+                        x, lam = relaxed, 1.0
+                        break
                 record.seconds = time.perf_counter() - start
                 last = record.steps[-1]["residuals"][-4:]
                 raise SolverError(
