@@ -106,6 +106,7 @@ def render_mesh(
         clim=clim,
         smooth_shading=True,
         specular=0.3,
+        ambient=0.25,
         show_scalar_bar=True,
         scalar_bar_args={"title": scalars.replace("_", " "), "color": "black"},
     )
@@ -157,6 +158,7 @@ def render_png(
         clim=clim,
         smooth_shading=True,
         specular=0.3,
+        ambient=0.25,
         show_scalar_bar=True,
         scalar_bar_args={"title": scalars.replace("_", " "), "color": "black"},
     )
