@@ -2,8 +2,9 @@
 
 Degrees of freedom are node-blocked: dof = node * block + local, so every element matrix is a
 4 x 4 array of block x block node blocks. The node-level sparsity pattern and the map from element
-blocks to it are built once; an assembly is then one sparse-times-dense product per chunk of
-elements and one BSR -> CSR conversion.
+blocks to it are built once. The values are accumulated directly in the CSR order of the final
+matrix, so an assembly ends without a conversion: in CSR every row of a node block is a run of
+``block`` consecutive values, and an element block is added as ``block`` such runs.
 """
 
 from __future__ import annotations
@@ -44,30 +45,49 @@ class BlockPattern:
             for j in range(m):
                 if np.unique(self.element_block[:, i, j]).size != ne:
                     raise ValueError("elements repeat a node pair: not a conforming mesh")
-        # CSR layout of the dof-level matrix, and the position of each entry in the BSR data
+        # CSR layout of the dof-level matrix: position of every BSR entry in the CSR data
         n = node_count * block
+        bb = block * block
         probe = sp.bsr_matrix(
-            (
-                np.arange(self.block_count * block * block, dtype=float).reshape(-1, block, block),
-                self.indices,
-                self.indptr,
-            ),
+            (np.arange(self.block_count * bb, dtype=float).reshape(-1, block, block), self.indices, self.indptr),
             shape=(n, n),
         ).tocsr()
         probe.sort_indices()
         self.csr_indptr = probe.indptr
         self.csr_indices = probe.indices
-        self.csr_from_bsr = probe.data.astype(np.int64)
+        csr_of_bsr = np.empty(probe.nnz, dtype=np.int64)
+        csr_of_bsr[probe.data.astype(np.int64)] = np.arange(probe.nnz)
+        # every CSR row holds whole block rows, so a run starts at a multiple of block:
+        # run[b, r] = index of row r of node block b among the CSR data viewed as (-1, block)
+        self.runs = (csr_of_bsr[::block] // block).reshape(self.block_count, block)
+        self.runs = self.runs.astype(np.intp)  # the index type numpy uses without a cast
+        self.nnz = probe.nnz
         row = np.repeat(np.arange(n), np.diff(probe.indptr))
         self.upper = probe.indices >= row
         self.shape = (n, n)
 
     def zeros(self):
-        """Empty BSR data, shape (block_count, block, block)."""
-        return np.zeros((self.block_count, self.block, self.block))
+        """Empty matrix values in CSR order, viewed as runs: shape (nnz // block, block)."""
+        return np.zeros((self.nnz // self.block, self.block))
+
+    def _add_block(self, data, blocks_index, values, transposed=False):
+        """data[node blocks] += values (or their transposes), one element block per node block.
+
+        values: (n, block, block), or (n, k, c, k, c) with k c = block (rows and columns each
+        split in two indices), any strides: the transposes and strided views of the element
+        matrices are read in place, without a copy.
+        """
+        runs = self.runs[blocks_index]  # (n, block)
+        acc = data[runs]  # (n, block, block), a copy
+        if transposed:
+            h = (values.ndim - 1) // 2
+            values = values.transpose(0, *range(1 + h, values.ndim), *range(1, 1 + h))
+        view = acc.reshape(values.shape)
+        np.add(view, values, out=view)
+        data[runs] = acc
 
     def add(self, data, element_slice, blocks):
-        """Add element matrices of the elements in ``element_slice`` into BSR ``data``.
+        """Add element matrices of the elements in ``element_slice`` into ``data``.
 
         blocks: shape (n, m, block, m, block) for the n elements of the slice.
         """
@@ -75,23 +95,23 @@ class BlockPattern:
         idx = self.element_block[element_slice]
         for i in range(m):
             for j in range(m):
-                data[idx[:, i, j]] += blocks[:, i, :, j, :]
+                self._add_block(data, idx[:, i, j], blocks[:, i, :, j, :])
 
     def add_symmetric(self, data, element_slice, blocks, pairs):
         """Add symmetric element matrices given by their upper node blocks.
 
-        blocks: shape (n, len(pairs), block, block); pairs: local node pairs (i, j), i <= j.
+        blocks: shape (n, len(pairs), block, block) or (n, len(pairs), k, c, k, c) with
+        k c = block, any strides; pairs: local node pairs (i, j), i <= j.
         """
         idx = self.element_block[element_slice]
         for p, (i, j) in enumerate(pairs):
-            data[idx[:, i, j]] += blocks[:, p]
+            self._add_block(data, idx[:, i, j], blocks[:, p])
             if i != j:
-                data[idx[:, j, i]] += blocks[:, p].transpose(0, 2, 1)
+                self._add_block(data, idx[:, j, i], blocks[:, p], transposed=True)
 
     def to_csr(self, data):
-        """The assembled matrix as a CSR matrix with sorted indices."""
-        values = data.ravel()[self.csr_from_bsr]
-        A = sp.csr_matrix((values, self.csr_indices, self.csr_indptr), shape=self.shape)
+        """The assembled matrix as a CSR matrix with sorted indices (shares ``data``)."""
+        A = sp.csr_matrix((data.reshape(-1), self.csr_indices, self.csr_indptr), shape=self.shape)
         A.has_sorted_indices = True
         return A
 

@@ -11,13 +11,16 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import MeshError
-from ..strain import curvature, metric, strain_jacobian, strain_second_variation, strains
+from ..strain import curvature, metric, second_variation_blocks, strain_jacobian, strains
 from .hermite import DERIVATIVES
 
 __all__ = ["ElementKernel"]
 
 # elements per chunk: bounds the (chunk, quadrature, 15, 15) temporaries to a few tens of MB
 CHUNK = 512
+# element sizes that differ by less than this (relative) count as equal, so that a uniform grid
+# built with linspace, whose sizes differ in the last bit, takes the pre-scaled tables
+SIZE_RTOL = 1e-12
 #: node pairs (i, j), i <= j, of an element's 4 x 4 node blocks: a symmetric element matrix is
 #: computed on these only
 UPPER_PAIRS = tuple((i, j) for i in range(4) for j in range(i, 4))
@@ -32,6 +35,35 @@ def _upper_pair_table(T):
     return np.stack(cols, axis=3).reshape(25 * nq, len(UPPER_PAIRS) * 16)
 
 
+def _point_hessians(ds, C, q=None, sigma=None):
+    """Hessians (N, 15, 15) of the weighted energy at the points: the Gauss-Newton part
+    ds^T C ds and, when q and sigma are given, the second variation sum_m sigma_m d2 s_m.
+
+    The second variation has zero r_ij x r_kl blocks, and its (r_1, r_2) x r_ij blocks are
+    w_ij M with one (N, 6, 3) block M; these are added to the Gauss-Newton product by widening
+    its inner dimension: H = [ds^T, M, w (x) I] [C ds; w^T (x) I; M^T], one batched product
+    (numpy's is fast only on C-contiguous operands, so both factors are built so).
+    """
+    N = ds.shape[0]
+    exact = sigma is not None
+    k = 12 if exact else 6
+    L = np.zeros((N, 15, k))
+    R = np.zeros((N, k, 15))
+    L[:, :, 0:6] = np.swapaxes(ds, 1, 2)
+    np.matmul(C, ds, out=R[:, 0:6])
+    if not exact:
+        return np.matmul(L, R)
+    H6, M, w = second_variation_blocks(q, sigma)
+    eye = np.eye(3)
+    L[:, 0:6, 6:9] = M
+    L.reshape(N, 5, 3, k)[:, 2:5, :, 9:12] = w[:, :, None, None] * eye  # L[(ij, a), 9 + c] = w_ij d_ac
+    R.reshape(N, k, 5, 3)[:, 6:9, 2:5, :] = w[:, None, :, None] * eye[:, None, :]  # R[6 + c, (ij, b)] = w_ij d_cb
+    R[:, 9:12, 0:6] = np.swapaxes(M, 1, 2)
+    H = np.matmul(L, R)
+    H[:, 0:6, 0:6] += H6
+    return H
+
+
 class ElementKernel:
     """Energy, gradient and tangent of one :class:`~cosserat_fem.fem.shell.Shell`."""
 
@@ -44,6 +76,7 @@ class ElementKernel:
         hx, hy = shell.element_sizes.T
         # reference tables of the five derivatives, shape (5, 16, nq), and their physical scaling
         self.T = np.stack([tables[pq] for pq in DERIVATIVES])
+        self.N0 = tables[(0, 0)]  # values of the 16 reference functions, (16, nq)
         self.inv_h = np.stack([1.0 / (hx**p * hy**q) for p, q in DERIVATIVES], axis=1)  # (nel, 5)
         self.nq = weights.size
         ne = self.elements.shape[0]
@@ -53,7 +86,7 @@ class ElementKernel:
         self._scaled = {}
         for i, ch in enumerate(self.chunks):
             sizes = shell.element_sizes[ch]
-            if np.all(sizes == sizes[0]):
+            if np.all(np.abs(sizes - sizes[0]) <= SIZE_RTOL * sizes[0]):
                 kind = np.tile(self.kind_scale[ch.start], 4)  # (16,)
                 self._scaled[i] = self.T * self.inv_h[ch.start][:, None, None] * kind[None, :, None]
         self._pair_tables = {}
@@ -126,6 +159,33 @@ class ElementKernel:
             total += (a / np.sqrt(det0)) @ self.dA0[rows]
         return float(total)
 
+    def area_ratios(self, dofs):
+        """Local area ratio dA / dA0 at every quadrature point, (ne*nq,)."""
+        out = []
+        for i, chunk in enumerate(self.chunks):
+            rows = self._rows(chunk)
+            q = self.derivative_vectors(dofs, chunk, i)
+            det0 = self.G0[rows, 0] * self.G0[rows, 2] - self.G0[rows, 1] ** 2
+            out.append(np.linalg.norm(np.cross(q[:, 0], q[:, 1]), axis=1) / np.sqrt(det0))
+        return np.concatenate(out)
+
+    def weighted_mass(self, density):
+        """Sparse matrix of integral rho N_k N_l dA0 (times the 3 x 3 identity) for a density
+        rho [mass/area] given at the quadrature points, (ne*nq,). CSR (dof_count, dof_count)."""
+        data = self.pattern.zeros()
+        eye = np.eye(3)
+        for chunk in self.chunks:
+            n = chunk.stop - chunk.start
+            w = (density * self.dA0)[self._rows(chunk)].reshape(n, self.nq)
+            N = self.N0[None, :, :] * np.tile(self.kind_scale[chunk], 4)[:, :, None]  # (n, 16, nq)
+            Ms = np.einsum("ekq,elq,eq->ekl", N, N, w, optimize=True).reshape(n, 4, 4, 4, 4)
+            blocks = np.stack([Ms[:, i, :, j, :] for i, j in UPPER_PAIRS], axis=1)  # (n, 10, 4, 4)
+            blocks = (blocks[:, :, :, None, :, None] * eye[None, None, None, :, None, :]).reshape(
+                n, len(UPPER_PAIRS), 12, 12
+            )
+            self.pattern.add_symmetric(data, chunk, blocks, UPPER_PAIRS)
+        return self.pattern.to_csr(data)
+
     def _to_element_vector(self, gq, chunk, index):
         """(n*nq, 5, 3) weighted variable gradients -> element dof vectors (n, 48)."""
         n = chunk.stop - chunk.start
@@ -139,11 +199,14 @@ class ElementKernel:
         return ge.reshape(n, 48)
 
     def _element_matrices(self, H, chunk, index):
-        """Point Hessians (n*nq, 15, 15) -> the element's upper node blocks (n, 10, 12, 12),
-        node pairs as :data:`UPPER_PAIRS` (the lower blocks are their transposes).
+        """Point Hessians (n*nq, 15, 15) -> the element's upper node blocks, a strided view of
+        shape (n, 10, 4, 3, 4, 3) (pair, kind, component, kind, component), node pairs as
+        :data:`UPPER_PAIRS` (the lower blocks are their transposes).
 
         K[e, ka, lb] = sum_{q, x, y} T[x, k, q] T[y, l, q] H[e, q, xa, yb] as one matrix
         product with the fixed table P[(x, y, q), (k, l)], restricted to node(k) <= node(l).
+        The product's rows are (e, a, b) and its columns (pair, k, l); the blocks are returned as
+        a strided view of it, which the scatter reads without another copy.
         """
         n = chunk.stop - chunk.start
         nq = self.nq
@@ -157,8 +220,8 @@ class ElementKernel:
         K = (Hr @ P).reshape(n, 3, 3, len(UPPER_PAIRS), 4, 4)  # e, a, b, pair, kind_k, kind_l
         if index not in self._scaled:
             sc = self.kind_scale[chunk]  # (n, 4) per kind
-            K = K * (sc[:, None, None, None, :, None] * sc[:, None, None, None, None, :])
-        return K.transpose(0, 3, 4, 1, 5, 2).reshape(n, len(UPPER_PAIRS), 12, 12)
+            K *= sc[:, None, None, None, :, None] * sc[:, None, None, None, None, :]
+        return K.transpose(0, 3, 4, 1, 5, 2).reshape(n, len(UPPER_PAIRS), 4, 3, 4, 3)
 
     def _point_terms(self, dofs, chunk, index, kind):
         """Energy, weighted variable gradients (n*nq, 5, 3) and, unless kind is None, weighted
@@ -170,18 +233,20 @@ class ElementKernel:
         sigma = np.einsum("nij,nj->ni", Q2, s)  # dW/ds
         dA0 = self.dA0[rows]
         energy = 0.5 * np.einsum("ni,ni->n", s, sigma) @ dA0
-        gq = (np.einsum("nm,nmv->nv", sigma, ds) * dA0[:, None]).reshape(-1, 5, 3)
+        sigma *= dA0[:, None]  # from here on, everything is weighted by dA0
+        gq = np.einsum("nm,nmv->nv", sigma, ds).reshape(-1, 5, 3)
         if kind is None:
             return energy, gq, None
-        H = np.matmul(np.swapaxes(ds, 1, 2), np.matmul(Q2, ds))
-        if kind in ("exact", "projected"):
-            H += strain_second_variation(q, sigma)
-        elif kind != "gauss-newton":
+        if kind not in ("exact", "gauss-newton", "projected"):
             raise ValueError(f"kind must be 'exact', 'gauss-newton' or 'projected', got {kind!r}")
+        Q2 *= dA0[:, None, None]
+        if kind == "gauss-newton":
+            H = _point_hessians(ds, Q2)
+        else:
+            H = _point_hessians(ds, Q2, q, sigma)
         if kind == "projected":
             lam, V = np.linalg.eigh(H)
             H = np.einsum("nij,nj,nkj->nik", V, np.maximum(lam, 0.0), V)
-        H *= dA0[:, None, None]
         return energy, gq, H
 
     def gradient(self, dofs):

@@ -1,0 +1,113 @@
+"""The blocked, chunked assembly of the Hermite shell against a plain per-point reference.
+
+These guard the fast paths of :mod:`cosserat_fem.fem.kernel` and
+:mod:`cosserat_fem.fem.assembly` (pre-scaled tables, widened Gauss-Newton product, CSR-order
+accumulation); they check values only, never timings.
+"""
+
+import numpy as np
+import pytest
+
+from cosserat_fem import Material, Shell, grid, rectangle
+from cosserat_fem.fem.assembly import BlockPattern
+from cosserat_fem.strain import strain_jacobian, strain_second_variation
+
+MATERIAL = Material.isotropic(100.0, 0.3, 0.05)
+
+
+def cylinder_patch(a1, a2):
+    return np.cos(a1), np.sin(a1), a2 + 0.1 * a1 * a2
+
+
+def _reference(shell, x, kind):
+    """Energy, gradient and dense tangent by a loop over elements and quadrature points."""
+    k = shell.kernel
+    nq = k.nq
+    n = shell.dof_count
+    E, g, K = 0.0, np.zeros(n), np.zeros((n, n))
+    for e in range(shell.elements.shape[0]):
+        dofs = shell.element_dofs[e]
+        c = x[dofs]
+        sc = np.tile(k.kind_scale[e], 4)  # per local function k = 4 node + kind
+        for p in range(nq):
+            r = e * nq + p
+            # L[(x, a), (k, a)]: dof -> derivative vector at the point
+            T = k.T[:, :, p] * k.inv_h[e][:, None] * sc[None, :]  # (5, 16)
+            L = np.kron(T, np.eye(3))  # (15, 48)
+            q = (L @ c).reshape(1, 5, 3)
+            s, ds = strain_jacobian(q, k.G0[r : r + 1], k.B0[r : r + 1])
+            Q2 = 2.0 * k.Q[r]
+            sigma = Q2 @ s[0]
+            w = k.dA0[r]
+            E += 0.5 * s[0] @ sigma * w
+            g[dofs] += L.T @ (ds[0].T @ sigma) * w
+            H = ds[0].T @ Q2 @ ds[0]
+            if kind != "gauss-newton":
+                H = H + strain_second_variation(q, sigma[None])[0]
+            K[np.ix_(dofs, dofs)] += L.T @ H @ L * w
+    return E, g, K
+
+
+@pytest.mark.parametrize("kind", ["exact", "gauss-newton"])
+@pytest.mark.parametrize(
+    "mesh",
+    [rectangle((0.0, 1.2), (0.0, 1.0), nodes=(4, 3)), grid([0.0, 0.3, 0.5, 1.2], [0.0, 0.4, 1.0])],
+    ids=["uniform", "graded"],
+)
+def test_assembly_matches_per_point_reference(mesh, kind, rng):
+    shell = Shell(mesh, MATERIAL, rest=cylinder_patch)
+    x = shell.rest_dofs + 0.05 * rng.normal(size=shell.dof_count) * shell.dof_scale
+    E, g, K = shell.assemble(x, kind=kind)
+    E0, g0, K0 = _reference(shell, x, kind)
+    assert E == pytest.approx(E0, rel=1e-12)
+    assert np.abs(g - g0).max() <= 1e-11 * np.abs(g0).max()
+    assert np.abs(K.toarray() - K0).max() <= 1e-11 * np.abs(K0).max()
+    assert K.has_sorted_indices
+
+
+def test_prescaled_tables_match_per_element_scaling(rng):
+    """A linspace grid (sizes equal up to the last bit) takes the pre-scaled tables; the
+    per-element path gives the same tangent."""
+    shell = Shell(rectangle((0.0, 1.0), (0.0, 0.7), nodes=(9, 7)), MATERIAL, rest=cylinder_patch)
+    assert len(shell.kernel._scaled) == len(shell.kernel.chunks)
+    x = shell.rest_dofs + 0.05 * rng.normal(size=shell.dof_count) * shell.dof_scale
+    E, g, K = shell.assemble(x)
+    shell.kernel._scaled.clear()
+    shell.kernel._pair_tables.clear()
+    E1, g1, K1 = shell.assemble(x)
+    assert E == pytest.approx(E1, rel=1e-13)
+    assert np.abs(g - g1).max() <= 1e-10 * np.abs(g).max()
+    assert abs(K - K1).max() <= 1e-10 * abs(K).max()
+
+
+def test_block_pattern_accumulates_in_csr_order(rng):
+    elements = np.array([[0, 3, 4, 1], [1, 4, 5, 2], [3, 6, 7, 4]])
+    pattern = BlockPattern(elements, 8, 2)
+    blocks = rng.normal(size=(3, 4, 2, 4, 2))
+    dense = np.zeros((16, 16))
+    for e, nodes in enumerate(elements):
+        dofs = (nodes[:, None] * 2 + np.arange(2)).ravel()
+        dense[np.ix_(dofs, dofs)] += blocks[e].reshape(8, 8)
+    data = pattern.zeros()
+    pattern.add(data, slice(0, 3), blocks)
+    A = pattern.to_csr(data)
+    assert np.array_equal(A.toarray(), dense)
+    # symmetric blocks given by their upper node pairs, in both accepted shapes
+    pairs = tuple((i, j) for i in range(4) for j in range(i, 4))
+    sym = blocks.reshape(3, 8, 8) + blocks.reshape(3, 8, 8).transpose(0, 2, 1)
+    sym = sym.reshape(3, 4, 2, 4, 2)
+    upper = np.stack([sym[:, i, :, j, :] for i, j in pairs], axis=1)  # (3, 10, 2, 2)
+    for shaped in (upper, upper.reshape(3, len(pairs), 1, 2, 1, 2)):
+        data = pattern.zeros()
+        pattern.add_symmetric(data, slice(0, 3), shaped, pairs)
+        assert np.allclose(pattern.to_csr(data).toarray(), dense + dense.T, rtol=0, atol=1e-14)
+
+
+def test_mass_matrix_is_symmetric_and_integrates_the_area():
+    shell = Shell(rectangle((0.0, 2.0), (0.0, 1.0), nodes=(5, 4)), MATERIAL, mass=3.0)
+    M = shell.mass_matrix()
+    assert abs(M - M.T).max() <= 1e-15 * abs(M).max()
+    # a rigid translation (1, 0, 0): value dofs 1, derivative dofs 0, kinetic mass = total mass
+    t = np.zeros(shell.dof_count)
+    t[shell.dof_index(np.arange(shell.node_count), (0,), (0,))] = 1.0
+    assert t @ (M @ t) == pytest.approx(3.0, rel=1e-12)
