@@ -38,7 +38,7 @@ def builtin_text(name):
 def load_scenario(source):
     """A :class:`Scenario` from a built-in name or a path to a TOML file."""
     path = Path(str(source))
-    if path.suffix == ".toml" or path.exists():
+    if path.suffix == ".toml" or path.is_file():
         if not path.is_file():
             raise ScenarioError(f"scenario file {str(path)!r} not found")
         text, origin = path.read_text(), str(path)
