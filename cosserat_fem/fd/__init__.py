@@ -26,9 +26,12 @@ energy is the sum over nodes of the energy density W (eq. 29-30) times the nodal
     neither the central first differences nor B, so they are held only by the borders and the
     supports (soft, not singular, modes).
 
-:func:`semi_implicit_step` is one step of eq. 34 (K(r) from the current state, l lagged).
+:func:`semi_implicit_step` is one step of eq. 34 (K(r) from the current state, l lagged);
+``problem.simulate(..., integrator="semi-implicit")`` runs it step after step
+(:func:`simulate_semi_implicit`, ``FDShell.native_integrators``).
 """
 
+from .integrator import simulate_semi_implicit
 from .rigidity import PaperTerms
 from .semi_implicit import StepResult, semi_implicit_step
 from .shell import VARIANTS, FDShell
@@ -42,4 +45,5 @@ __all__ = [
     "VARIANTS",
     "difference_operators",
     "semi_implicit_step",
+    "simulate_semi_implicit",
 ]

@@ -22,6 +22,7 @@ from ..domain import Grid
 from ..errors import MaterialError, MeshError
 from ..geometry import SurfaceGeometry
 from . import operators as ops_
+from .integrator import simulate_semi_implicit
 from .kernel import curvature, frame, metric, second_variation, strain_jacobian, strains
 from .nodal_geometry import nodal_geometry
 from .rigidity import paper_terms
@@ -75,6 +76,8 @@ class FDShell:
     """
 
     discretization = "fd"
+    #: the paper's own time stepping, run by ``problem.simulate(..., integrator="semi-implicit")``
+    native_integrators = {"semi-implicit": simulate_semi_implicit}
 
     def __init__(self, mesh, material, *, rest=None, mass=1.0, damping=0.0, variant="paper"):
         if not isinstance(mesh, Grid):
@@ -118,6 +121,11 @@ class FDShell:
     def positions(self, dofs):
         """Node positions r(k, l), shape (node_count, 3) [length]."""
         return np.asarray(dofs, dtype=float).reshape(self.node_count, 3).copy()
+
+    def interpolate(self, shape):
+        """Dofs (node positions, flat) of a callable (a1, a2) -> (x, y, z) sampled at the nodes,
+        shape (dof_count,) (the protocol's ``interpolate``, used e.g. for initial perturbations)."""
+        return _sample(shape, self.grid.nodes()).ravel()
 
     def difference_vectors(self, dofs):
         """q = (r_1, r_2, r_11, r_12, r_22) at the nodes, (node_count, 5, 3), variant stencils."""
