@@ -19,6 +19,16 @@ def _nodes(text):
         raise argparse.ArgumentTypeError(f"--nodes takes N1xN2, e.g. 31x31, got {text!r}") from None
 
 
+def _count(text):
+    try:
+        n = int(text)
+    except ValueError:
+        n = -1
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"takes a whole number >= 0, got {text!r}")
+    return n
+
+
 def _demo(args):
     import numpy as np
 
@@ -75,6 +85,10 @@ def _run(args):
         discretization=args.discretization,
         static=True if args.static else None,
         animate=args.animate,
+        render=not args.no_render,
+        resume=args.resume,
+        overwrite=args.overwrite,
+        checkpoint_every=args.checkpoint_every,
     )
     m = summary["metrics"]
     print(
@@ -150,6 +164,17 @@ def main(argv=None):
     run.add_argument("--discretization", default="fem", help="fem (default) or fd[:paper|one-sided|conservative]")
     run.add_argument("--static", action="store_true", help="solve for the rest state instead of the motion")
     run.add_argument("--animate", action="store_true", help="also write animation.gif")
+    run.add_argument("--no-render", action="store_true", help="write no final.png (headless or batch runs)")
+    again = run.add_mutually_exclusive_group()
+    again.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
+    again.add_argument("--overwrite", action="store_true", help="replace the run in a non-empty --out")
+    run.add_argument(
+        "--checkpoint-every",
+        type=_count,
+        default=50,
+        metavar="N",
+        help="also checkpoint every N steps between frames (default 50; 0: at frames only)",
+    )
     run.set_defaults(func=_run)
 
     lst = sub.add_parser("list", help="list the built-in scenarios")
@@ -178,8 +203,16 @@ def main(argv=None):
         print(f"cosserat-fem: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("cosserat-fem: interrupted; the frames written so far are kept", file=sys.stderr)
+        print(
+            "cosserat-fem: interrupted; the frames and the last checkpoint are kept (continue with --resume)",
+            file=sys.stderr,
+        )
         return 130
+    except OSError as exc:  # a full disk, a folder without write permission...
+        if args.debug:
+            raise
+        print(f"cosserat-fem: error: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

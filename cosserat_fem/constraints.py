@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import ConstraintError
+from .errors import ConstraintError, RigidMotionError
 from .selection import select_nodes
 
-__all__ = ["Clamp", "Pin"]
+__all__ = ["Clamp", "Pin", "rigid_motions", "free_rigid_motions", "check_supports"]
 
 
 def _components(components):
@@ -58,3 +58,118 @@ def fixed_dofs(shell, constraints):
     """Union of the dofs held by all constraints, sorted int array."""
     parts = [np.asarray(c.dofs(shell), dtype=int) for c in constraints]
     return np.unique(np.concatenate(parts)) if parts else np.zeros(0, dtype=int)
+
+
+_MOTION_NAMES = (
+    "translation along x",
+    "translation along y",
+    "translation along z",
+    "rotation about x",
+    "rotation about y",
+    "rotation about z",
+)
+
+
+def rigid_motions(shell, pivot=None):
+    """The six rigid-body motions of the rest state as dof vectors, shape (6, dof_count), or None
+    when the dof layout is unknown.
+
+    Rows: translations along x, y, z, then rotations about the axes x, y, z through ``pivot``
+    (3,) [L] (default the centroid of the rest nodes), each rotation scaled by 1 / L (L the rest
+    size) so that all six move the nodes by O(1). Hermite dofs (dof_count = 12 node_count, blocks
+    (u, u_1, u_2, u_12) of 3 components): a translation moves the values only, a rotation w turns
+    every kind as w x q. Plain positions (dof_count = 3 node_count): the same on the values.
+    A discretisation may provide its own ``rigid_motions()``.
+    """
+    if hasattr(shell, "rigid_motions"):
+        return np.asarray(shell.rigid_motions(), dtype=float)
+    n = shell.node_count
+    if shell.dof_count == 12 * n:
+        kinds = 4
+    elif shell.dof_count == 3 * n:
+        kinds = 1
+    else:
+        return None
+    q = np.asarray(shell.rest_dofs, dtype=float).reshape(n, kinds, 3).copy()
+    x = q[:, 0]
+    pivot = x.mean(axis=0) if pivot is None else np.asarray(pivot, dtype=float)
+    size = float(np.ptp(x, axis=0).max()) or 1.0
+    q[:, 0] -= pivot
+    motions = np.zeros((6, n, kinds, 3))
+    for i in range(3):
+        motions[i, :, 0, i] = 1.0
+        w = np.zeros(3)
+        w[i] = 1.0 / size
+        motions[3 + i] = np.cross(w, q)
+    return motions.reshape(6, -1)
+
+
+def free_rigid_motions(shell, fixed):
+    """Descriptions of the rigid motions that the fixed dofs leave free (empty if none, or if the
+    dof layout is unknown): a basis of the free combinations, rotations about the centroid of the
+    held nodes."""
+    fixed = np.asarray(fixed, dtype=int)
+    n = shell.node_count
+    layout = 12 if shell.dof_count == 12 * n else 3
+    # rotations about the nodes held in all three positions (else about all held nodes) read best
+    held = np.unique(fixed // layout)
+    if fixed.size:
+        values = fixed[(fixed % layout) < 3]
+        v_nodes, v_counts = np.unique(values // layout, return_counts=True)
+        if np.any(v_counts == 3):
+            held = v_nodes[v_counts == 3]
+    pivot = shell.positions(shell.rest_dofs)[held].mean(axis=0) if held.size else None
+    motions = rigid_motions(shell, pivot)
+    if motions is None:
+        return []
+    A = motions[:, fixed]  # (6, fixed count): what each motion does to the held dofs
+    if A.shape[1] == 0:
+        null = np.eye(6)
+    else:
+        _, sv, vt = np.linalg.svd(A.T, full_matrices=True)
+        rank = int(np.sum(sv > 1e-9 * max(sv.max(initial=0.0), 1e-300)))
+        null = vt[rank:]
+    return [_describe(row) for row in _echelon(null)]
+
+
+def _echelon(rows, tol=1e-9):
+    """Reduced row echelon form of a (k, 6) basis, small entries zeroed (readable combinations)."""
+    B = np.array(rows, dtype=float)
+    r = 0
+    for c in range(B.shape[1]):
+        if r == B.shape[0]:
+            break
+        p = r + int(np.argmax(np.abs(B[r:, c])))
+        if abs(B[p, c]) <= tol:
+            continue
+        B[[r, p]] = B[[p, r]]
+        B[r] /= B[r, c]
+        for i in range(B.shape[0]):
+            if i != r:
+                B[i] -= B[i, c] * B[r]
+        r += 1
+    B[np.abs(B) <= tol] = 0.0
+    return B[:r]
+
+
+def _describe(row):
+    text = ""
+    for c, name in zip(row, _MOTION_NAMES):
+        if c == 0.0:
+            continue
+        sign = " - " if c < 0 else " + "
+        term = name if abs(abs(c) - 1.0) <= 1e-9 else f"{abs(c):.3g} x {name}"
+        text = (("-" if c < 0 else "") + term) if not text else text + sign + term
+    return text
+
+
+def check_supports(shell, fixed):
+    """Raise :class:`~cosserat_fem.errors.RigidMotionError` (a ConstraintError) if the fixed dofs
+    leave a rigid motion free: a static problem would be singular."""
+    free = free_rigid_motions(shell, fixed)
+    if free:
+        raise RigidMotionError(
+            f"the constraints leave {len(free)} rigid motion(s) free, so a static solve has no unique "
+            f"solution: {'; '.join(free)}. Add constraints (Pin/Clamp) that hold them, e.g. pin three "
+            "nodes not on one line, or simulate the motion instead (dynamics allows free rigid motions)"
+        )

@@ -37,6 +37,13 @@ class Grid:
                 raise MeshError(f"grid coordinates {name} contain non-finite values")
             if np.any(np.diff(v) <= 0):
                 raise MeshError(f"grid coordinates {name} must be strictly increasing")
+            step, extent = float(np.diff(v).min()), float(v[-1] - v[0])
+            if not (step >= 1e-50 and extent <= 1e50):
+                # element matrices hold powers of the element size up to h^4: keep them representable
+                raise MeshError(
+                    f"grid coordinates {name}: element sizes must lie between 1e-50 and 1e50 (rescale the "
+                    f"units), got smallest {step:.3g}, extent {extent:.3g}"
+                )
             v.setflags(write=False)
             object.__setattr__(self, name, v)
 

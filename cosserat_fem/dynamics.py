@@ -18,15 +18,15 @@ from __future__ import annotations
 
 import numbers
 import time as _time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import SolverError
+from .errors import CosseratError, SolverError
 from .state import SolveRecord, State
 from .static import newton
 
-__all__ = ["Newmark", "GeneralizedAlpha", "simulate", "INTEGRATORS"]
+__all__ = ["Newmark", "GeneralizedAlpha", "simulate", "INTEGRATORS", "IntegratorState"]
 
 
 @dataclass(frozen=True)
@@ -55,6 +55,32 @@ def GeneralizedAlpha(rho_inf=0.8):
 
 
 INTEGRATORS = {"newmark": Newmark, "generalized-alpha": GeneralizedAlpha}
+
+
+@dataclass
+class IntegratorState:
+    """Everything :func:`simulate` needs to continue a run exactly where it was (a checkpoint).
+
+    x, v, a: dofs, their velocity and acceleration, (dof_count,); t: time [T]; h: the current
+    (adaptive) step [T]; next_out: the next output time [T]; g, F: internal and external force at
+    x, (dof_count,); energies: kinetic, elastic, external_work, dissipated, balance [energy];
+    reservoir: the energy scale of the blow-up test [energy]; steps, iterations: accepted steps
+    and Newton iterations so far; loads: the state loads keep (:meth:`Problem.load_states`).
+    """
+
+    x: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    t: float
+    h: float
+    next_out: float
+    g: np.ndarray
+    F: np.ndarray
+    energies: dict
+    reservoir: float = 0.0
+    steps: int = 0
+    iterations: int = 0
+    loads: dict = field(default_factory=dict)
 
 
 class DynamicEquations:
@@ -137,6 +163,9 @@ def simulate(
     max_iterations=15,
     adaptive=True,
     min_dt=None,
+    energy_tolerance=0.1,
+    resume=None,
+    on_step=None,
     progress=None,
 ):
     """Integrate the motion from t = 0 (or the initial state's t) to t_end, yielding States.
@@ -147,23 +176,144 @@ def simulate(
     initial: State or dof vector (default the rest state); velocity: initial dof velocity;
     lumped_mass: HRZ-lumped mass matrix; damping_rule: "paper" (eq. 35) or "constant".
     Each State carries ``energies``: kinetic, elastic, external_work, dissipated and balance
-    (kinetic + elastic - external_work + dissipated, constant for an exact integration).
+    (kinetic + elastic - external_work + dissipated, constant for an exact integration), and
+    ``checkpoint``, an :class:`IntegratorState` to continue from.
+
+    A step fails when Newton does not converge, when anything turns NaN or infinite (forces,
+    loads, the solution), or when it creates energy: kinetic + elastic grows by more than the
+    work done on the body minus the dissipated energy, by more than ``energy_tolerance`` times
+    the energy scale of the run. A failed step is halved (when ``adaptive``, down to ``min_dt``,
+    default dt / 4096, i.e. at most 12 cut-backs in a row); after that
+    :class:`~cosserat_fem.errors.SolverError` says where and what to try, and carries the last
+    good State as ``error.state``.
+
+    resume: an :class:`IntegratorState` (``state.checkpoint`` of an earlier run) to continue
+    from, exactly (no initial State is yielded then). on_step: callable receiving an
+    :class:`IntegratorState` after every accepted step that is not an output step (those are
+    yielded); it returns True when it kept it as a checkpoint. Its arrays are the
+    integrator's own (never modified in place). At every checkpoint (output or kept) the linear
+    solver's analysis is redone, so that a run resumed there gives bit for bit what the
+    uninterrupted run gives (PARDISO's analysis depends on the first matrix it sees).
     """
     t_end = _positive("t_end", t_end)
     dt_max = _positive("dt", dt)
     every = dt_max if every is None else _positive("every", every)
     native = getattr(problem.shell, "native_integrators", {})
     if integrator in native:
+        if resume is not None:
+            raise SolverError(f"integrator {integrator!r} cannot resume from a checkpoint; use 'newmark'")
         # a discretisation's own scheme (the paper's semi-implicit step for finite differences)
-        yield from native[integrator](problem, t_end, dt_max, every=every, initial=initial, velocity=velocity,
-                                      damping_rule=damping_rule, progress=progress)
+        yield from native[integrator](
+            problem,
+            t_end,
+            dt_max,
+            every=every,
+            initial=initial,
+            velocity=velocity,
+            damping_rule=damping_rule,
+            progress=progress,
+        )
         return
     if integrator not in INTEGRATORS:
         allowed = sorted(INTEGRATORS) + sorted(native)
         raise SolverError(f"integrator must be one of {allowed}, got {integrator!r}")
+    if not isinstance(energy_tolerance, numbers.Real) or not energy_tolerance > 0:
+        raise SolverError(f"energy_tolerance must be a number > 0, got {energy_tolerance!r}")
     scheme = Newmark() if integrator == "newmark" else GeneralizedAlpha(rho_inf)
     shell = problem.shell
     min_dt = dt_max * 2.0**-12 if min_dt is None else _positive("min_dt", min_dt)
+    M = shell.mass_matrix(lumped=lumped_mass)
+    if resume is None:
+        start_state = _initial(problem, M, initial, velocity, damping_rule)
+    else:
+        start_state = _resumed(problem, resume)
+    x, v, a, t = start_state.x, start_state.v, start_state.a, start_state.t
+    g, F, energies = start_state.g, start_state.F, dict(start_state.energies)
+    reservoir = start_state.reservoir
+    record = SolveRecord()
+    counts = {"steps": start_state.steps, "iterations": start_state.iterations}
+    start = _time.perf_counter()
+    h = min(start_state.h, dt_max) if resume is not None else min(dt_max, every)  # dt may be changed on resume
+    next_out = start_state.next_out if resume is not None else t + every
+    # energy below this is round-off: 1e-12 of the kinetic energy of crossing the body's size in t_end
+    size = _size(shell)
+    floor = 1e-12 * shell.mass * (size / t_end) ** 2
+
+    def snapshot():
+        return IntegratorState(
+            x, v, a, t, h, next_out, g, F, dict(energies), reservoir, loads=problem.load_states(), **counts
+        )
+
+    if resume is None:
+        state = _state(shell, x, v, a, t, energies, record)
+        state.checkpoint = snapshot()
+        yield state
+    eps = 1e-12 * max(t_end, 1.0)
+    cuts = 0
+    while t < t_end - eps:
+        h = min(h, next_out - t, t_end - t)
+        C = shell.damping_matrix(x, rule=damping_rule)
+        step = _attempt(problem, scheme, M, C, (x, v, a, g, F), t, h, tangent, tolerance, max_iterations)
+        entry = {
+            "time": t + h,
+            "dt": h,
+            "iterations": step["iterations"],
+            "residuals": step["residuals"],
+            "converged": step["ok"],
+        }
+        if step["ok"]:
+            created, scale = _energy_created(energies, step, reservoir)
+            if created > energy_tolerance * scale + floor:
+                entry["converged"] = step["ok"] = False
+                step["reason"] = (
+                    f"energy blow-up: the step created {created:.3g} of energy from nothing "
+                    f"(more than energy_tolerance = {energy_tolerance:g} x the run's energy {scale:.3g})"
+                )
+        if not step["ok"]:
+            entry["rejected"] = step["reason"]
+        record.steps.append(entry)
+        counts["iterations"] += entry["iterations"]
+        if progress is not None:
+            progress(dict(entry))
+        if not step["ok"]:
+            if not adaptive or h / 2 < min_dt:
+                error = SolverError(
+                    f"time step failed at t = {t:.6g} (step {counts['steps'] + 1}) with dt = {h:.3g} after "
+                    f"{cuts} cut-back(s): {step['reason']}; last Newton residuals "
+                    f"{[f'{r:.2e}' for r in step['residuals'][-4:]]}. The last good state is at t = {t:.6g}. "
+                    "Try a smaller dt, more damping (body.damping), or the dissipative integrator "
+                    "'generalized-alpha' with rho_inf < 1"
+                )
+                error.state = _state(shell, x, v, a, t, energies, record)
+                error.state.checkpoint = snapshot()
+                raise error
+            h /= 2
+            cuts += 1
+            continue
+        cuts = 0
+        energies, reservoir = step["energies"], max(reservoir, step["reservoir"])
+        x, v, a, t, g, F = step["x"], step["v"], step["a"], t + h, step["g"], step["F"]
+        problem.commit(x)
+        counts["steps"] += 1
+        if adaptive and entry["iterations"] <= 4:
+            h = min(dt_max, 1.5 * h)
+        out = t >= next_out - eps or t >= t_end - eps
+        if out:
+            next_out += every
+        if on_step is not None and not out and on_step(snapshot()):
+            problem.linear_solver.reset_analysis()  # a checkpoint: resuming here must repeat what follows
+        if out:
+            record.seconds = _time.perf_counter() - start
+            state = _state(shell, x, v, a, t, energies, record)
+            state.checkpoint = snapshot()
+            problem.linear_solver.reset_analysis()
+            yield state
+    record.converged = True
+
+
+def _initial(problem, M, initial, velocity, damping_rule):
+    """The start of a run: dofs, velocity, consistent acceleration, forces and energies."""
+    shell = problem.shell
     if initial is None:
         x, t = shell.rest_dofs.copy(), 0.0
     else:
@@ -172,72 +322,100 @@ def simulate(
         if velocity is None and getattr(initial, "velocity", None) is not None:
             velocity = initial.velocity
     v = np.zeros_like(x) if velocity is None else np.asarray(velocity, dtype=float).copy()
+    for name, value in (("initial", x), ("velocity", v)):
+        if value.shape != (shell.dof_count,):
+            raise SolverError(f"{name} has shape {value.shape}, the shell has {shell.dof_count} dofs")
+        if not np.all(np.isfinite(value)):
+            raise SolverError(f"{name} has {int(np.sum(~np.isfinite(value)))} non-finite dofs (NaN or inf)")
     v[problem.fixed] = 0.0
-    M = shell.mass_matrix(lumped=lumped_mass)
     C = shell.damping_matrix(x, rule=damping_rule)
-    _, g, _ = shell.assemble(x, kind=None)
+    E, g, _ = shell.assemble(x, kind=None)
     F, _, _ = problem.load_terms(x, t, velocity=v)
     # consistent initial acceleration: M a0 = F - g - C v
     rhs = F - g - C @ v
     a = np.zeros_like(x)
     a[problem.free] = _solve_mass(problem, M, rhs)
-    energies = {
-        "kinetic": 0.5 * float(v @ (M @ v)),
-        "elastic": shell.energy(x),
-        "external_work": 0.0,
-        "dissipated": 0.0,
-    }
-    energies["balance"] = energies["kinetic"] + energies["elastic"]
-    record = SolveRecord()
-    start = _time.perf_counter()
-    yield _state(shell, x, v, a, t, energies, record)
-    h = min(dt_max, every)
-    next_out = t + every
-    eps = 1e-12 * max(t_end, 1.0)
-    while t < t_end - eps:
-        h = min(h, next_out - t, t_end - t)
-        C = shell.damping_matrix(x, rule=damping_rule)
-        g_n, F_n = g, F
-        eq = DynamicEquations(problem, scheme, M, C, (x, v, a, g_n, F_n), h, t + h, tangent)
-        guess = x + h * v + 0.5 * h * h * a
-        guess[problem.fixed] = x[problem.fixed]
-        y, ok, residuals = newton(problem, guess, eq, tolerance=tolerance, max_iterations=max_iterations)
-        record.steps.append(
-            {"time": t + h, "dt": h, "iterations": len(residuals) - 1, "residuals": residuals, "converged": ok}
+    if not (np.all(np.isfinite(a)) and np.isfinite(E)):
+        raise SolverError(
+            "the initial state gives non-finite forces or accelerations; check the loads and the initial shape"
         )
-        if progress is not None:
-            progress(dict(record.steps[-1]))
-        if not ok:
-            if not adaptive or h / 2 < min_dt:
-                raise SolverError(
-                    f"time step failed at t = {t:.6g} with dt = {h:.3g} (Newton residuals "
-                    f"{[f'{r:.2e}' for r in residuals[-4:]]}); try a smaller dt, more damping or "
-                    "integrator='generalized-alpha'"
-                )
-            h /= 2
-            continue
-        a_new, v_new = eq.kinematics(y)
-        a_new[problem.fixed] = 0.0
-        v_new[problem.fixed] = 0.0
-        _, g, _ = shell.assemble(y, kind=None)
-        F, _, _ = problem.load_terms(y, t + h, velocity=v_new)
-        dxs = y - x
-        energies["external_work"] += 0.5 * float((F_n + F) @ dxs)
-        energies["dissipated"] += 0.5 * float(dxs @ (C @ (v + v_new)))
-        x, v, a, t = y, v_new, a_new, t + h
-        problem.commit(x)
-        if adaptive and record.steps[-1]["iterations"] <= 4:
-            h = min(dt_max, 1.5 * h)
-        if t >= next_out - eps or t >= t_end - eps:
-            energies["kinetic"] = 0.5 * float(v @ (M @ v))
-            energies["elastic"] = shell.energy(x)
-            energies["balance"] = (
-                energies["kinetic"] + energies["elastic"] - energies["external_work"] + energies["dissipated"]
+    kinetic = 0.5 * float(v @ (M @ v))
+    energies = {"kinetic": kinetic, "elastic": float(E), "external_work": 0.0, "dissipated": 0.0}
+    energies["balance"] = energies["kinetic"] + energies["elastic"]
+    return IntegratorState(x, v, a, t, 0.0, 0.0, g, F, energies, abs(kinetic) + abs(float(E)))
+
+
+def _resumed(problem, checkpoint):
+    """Check a checkpoint against the problem and restore the loads' state."""
+    n = problem.shell.dof_count
+    for name in ("x", "v", "a", "g", "F"):
+        value = np.asarray(getattr(checkpoint, name), dtype=float)
+        if value.shape != (n,) or not np.all(np.isfinite(value)):
+            raise SolverError(
+                f"checkpoint field {name!r} has shape {value.shape} or non-finite values; the shell has {n} dofs"
             )
-            record.seconds = _time.perf_counter() - start
-            yield _state(shell, x, v, a, t, energies, record)
-            next_out += every
-    record.converged = True
+    problem.restore_load_states(checkpoint.loads)
+    return checkpoint
+
+
+def _attempt(problem, scheme, M, C, start, t, h, tangent, tolerance, max_iterations):
+    """One implicit step from ``start`` = (x, v, a, g, F) at t with step h: a dict with ``ok``,
+    ``reason``, ``iterations``, ``residuals`` and, on success, the new x, v, a, g, F and energies.
+    Anything non-finite, and any error a load or the assembly raises, is a failed step."""
+    x, v, a, g_n, F_n = start
+    out = {"ok": False, "reason": "", "iterations": 0, "residuals": []}
+    try:
+        with np.errstate(all="ignore"):
+            eq = DynamicEquations(problem, scheme, M, C, start, h, t + h, tangent)
+            guess = x + h * v + 0.5 * h * h * a
+            guess[problem.fixed] = x[problem.fixed]
+            y, ok, residuals = newton(problem, guess, eq, tolerance=tolerance, max_iterations=max_iterations)
+            out.update(iterations=max(len(residuals) - 1, 0), residuals=residuals)
+            if not ok:
+                finite = bool(residuals) and np.isfinite(residuals[-1])
+                out["reason"] = "Newton did not converge" if finite else "the residual became NaN or infinite"
+                return out
+            a_new, v_new = eq.kinematics(y)
+            a_new[problem.fixed] = 0.0
+            v_new[problem.fixed] = 0.0
+            E, g, _ = problem.shell.assemble(y, kind=None)
+            F, _, _ = problem.load_terms(y, t + h, velocity=v_new)
+            kinetic = 0.5 * float(v_new @ (M @ v_new))
+            dxs = y - x
+            work = 0.5 * float((F_n + F) @ dxs)
+            dissipated = 0.5 * float(dxs @ (C @ (v + v_new)))
+    except (CosseratError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        out["reason"] = f"{type(exc).__name__}: {exc}"
+        return out
+    values = (y, v_new, a_new, g, F)
+    if not (all(np.all(np.isfinite(q)) for q in values) and np.isfinite([E, kinetic, work, dissipated]).all()):
+        out["reason"] = "the new state, its forces or its energy became NaN or infinite"
+        return out
+    out.update(
+        ok=True, x=y, v=v_new, a=a_new, g=g, F=F, kinetic=kinetic, elastic=float(E), work=work, dissipated=dissipated
+    )
+    return out
+
+
+def _energy_created(energies, step, reservoir):
+    """(energy the step created, energy scale) from the bookkeeping; fills step["energies"] and
+    step["reservoir"] (the scale after the step)."""
+    e = dict(energies)
+    before = e["kinetic"] + e["elastic"]
+    after = step["kinetic"] + step["elastic"]
+    e["external_work"] += step["work"]
+    e["dissipated"] += step["dissipated"]
+    e["kinetic"], e["elastic"] = step["kinetic"], step["elastic"]
+    e["balance"] = after - e["external_work"] + e["dissipated"]
+    step["energies"] = e
+    step["reservoir"] = max(reservoir, abs(after), abs(e["external_work"]) + abs(e["dissipated"]))
+    created = (after - before) - step["work"] + step["dissipated"]
+    return created, max(step["reservoir"], abs(before))
+
+
+def _size(shell):
+    x = shell.positions(shell.rest_dofs)
+    return float(np.ptp(x, axis=0).max()) or 1.0
 
 
 def _state(shell, x, v, a, t, energies, record):

@@ -14,6 +14,7 @@ __all__ = [
     "LoadError",
     "SolverError",
     "ScenarioError",
+    "RigidMotionError",
 ]
 
 
@@ -43,3 +44,10 @@ class SolverError(CosseratError, RuntimeError):
 
 class ScenarioError(CosseratError):
     """A scenario file has an unknown key, a wrong type or an out-of-range value."""
+
+
+class RigidMotionError(ConstraintError, SolverError):
+    """The constraints leave a rigid motion free, so a static problem has no unique solution.
+
+    A :class:`ConstraintError` (the constraints are at fault) that is also a :class:`SolverError`
+    (the static solve cannot start)."""

@@ -4,10 +4,18 @@ Backends, fastest first: PARDISO (MKL, through pypardiso's library loader; symme
 reports the inertia), then SciPy's SuperLU. ``LinearSolver(backend="auto")`` takes the first that
 loads. A solve whose normwise backward error ||A x - b|| / (||A|| ||x|| + ||b||) stays above the
 tolerance after iterative refinement raises :class:`~cosserat_fem.errors.SolverError`.
+
+Determinism: PARDISO's parallel factorisation sums in an order that varies from run to run, so
+two identical runs differed at round-off (1e-13). MKL's conditional numerical reproducibility
+fixes the order: this module sets ``MKL_CBWR=AUTO`` before MKL loads (a value the user set is
+kept) and, should MKL already be loaded, asks for it through ``MKL_CBWR_Set``. The same input
+then gives bit-identical results on the same machine with the same number of threads.
 """
 
 from __future__ import annotations
 
+import ctypes
+import os
 import warnings
 
 import numpy as np
@@ -16,7 +24,14 @@ import scipy.sparse.linalg as spla
 
 from .errors import SolverError
 
-__all__ = ["LinearSolver", "available_backends"]
+__all__ = ["LinearSolver", "available_backends", "reproducible_mode"]
+
+_CBWR_BY_USER = "MKL_CBWR" in os.environ
+os.environ.setdefault("MKL_CBWR", "AUTO")  # before MKL loads: see the module docstring
+
+_CBWR_BRANCH, _CBWR_OFF, _CBWR_AUTO = 1, 1, 2
+_CBWR_NAMES = {1: "off", 2: "AUTO", 3: "COMPATIBLE"}
+_cbwr = {"mode": None}
 
 
 def _pardiso_library():
@@ -36,6 +51,28 @@ def available_backends():
     return names
 
 
+def _reproducible(lib):
+    """Ask MKL (the ctypes library ``lib``) for reproducible results if nobody did; records the
+    mode for :func:`reproducible_mode`."""
+    try:
+        get, put = lib.MKL_CBWR_Get, lib.MKL_CBWR_Set  # the C interface (by value)
+        get.restype = put.restype = ctypes.c_int
+        get.argtypes = put.argtypes = [ctypes.c_int]
+        mode = get(_CBWR_BRANCH)
+        if mode == _CBWR_OFF and not _CBWR_BY_USER and put(_CBWR_AUTO) == 0:
+            mode = get(_CBWR_BRANCH)
+    except (AttributeError, OSError):  # an MKL without the service functions
+        mode = None
+    _cbwr["mode"] = mode
+
+
+def reproducible_mode():
+    """MKL's reproducibility branch in use ("AUTO", "COMPATIBLE", ... or "off"), None before
+    PARDISO loaded or without MKL."""
+    mode = _cbwr["mode"]
+    return None if mode is None else _CBWR_NAMES.get(mode, str(mode))
+
+
 class _Pardiso:
     """MKL PARDISO, real symmetric indefinite (mtype -2), upper triangle, analysis reused."""
 
@@ -45,6 +82,8 @@ class _Pardiso:
     def __init__(self):
         cls = _pardiso_library()
         self._solver = cls(mtype=-2)
+        if _cbwr["mode"] is None:
+            _reproducible(self._solver.libmkl)
         p = self._solver.iparm
         p[:] = 0
         p[0] = 1  # use the values below
@@ -56,13 +95,19 @@ class _Pardiso:
         p[20] = 1  # Bunch-Kaufman 1x1 and 2x2 pivots
         p[34] = 0  # one-based indices (pypardiso converts)
         self._pattern = None
+        self._stale = False
         self.negative = None
         self.perturbed = 0
+
+    def reset_analysis(self):
+        # the analysis (ordering, matching, scaling) depends on the values it saw first
+        self._stale = True
 
     def factor_solve(self, U, b):
         s = self._solver
         key = (U.shape, U.indptr.tobytes(), U.indices.tobytes())
-        if key != self._pattern:
+        if key != self._pattern or self._stale:
+            self._stale = False
             if self._pattern is not None:
                 s.set_phase(-1)
                 s._call_pardiso(U, np.zeros((U.shape[0], 1)))
@@ -104,6 +149,9 @@ class _SuperLU:
                     f"the tangent matrix is singular ({exc}); constraints may leave a rigid motion free"
                 ) from None
         return lu.solve(b)
+
+    def reset_analysis(self):
+        pass
 
     def release(self):
         pass
@@ -162,6 +210,12 @@ class LinearSolver:
                 "tangent='gauss-newton'"
             )
         return x
+
+    def reset_analysis(self):
+        """Redo the analysis (ordering, matching, scaling) at the next solve. PARDISO's analysis
+        depends on the values of the first matrix it sees, so the time integrator resets it at
+        every checkpoint: a run resumed there repeats the uninterrupted run bit for bit."""
+        self._impl.reset_analysis()
 
     def release(self):
         self._impl.release()

@@ -66,6 +66,11 @@ class _Cached:
             cache[key] = self._build(shell)
         return cache[key]
 
+    def prepare(self, shell):
+        """Build the operators for ``shell`` now (the problem calls it, so that a bad ``where``
+        is reported when the problem is made, not at the first step)."""
+        self._setup(shell)
+
     def scale(self, time):
         f = float(self.factor(time))
         if not np.isfinite(f):
@@ -113,8 +118,17 @@ class PointLoad(_Cached):
         self.force = _vector("force", force)
         self.factor = _factor(factor)
 
+    @property
+    def directions(self):
+        """The components (x, y, z) the force acts along, bool (3,)."""
+        return self.force != 0.0
+
+    def nodes(self, shell):
+        """Indices of the loaded nodes."""
+        return np.flatnonzero(select_nodes(shell.grid, self.where, what="PointLoad"))
+
     def _build(self, shell):
-        nodes = np.flatnonzero(select_nodes(shell.grid, self.where, what="PointLoad"))
+        nodes = self.nodes(shell)
         P = shell.node_operator(nodes)
         return P.T @ np.tile(self.force, nodes.size)
 
@@ -221,6 +235,19 @@ class EdgeMoment(_Cached):
         data["theta_ref"] = self._angles(data, t)
         data["t_ref"] = t
 
+    def save_state(self, shell):
+        """The angle reference, {"theta_ref": (m,), "t_ref": (m, 3)} (copies), for checkpoints."""
+        data = self._setup(shell)
+        return {"theta_ref": data["theta_ref"].copy(), "t_ref": data["t_ref"].copy()}
+
+    def restore_state(self, shell, state):
+        data = self._setup(shell)
+        for key in ("theta_ref", "t_ref"):
+            value = np.asarray(state.get(key), dtype=float)
+            if value.shape != data[key].shape or not np.all(np.isfinite(value)):
+                raise LoadError(f"EdgeMoment: saved {key} has shape {value.shape}, expected {data[key].shape}")
+            data[key] = value.copy()
+
     def __repr__(self):
         return (
             f"EdgeMoment(where={self.where!r}, moment_per_length={self.moment_per_length}, axis={self.axis.tolist()})"
@@ -305,8 +332,12 @@ class NormalLoad(_Cached):
         self.magnitude = float(magnitude)
         self.factor = _factor(factor)
 
+    def nodes(self, shell):
+        """Indices of the loaded nodes."""
+        return np.flatnonzero(select_nodes(shell.grid, self.where, what="NormalLoad"))
+
     def _build(self, shell):
-        nodes = np.flatnonzero(select_nodes(shell.grid, self.where, what="NormalLoad"))
+        nodes = self.nodes(shell)
         a = shell.grid.nodes()[nodes]
         return {
             "P": shell.node_operator(nodes),

@@ -13,15 +13,28 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["FrameWriter", "atomic_write_text", "frame_data"]
+__all__ = [
+    "FrameWriter",
+    "atomic_write_text",
+    "frame_data",
+    "save_checkpoint",
+    "load_checkpoint",
+    "RUN_FILES",
+    "clear_run",
+]
+
+CHECKPOINT = "checkpoint.npz"
+RUN_FILES = ("result.pvd", "summary.json", CHECKPOINT, "final.png", "animation.gif")
 
 
-def atomic_write_text(path, text):
+def _atomic(path, write, mode="w"):
+    """Write ``path`` through ``write(file)`` into a temporary file of the same folder, fsync,
+    then rename: readers see the old file or the new one, never half of one."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
+        with os.fdopen(fd, mode) as f:
+            write(f)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
@@ -29,6 +42,10 @@ def atomic_write_text(path, text):
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def atomic_write_text(path, text):
+    _atomic(path, lambda f: f.write(text))
 
 
 def sample_points(shell, per_element=2):
@@ -69,13 +86,22 @@ def frame_data(shell, state, per_element=2):
 
 
 class FrameWriter:
-    """Writes ``frames/frame_NNNNN.vtu`` and keeps ``result.pvd`` up to date."""
+    """Writes ``frames/frame_NNNNN.vtu`` and keeps ``result.pvd`` up to date.
 
-    def __init__(self, folder, per_element=2):
+    entries: the (time, file) pairs of frames already written (to continue a run); frame files
+    beyond them, and temporary files a killed run left, are removed.
+    """
+
+    def __init__(self, folder, per_element=2, entries=()):
         self.folder = Path(folder)
         (self.folder / "frames").mkdir(parents=True, exist_ok=True)
         self.per_element = per_element
-        self.entries = []
+        self.entries = [(float(t), str(f)) for t, f in entries]
+        keep = {f for _, f in self.entries}
+        for path in (self.folder / "frames").iterdir():
+            temporary = path.name.startswith(".frame_")
+            if temporary or (path.name.startswith("frame_") and f"frames/{path.name}" not in keep):
+                path.unlink()
 
     def write(self, shell, state):
         import meshio
@@ -86,6 +112,8 @@ class FrameWriter:
         target = self.folder / name
         tmp = target.with_name(f".{target.name}.tmp.vtu")
         meshio.write(str(tmp), meshio.Mesh(points, [("quad", quads)], point_data=data), binary=True)
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
         os.replace(tmp, target)
         self.entries.append((float(state.t), name))
         self._index()
@@ -98,6 +126,71 @@ class FrameWriter:
             f"{rows}\n  </Collection>\n</VTKFile>\n"
         )
         atomic_write_text(self.folder / "result.pvd", text)
+
+
+def clear_run(folder):
+    """Remove the files a run writes (frames, index, summary, checkpoint, pictures) from
+    ``folder``, and nothing else."""
+    folder = Path(folder)
+    for name in RUN_FILES:
+        (folder / name).unlink(missing_ok=True)
+    for path in folder.glob(".*.tmp"):
+        path.unlink()
+    frames = folder / "frames"
+    if frames.is_dir():
+        for path in frames.iterdir():
+            if path.name.startswith(("frame_", ".frame_")):
+                path.unlink()
+
+
+def save_checkpoint(folder, checkpoint, *, entries, settings):
+    """Write ``checkpoint.npz`` atomically: an :class:`~cosserat_fem.dynamics.IntegratorState`
+    (arrays as such, the rest as JSON), the frames written so far (``entries``) and the run
+    ``settings`` a resume must match."""
+    arrays = {k: np.asarray(getattr(checkpoint, k), dtype=float) for k in ("x", "v", "a", "g", "F")}
+    for index, state in checkpoint.loads.items():
+        for key, value in state.items():
+            arrays[f"load:{index}:{key}"] = np.asarray(value, dtype=float)
+    meta = {
+        "t": checkpoint.t,
+        "h": checkpoint.h,
+        "next_out": checkpoint.next_out,
+        "energies": checkpoint.energies,
+        "reservoir": checkpoint.reservoir,
+        "steps": checkpoint.steps,
+        "iterations": checkpoint.iterations,
+        "entries": [list(e) for e in entries],
+        "settings": settings,
+    }
+    arrays["meta"] = np.array(json.dumps(meta, default=_json_default))
+    _atomic(Path(folder) / CHECKPOINT, lambda f: np.savez(f, **arrays), mode="wb")
+
+
+def load_checkpoint(folder):
+    """(IntegratorState, entries, settings) from ``folder/checkpoint.npz``, or None if there is
+    none; :class:`~cosserat_fem.errors.ScenarioError` if it cannot be read."""
+    from .dynamics import IntegratorState
+    from .errors import ScenarioError
+
+    path = Path(folder) / CHECKPOINT
+    if not path.exists():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+        meta = json.loads(str(arrays.pop("meta")))
+        loads = {}
+        for key in [k for k in arrays if k.startswith("load:")]:
+            _, index, name = key.split(":", 2)
+            loads.setdefault(index, {})[name] = arrays.pop(key)
+        scalars = {k: float(meta[k]) for k in ("t", "h", "next_out", "reservoir")}
+        counts = {k: int(meta[k]) for k in ("steps", "iterations")}
+        vectors = {k: arrays[k] for k in ("x", "v", "a", "g", "F")}
+        state = IntegratorState(**vectors, **scalars, **counts, energies=dict(meta["energies"]), loads=loads)
+        entries = [(float(t), str(f)) for t, f in meta["entries"]]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ScenarioError(f"{path} cannot be read ({exc}); run again with --overwrite") from None
+    return state, entries, meta["settings"]
 
 
 def write_summary(folder, summary):

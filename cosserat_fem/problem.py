@@ -11,7 +11,7 @@ import numpy as np
 import scipy.sparse as sp
 from skfem import condense
 
-from .constraints import fixed_dofs
+from .constraints import check_supports, fixed_dofs
 from .errors import ConstraintError, LoadError
 from .linalg import LinearSolver
 from .state import State
@@ -38,8 +38,36 @@ class Problem:
         free = np.ones(shell.dof_count, dtype=bool)
         free[self.fixed] = False
         self.free = np.flatnonzero(free)
+        for load in self.loads:
+            if hasattr(load, "prepare"):
+                load.prepare(shell)  # selections and operators now, so that errors come early
+        self._check_loads_on_fixed_nodes()
         self.linear_solver = LinearSolver(solver)
         self._reduction = None
+
+    def _check_loads_on_fixed_nodes(self):
+        """A nodal load on a node held in every direction the load acts along does nothing: refuse."""
+        held = np.zeros(self.shell.dof_count, dtype=bool)
+        held[self.fixed] = True
+        for i, load in enumerate(self.loads):
+            if not hasattr(load, "nodes"):
+                continue
+            nodes = np.asarray(load.nodes(self.shell), dtype=int)
+            cols = np.asarray(self.shell.node_operator(nodes).tocsr().argmax(axis=1)).ravel()
+            acts = np.asarray(getattr(load, "directions", (True, True, True)), dtype=bool)
+            dead = held[cols].reshape(nodes.size, 3)[:, acts].all(axis=1) if acts.any() else np.zeros(nodes.size, bool)
+            if np.any(dead):
+                kl = [tuple(int(v) for v in self.shell.grid.node_kl()[i]) for i in nodes[dead][:5]]
+                more = f" and {int(dead.sum()) - 5} more" if dead.sum() > 5 else ""
+                raise LoadError(
+                    f"loads[{i}] = {load!r} acts on node(s) (k, l) = {kl}{more}, which the constraints hold fixed in every "
+                    "direction the load acts along, so it would do nothing; move the load or free those nodes"
+                )
+
+    def check_supports(self):
+        """Raise :class:`~cosserat_fem.errors.RigidMotionError` (a ConstraintError) naming the rigid
+        motions the constraints leave free (a static solve needs none; a simulation does not care)."""
+        check_supports(self.shell, self.fixed)
 
     # ----------------------------------------------------------------------------------------
     def initial_state(self):
@@ -69,6 +97,19 @@ class Problem:
         for load in self.loads:
             if hasattr(load, "commit"):
                 load.commit(self.shell, dofs)
+
+    def load_states(self):
+        """The state loads keep between steps (e.g. :class:`EdgeMoment`'s angle reference), as
+        {load index (str): {name: array}}, for checkpoints."""
+        return {str(i): load.save_state(self.shell) for i, load in enumerate(self.loads) if hasattr(load, "save_state")}
+
+    def restore_load_states(self, states):
+        """Put back what :meth:`load_states` returned."""
+        for i, load in enumerate(self.loads):
+            if hasattr(load, "save_state"):
+                if str(i) not in states:
+                    raise LoadError(f"the checkpoint holds no state for load {i} ({load!r})")
+                load.restore_state(self.shell, states[str(i)])
 
     # ----------------------------------------------------------------------------------------
     def reduced_solve(self, K, rhs):
@@ -143,7 +184,9 @@ class Problem:
     def simulate(self, t_end, dt, *, every=None, integrator="newmark", **options):
         """Integrate the motion to ``t_end`` with step ``dt``; a generator of States (with
         ``t``, ``x``, ``v``, ``energies``). See :func:`cosserat_fem.dynamics.simulate` for the
-        options (rho_inf, initial, velocity, lumped_mass, damping_rule, adaptive, progress)."""
+        options (rho_inf, initial, velocity, lumped_mass, damping_rule, adaptive, energy_tolerance,
+        resume, on_step, progress): failed steps (Newton, NaN, energy blow-up) are cut back, and a
+        run that cannot go on raises SolverError carrying the last good State."""
         from .dynamics import simulate
 
         return simulate(self, t_end, dt, every=every, integrator=integrator, **options)

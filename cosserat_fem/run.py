@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ScenarioError
-from .output import FrameWriter, write_summary
+from .output import FrameWriter, clear_run, load_checkpoint, save_checkpoint, write_summary
+from .state import State
 
 __all__ = ["run_scenario", "Progress"]
 
@@ -74,14 +75,29 @@ def run_scenario(
     animate=False,
     render=True,
     progress=True,
+    resume=False,
+    overwrite=False,
+    checkpoint_every=50,
 ):
     """Run a :class:`~cosserat_fem.scenarios.Scenario` into the folder ``out``.
 
     Writes frames/*.vtu and result.pvd (ParaView), summary.json (updated at every frame),
-    final.png and, with ``animate``, animation.gif. Returns the summary dict.
+    checkpoint.npz (at every frame and every ``checkpoint_every`` steps; 0: frames only), and at
+    the end final.png and, with ``animate``, animation.gif. A folder that is not empty is
+    refused unless ``resume`` (continue the run from its checkpoint: the same result as an
+    uninterrupted run; dt and t_end may be changed, e.g. a smaller dt after a failure) or
+    ``overwrite`` (replace the run's files). If the run fails, the last good state is saved as
+    a final frame and checkpoint, summary.json says "failed" with the error, and the error is
+    raised. Returns the summary dict.
     """
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    if resume and overwrite:
+        raise ScenarioError("resume and overwrite exclude each other: continue the run, or replace it")
+    if not isinstance(checkpoint_every, int) or isinstance(checkpoint_every, bool) or checkpoint_every < 0:
+        raise ScenarioError(
+            f"checkpoint_every must be an integer >= 0 (steps; 0: at frames only), got {checkpoint_every!r}"
+        )
+    _prepare_folder(out, resume=resume, overwrite=overwrite)
     tcfg = dict(scenario.time)
     if t_end is not None:
         tcfg["t_end"] = float(t_end)
@@ -90,6 +106,13 @@ def run_scenario(
     static = tcfg["static"] if static is None else static
     start = time.perf_counter()
     shell, problem, x0 = scenario.build(nodes=nodes, discretization=discretization)
+    every = tcfg["every"] or tcfg["dt"]
+    settings = _settings(scenario, shell, tcfg, every, static, checkpoint_every)
+    previous = None if static or not resume else load_checkpoint(out)
+    if previous is not None:
+        _check_resume(out, previous[2], settings)
+    else:
+        clear_run(out)  # a resume without checkpoint starts over
     summary = {
         "scenario": scenario.name,
         "description": scenario.description,
@@ -104,9 +127,25 @@ def run_scenario(
         "status": "running",
         "frames": 0,
     }
-    writer = FrameWriter(out)
+    if previous is not None:
+        summary["resumed_from"] = previous[0].t
+    writer = FrameWriter(out, entries=previous[1] if previous else ())
     bar = Progress(tcfg["t_end"]) if progress else None
     last = None
+    latest = {"checkpoint": None, "steps": 0}
+
+    def save(checkpoint):
+        save_checkpoint(out, checkpoint, entries=writer.entries, settings=settings)
+
+    def on_step(checkpoint):  # between frames: a checkpoint every checkpoint_every steps
+        latest["checkpoint"] = checkpoint
+        latest["steps"] += 1
+        if checkpoint_every and latest["steps"] >= checkpoint_every:
+            save(checkpoint)
+            latest["steps"] = 0
+            return True
+        return False
+
     try:
         if static:
             state = problem.solve_static(load_steps=10, initial=x0, progress=bar)
@@ -114,7 +153,6 @@ def run_scenario(
             last = state
             summary["record"] = state.record.summary()
         else:
-            every = tcfg["every"] or tcfg["dt"]
             for state in problem.simulate(
                 tcfg["t_end"],
                 tcfg["dt"],
@@ -122,28 +160,32 @@ def run_scenario(
                 initial=x0,
                 integrator=tcfg["integrator"],
                 rho_inf=tcfg["rho_inf"],
+                resume=previous[0] if previous else None,
+                on_step=on_step,
                 progress=bar,
             ):
                 writer.write(shell, state)
                 last = state
+                latest.update(checkpoint=state.checkpoint, steps=0)
+                save(state.checkpoint)
                 summary.update(
                     frames=len(writer.entries),
                     t=state.t,
                     energies=state.energies,
                     metrics=_metrics(shell, state),
-                    steps=len(state.record.steps),
-                    newton_iterations=state.record.iterations,
+                    steps=state.checkpoint.steps,
+                    newton_iterations=state.checkpoint.iterations,
                     wall_seconds=time.perf_counter() - start,
                 )
                 write_summary(out, summary)
-    except BaseException:
-        summary["status"] = "failed"
-        summary["wall_seconds"] = time.perf_counter() - start
-        write_summary(out, summary)
+    except BaseException as exc:
+        _save_failure(out, shell, writer, summary, exc, latest["checkpoint"], save, start)
         raise
     finally:
         if bar is not None:
             bar.close()
+    if last is None:  # resumed a run that had already finished
+        last = State.of(shell, previous[0].x, t=previous[0].t, velocity=previous[0].v)
     summary.update(
         status="finished",
         frames=len(writer.entries),
@@ -167,6 +209,72 @@ def run_scenario(
             summary["animation"] = str(animate_frames(out, scenario.render))
     write_summary(out, summary)
     return summary
+
+
+def _prepare_folder(out, *, resume, overwrite):
+    """Refuse a non-empty output folder unless resuming or overwriting; create it."""
+    if out.exists() and not out.is_dir():
+        raise ScenarioError(f"output folder {str(out)!r} is a file; choose another --out")
+    if out.is_dir() and any(out.iterdir()) and not (resume or overwrite):
+        raise ScenarioError(
+            f"output folder {str(out)!r} is not empty (a previous run?); use --resume to continue that run, "
+            "--overwrite to replace it, or another --out"
+        )
+    if overwrite:
+        clear_run(out)
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def _settings(scenario, shell, tcfg, every, static, checkpoint_every):
+    """What a resumed run must share with the run it continues (dt and t_end may change; the
+    checkpoint schedule is part of it, since the linear solver's analysis is redone there)."""
+    raw = json.loads(json.dumps(scenario.raw, default=str))
+    for key in ("t_end", "dt"):
+        raw.get("time", {}).pop(key, None)
+    settings = {
+        "scenario": raw,
+        "nodes": list(shell.grid.shape),
+        "discretization": getattr(shell, "discretization", "fem"),
+        "integrator": tcfg["integrator"],
+        "rho_inf": tcfg["rho_inf"],
+        "every": every,
+        "static": bool(static),
+        "checkpoint_every": checkpoint_every,
+    }
+    return json.loads(json.dumps(settings, default=str))
+
+
+def _check_resume(out, saved, settings):
+    differ = sorted(k for k in set(saved) | set(settings) if saved.get(k) != settings.get(k))
+    if differ:
+        raise ScenarioError(
+            f"cannot resume the run in {str(out)!r}: {', '.join(differ)} differ from that run's "
+            f"(saved: {', '.join(f'{k} = {saved.get(k)!r}' for k in differ if k != 'scenario')}"
+            f"{'; the scenario file changed' if 'scenario' in differ else ''}); only dt and t_end may change. "
+            "Use the same settings, or --overwrite"
+        )
+
+
+def _save_failure(out, shell, writer, summary, exc, checkpoint, save, start):
+    """Keep what a failed or interrupted run computed: the last good state (a final frame and a
+    checkpoint) and summary.json with the status and the error."""
+    state = getattr(exc, "state", None)
+    try:
+        if state is not None and getattr(state, "checkpoint", None) is not None:
+            if not writer.entries or writer.entries[-1][0] < state.t:
+                writer.write(shell, state)
+            save(state.checkpoint)
+            summary["last_good"] = {"t": state.t, "frame": writer.entries[-1][1], "checkpoint": "checkpoint.npz"}
+        elif checkpoint is not None:
+            save(checkpoint)
+            summary["last_good"] = {"t": checkpoint.t, "checkpoint": "checkpoint.npz"}
+    except Exception as inner:  # never hide the original error behind a failure to save
+        summary["save_error"] = repr(inner)
+    summary["status"] = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
+    summary["error"] = f"{type(exc).__name__}: {exc}"
+    summary["frames"] = len(writer.entries)
+    summary["wall_seconds"] = time.perf_counter() - start
+    write_summary(out, summary)
 
 
 def read_frame(folder, index=-1):

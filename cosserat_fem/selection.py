@@ -47,7 +47,7 @@ def select_nodes(grid, where, *, what="selection"):
         bad = (kl[:, 0] < 0) | (kl[:, 0] >= n1) | (kl[:, 1] < 0) | (kl[:, 1] >= n2)
         if np.any(bad):
             raise ConstraintError(
-                f"{what}: node index {tuple(kl[bad][0])} outside the {n1} x {n2} grid (k in 0..{n1 - 1}, l in 0..{n2 - 1})"
+                f"{what}: node index {tuple(int(v) for v in kl[bad][0])} outside the {n1} x {n2} grid (k in 0..{n1 - 1}, l in 0..{n2 - 1})"
             )
         mask = np.zeros(grid.node_count, dtype=bool)
         mask[kl[:, 0] * n2 + kl[:, 1]] = True

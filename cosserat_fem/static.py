@@ -227,6 +227,7 @@ def solve_static(
     _check("min_step", min_step, numbers.Real, 1e-12, 1.0)
     if tangent not in _TANGENTS:
         raise SolverError(f"tangent must be one of {_TANGENTS}, got {tangent!r}")
+    problem.check_supports()
     shell = problem.shell
     if initial is None:
         x = shell.rest_dofs.copy()
@@ -234,6 +235,8 @@ def solve_static(
         x = np.asarray(getattr(initial, "dofs", initial), dtype=float).copy()
         if x.shape != (shell.dof_count,):
             raise SolverError(f"initial state has {x.size} dofs, the shell has {shell.dof_count}")
+        if not np.all(np.isfinite(x)):
+            raise SolverError(f"initial state has {int(np.sum(~np.isfinite(x)))} non-finite dofs (NaN or inf)")
     start = time.perf_counter()
     record = SolveRecord()
     lam, step = 0.0, 1.0 / load_steps

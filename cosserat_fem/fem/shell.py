@@ -80,8 +80,48 @@ class Shell:
         self.rest_dofs = self.interpolate(self.rest)
         tables = {pq: basis_2d(S.ravel(), T.ravel(), *pq) for pq in ((0, 0),) + DERIVATIVES}
         self.kernel = ElementKernel(self, tables, W)
+        self._check_orientation()
 
     # ----------------------------------------------------------------------------------------
+    def _check_orientation(self, per_element=3, chunk=40000):
+        """Refuse a rest parametrisation that folds over (orientation inverted).
+
+        det G0 = |r_1 x r_2|^2 >= 0 cannot see an inversion, so the rest normal a = r_1 x r_2 is
+        sampled on a grid refining each element ``per_element`` times: neighbouring samples with
+        a . a' < 0 (or a zero sample between two opposed ones) mean that r_1 x r_2 reverses, i.e.
+        the parametrisation folds back. A rest shape that turns by more than 90 degrees within a
+        third of an element is reported too (the grid cannot resolve it). Not seen: a fold-over
+        narrower than a third of an element.
+        """
+        g = self.grid
+
+        def refine(v):
+            t = np.linspace(0.0, 1.0, per_element + 1)[:-1]
+            return np.concatenate([(v[:-1, None] + t[None, :] * np.diff(v)[:, None]).ravel(), v[-1:]])
+
+        s1, s2 = refine(g.a1), refine(g.a2)
+        rows = max(3, chunk // s2.size)
+        previous = None  # the last two sample rows of the previous chunk
+        for start in range(0, s1.size, rows):
+            A1, A2 = np.meshgrid(s1[start : start + rows], s2, indexing="ij")
+            D = self.derivatives(self.rest_dofs, A1, A2, order=1)
+            a = np.cross(D[(1, 0)], D[(0, 1)])
+            lead = 0 if previous is None else previous.shape[0]
+            if previous is not None:
+                a = np.concatenate([previous, a])
+            for axis in (0, 1):
+                bad = _reversals(a, axis)
+                if bad is not None:
+                    i, j = bad
+                    i = min(i + start - lead, s1.size - 1)
+                    raise MeshError(
+                        f"the rest parametrisation is inverted (it folds over): r_1 x r_2 reverses near "
+                        f"(a1, a2) = ({s1[i]:.6g}, {s2[j]:.6g}) although det G0 > 0 at the quadrature points; "
+                        "the rest shape must keep r_1 x r_2 on one side (or the grid must be fine enough "
+                        "that it turns by less than 90 degrees within a third of an element)"
+                    )
+            previous = a[-2:]
+
     def _nodal_scale(self):
         """Typical size of each dof (1, h1, h2, h1 h2 per node), shape (dof_count,)."""
         g = self.grid
@@ -311,6 +351,23 @@ class Shell:
     def __repr__(self):
         n1, n2 = self.grid.shape
         return f"Shell({n1} x {n2} nodes, {self.dof_count} dofs, {self.material!r})"
+
+
+def _reversals(a, axis):
+    """First (i, j) where the normal field a (m1, m2, 3) reverses along ``axis`` (neighbours with
+    a . a' < 0, or opposed neighbours of a zero sample), or None."""
+    a = np.moveaxis(a, axis, 0)
+    dot1 = np.einsum("ijc,ijc->ij", a[1:], a[:-1])
+    size = np.linalg.norm(a, axis=-1)
+    tiny = size[1:-1] <= 1e-12 * max(float(size.max(initial=0.0)), 1e-300)
+    dot2 = np.einsum("ijc,ijc->ij", a[2:], a[:-2])
+    hit = np.argwhere(dot1 < 0)
+    hit2 = np.argwhere(tiny & (dot2 < 0)) + [1, 0]
+    hits = np.concatenate([hit, hit2]) if hit2.size else hit
+    if not hits.size:
+        return None
+    i, j = hits[np.lexsort((hits[:, 1], hits[:, 0]))[0]]
+    return (int(i), int(j)) if axis == 0 else (int(j), int(i))
 
 
 def _neighbourhood(sel):

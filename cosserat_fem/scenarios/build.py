@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import numbers
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -22,6 +24,7 @@ __all__ = ["Scenario", "load_scenario", "builtin_names", "builtin_text"]
 _TOP = {"scenario", "mesh", "material", "body", "constraints", "loads", "initial", "time", "render"}
 _WHERE = {"all", "disk", "box", "edge", "nodes", "points"}
 _EDGES = ("a1_min", "a1_max", "a2_min", "a2_max")
+MAX_NODES = 4_000_000  # 48 million dofs: far beyond what fits in memory, but refused before trying
 
 
 def builtin_names():
@@ -37,11 +40,18 @@ def builtin_text(name):
 
 def load_scenario(source):
     """A :class:`Scenario` from a built-in name or a path to a TOML file."""
+    if not isinstance(source, (str, Path)):
+        raise ScenarioError(f"a scenario is a built-in name or a path to a TOML file, got {type(source).__name__}")
     path = Path(str(source))
     if path.suffix == ".toml" or path.is_file():
         if not path.is_file():
-            raise ScenarioError(f"scenario file {str(path)!r} not found")
-        text, origin = path.read_text(), str(path)
+            raise ScenarioError(f"scenario file {str(path)!r} not found (or not a file)")
+        try:
+            text, origin = path.read_text(encoding="utf-8"), str(path)
+        except UnicodeDecodeError as exc:
+            raise ScenarioError(f"{path}: not a text (UTF-8) file: {exc}") from None
+        except OSError as exc:
+            raise ScenarioError(f"{path}: cannot be read: {exc.strerror or exc}") from None
     else:
         text, origin = builtin_text(str(source)), str(source)
     try:
@@ -74,6 +84,10 @@ class Scenario:
 
     @staticmethod
     def from_dict(data, *, origin=""):
+        """A validated Scenario from the parsed TOML ``data`` (a dict); raises
+        :class:`~cosserat_fem.errors.ScenarioError` naming the field, the value and what is allowed."""
+        if not isinstance(data, dict):
+            raise ScenarioError(f"a scenario must be a table of tables (a dict), got {type(data).__name__}")
         top = Fields("", data, _TOP)
         meta = top.table("scenario", {"name", "description", "figure", "notes"})
         name = meta.text("name", default=Path(origin).stem or "scenario")
@@ -85,6 +99,10 @@ class Scenario:
         nodes = mesh.vector("nodes", 2, required=True, integer=True)
         if min(nodes) < 2:
             raise ScenarioError(f"mesh.nodes must be at least [2, 2], got {nodes}")
+        if nodes[0] * nodes[1] > MAX_NODES:
+            raise ScenarioError(
+                f"mesh.nodes = {nodes} asks for {nodes[0] * nodes[1]} nodes; at most {MAX_NODES} are allowed"
+            )
         origin_ = mesh.vector("origin", 2, default=[0.0, 0.0])
         material = _material(
             top.table("material", {"model", "eta", "xi", "phi", "young", "poisson", "thickness"}, required=True)
@@ -126,7 +144,7 @@ class Scenario:
             if not (isinstance(cam, list) and len(cam) == 3):
                 raise ScenarioError("render.camera must be [position, focal_point, view_up], three 3-vectors")
             cf = Fields(
-                "render",
+                "render.camera",
                 {"position": cam[0], "focal_point": cam[1], "view_up": cam[2]},
                 {"position", "focal_point", "view_up"},
             )
@@ -162,12 +180,16 @@ class Scenario:
 
     # ------------------------------------------------------------------------------------------
     def mesh(self, nodes=None):
+        """The grid, with the scenario's node counts or ``nodes`` = (n1, n2)."""
         n = self.nodes if nodes is None else list(nodes)
+        if len(n) == 2 and all(isinstance(k, numbers.Integral) for k in n) and n[0] * n[1] > MAX_NODES:
+            raise ScenarioError(f"mesh.nodes = {n} asks for {n[0] * n[1]} nodes; at most {MAX_NODES} are allowed")
         (o1, o2), (s1, s2) = self.origin, self.size
-        return rectangle((o1, o1 + s1), (o2, o2 + s2), nodes=tuple(n))
+        return _in_entry("mesh", rectangle, (o1, o1 + s1), (o2, o2 + s2), nodes=tuple(n))
 
     def build(self, *, nodes=None, discretization="fem", solver="auto"):
-        """(shell, problem, initial dofs)."""
+        """(shell, problem, initial dofs). Errors of the pieces (a ``where`` that selects no
+        node, a load on fixed nodes...) name the scenario entry they come from."""
         grid = self.mesh(nodes)
         if discretization == "fem":
             from ..fem.shell import Shell
@@ -182,6 +204,11 @@ class Scenario:
             raise ScenarioError(f"discretization must be 'fem' or 'fd[:variant]', got {discretization!r}")
         constraints = [build(grid) for build in self.constraints]
         loads = [build(grid) for build in self.loads]
+        for i, constraint in enumerate(constraints):
+            _in_entry(f"constraints[{i}]", constraint.dofs, shell)
+        for i, load in enumerate(loads):
+            if hasattr(load, "prepare"):
+                _in_entry(f"loads[{i}]", load.prepare, shell)
         problem = Problem(shell, constraints=constraints, loads=loads, solver=solver)
         x0 = shell.rest_dofs.copy()
         if self.perturbation:
@@ -198,7 +225,18 @@ class Scenario:
             rest = shell.interpolate(shell.rest)
             x0 = x0 + (shell.interpolate(lambda a1, a2: tuple(np.add(shell.rest(a1, a2), bump(a1, a2)))) - rest)
             x0[problem.fixed] = shell.rest_dofs[problem.fixed]
+            if not np.all(np.isfinite(x0)):
+                raise ScenarioError(f"initial.perturbation.amplitude = {p['amplitude']!r} gives non-finite positions")
         return shell, problem, x0
+
+
+def _in_entry(path, make, *args, **kwargs):
+    """``make(*args, **kwargs)``; an error of the family gets the scenario entry in front of its
+    message."""
+    try:
+        return make(*args, **kwargs)
+    except CosseratError as exc:
+        raise type(exc)(f"{path}: {exc}") from None
 
 
 # ----------------------------------------------------------------------------------------------
@@ -268,13 +306,9 @@ def _where(path, spec):
 
         return edge
     if kind == "nodes":
-        kl = spec["nodes"]
-        if not isinstance(kl, list) or not all(isinstance(p, list) and len(p) == 2 for p in kl):
-            raise ScenarioError(f"{path}.nodes must be a list of [k, l] pairs, got {kl!r}")
+        kl = _pairs(f"{path}.nodes", spec["nodes"], "[k, l] pairs of node indices", integer=True)
         return lambda grid: kl
-    pts = spec["points"]
-    if not isinstance(pts, list) or not all(isinstance(p, list) and len(p) == 2 for p in pts):
-        raise ScenarioError(f"{path}.points must be a list of [a1, a2] pairs, got {pts!r}")
+    pts = _pairs(f"{path}.points", spec["points"], "[a1, a2] pairs of parametric points")
 
     def nearest(grid):
         out = []
@@ -285,12 +319,27 @@ def _where(path, spec):
     return nearest
 
 
+def _pairs(path, value, what, integer=False):
+    """A non-empty list of number pairs (integers >= 0 if ``integer``)."""
+    if not (isinstance(value, list) and value and all(isinstance(p, list) and len(p) == 2 for p in value)):
+        raise ScenarioError(f"{path} must be a non-empty list of {what}, got {value!r}")
+    for i, pair in enumerate(value):
+        for v in pair:
+            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v):
+                raise ScenarioError(f"{path}[{i}] = {pair!r}: entries must be finite numbers")
+            if integer and (not float(v).is_integer() or v < 0):
+                raise ScenarioError(f"{path}[{i}] = {pair!r}: node indices must be integers >= 0")
+    return [[int(a), int(b)] for a, b in value] if integer else [[float(a), float(b)] for a, b in value]
+
+
 def _constraint(path, spec):
     f = Fields(path, spec, {"type", "where", "components"})
     kind = f.choice("type", ("pin", "clamp"), required=True)
     where = _where(f"{path}.where", f.data.get("where", None) if f.has("where") else _missing(path, "where"))
     if kind == "pin":
         comps = f.text("components", default="xyz")
+        if not comps or set(comps) - set("xyz"):
+            raise ScenarioError(f"{path}.components = {comps!r} must be a non-empty string of x, y, z (e.g. 'z')")
         return lambda grid: Pin(where(grid), components=comps)
     if f.has("components"):
         raise ScenarioError(f"{path}.components applies to type = 'pin' only")
