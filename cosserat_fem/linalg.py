@@ -103,22 +103,44 @@ class _Pardiso:
         # the analysis (ordering, matching, scaling) depends on the values it saw first
         self._stale = True
 
-    def factor_solve(self, U, b):
+    def _same_pattern(self, U):
+        p = self._pattern
+        return (
+            p is not None
+            and p[0] == U.shape
+            and np.array_equal(p[1], U.indptr)
+            and np.array_equal(p[2], U.indices)
+        )
+
+    def factor(self, U):
+        """Analyse (when the pattern is new or after :meth:`reset_analysis`) and factorise U."""
         s = self._solver
-        key = (U.shape, U.indptr.tobytes(), U.indices.tobytes())
-        if key != self._pattern or self._stale:
+        if self._stale or not self._same_pattern(U):
             self._stale = False
             if self._pattern is not None:
                 s.set_phase(-1)
                 s._call_pardiso(U, np.zeros((U.shape[0], 1)))
             s.set_phase(11)
             s._call_pardiso(U, np.zeros((U.shape[0], 1)))
-            self._pattern = key
-        s.set_phase(23)
-        x = s._call_pardiso(U, np.asfortranarray(b.reshape(-1, 1))).ravel()
+            self._pattern = (U.shape, U.indptr.copy(), U.indices.copy())
+        s.set_phase(22)
+        try:
+            s._call_pardiso(U, np.zeros((U.shape[0], 1)))
+        except Exception as exc:  # pypardiso's PyPardisoError: a zero pivot, out of memory...
+            self._stale = True
+            raise SolverError(
+                f"PARDISO could not factorise the tangent matrix ({exc}); constraints may leave a rigid motion "
+                "free, or the state is degenerate (try a smaller load or time step)"
+            ) from None
+        self._U = U
         self.negative = int(s.iparm[22])
         self.perturbed = int(s.iparm[13])
-        return x
+
+    def solve(self, b):
+        """Forward and back substitution with the last factorisation (no refactorisation)."""
+        s = self._solver
+        s.set_phase(33)
+        return s._call_pardiso(self._U, np.asfortranarray(b.reshape(-1, 1))).ravel()
 
     def release(self):
         if self._pattern is not None:
@@ -138,17 +160,19 @@ class _SuperLU:
         self.negative = None
         self.perturbed = 0
 
-    def factor_solve(self, U, b):
+    def factor(self, U):
         A = U + sp.triu(U, k=1, format="csr").T
         with warnings.catch_warnings():
             warnings.simplefilter("error", spla.MatrixRankWarning)
             try:
-                lu = spla.splu(A.tocsc(), permc_spec="COLAMD")
+                self._lu = spla.splu(A.tocsc(), permc_spec="COLAMD")
             except (RuntimeError, spla.MatrixRankWarning) as exc:
                 raise SolverError(
                     f"the tangent matrix is singular ({exc}); constraints may leave a rigid motion free"
                 ) from None
-        return lu.solve(b)
+
+    def solve(self, b):
+        return self._lu.solve(b)
 
     def reset_analysis(self):
         pass
@@ -191,7 +215,8 @@ class LinearSolver:
         def matvec(v):
             return U @ v + U.T @ v - U.diagonal() * v
 
-        x = self._impl.factor_solve(U, b)
+        self._impl.factor(U)
+        x = self._impl.solve(b)
         self.negative = self._impl.negative
         norm_a = _sym_inf_norm(U)
         for _ in range(3):
@@ -201,7 +226,7 @@ class LinearSolver:
                 break
             if eta <= self.tolerance:
                 break
-            x = x + self._impl.factor_solve(U, r)
+            x = x + self._impl.solve(r)
         self.backward_error = float(eta)
         if not np.isfinite(eta) or eta > max(self.tolerance, 1e-6):
             raise SolverError(

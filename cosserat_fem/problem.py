@@ -74,15 +74,19 @@ class Problem:
         """The rest state, at t = 0."""
         return State.of(self.shell, self.shell.rest_dofs)
 
-    def load_terms(self, dofs, time=0.0, scale=1.0, velocity=None, with_damping=False):
+    def load_terms(self, dofs, time=0.0, scale=1.0, velocity=None, with_damping=False, tangent=True):
         """Sum of the loads: (force (dof_count,), stiffness or None, potential or None), and the
-        load damping -dF/dv (or None) when ``with_damping``."""
+        load damping -dF/dv (or None) when ``with_damping``. ``tangent=False``: only the force
+        and potential are needed (loads with ``skips_tangent`` then skip their matrices)."""
         F = np.zeros(self.shell.dof_count)
         K = None
         C = None
         V = 0.0
         for load in self.loads:
-            terms = load.terms(self.shell, dofs, time, velocity)
+            if not tangent and getattr(load, "skips_tangent", False):
+                terms = load.terms(self.shell, dofs, time, velocity, tangent=False)
+            else:
+                terms = load.terms(self.shell, dofs, time, velocity)
             F += scale * terms.force
             if terms.stiffness is not None:
                 K = scale * terms.stiffness if K is None else K + scale * terms.stiffness
@@ -126,8 +130,14 @@ class Problem:
         """Upper triangle of S K_II S, with the gather map of the pattern built once."""
         K = K.tocsr()
         K.sort_indices()
-        key = (K.indptr.tobytes(), K.indices.tobytes())
-        if self._reduction is None or self._reduction[0] != key:
+        cached = self._reduction
+        same = (
+            cached is not None
+            and np.array_equal(cached[0][0], K.indptr)
+            and np.array_equal(cached[0][1], K.indices)
+        )
+        if not same:
+            key = (K.indptr.copy(), K.indices.copy())
             probe = sp.csr_matrix((np.arange(K.nnz, dtype=float) + 1.0, K.indices, K.indptr), shape=K.shape)
             reduced = condense(probe, D=self.fixed, expand=False) if self.fixed.size else probe
             reduced = sp.triu(reduced if not isinstance(reduced, tuple) else reduced[0], format="csr")
