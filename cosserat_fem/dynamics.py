@@ -110,7 +110,7 @@ class DynamicEquations:
         am, af = s.alpha_m, s.alpha_f
         a, v = self.kinematics(dofs)
         E, g, K = self.p.shell.assemble(dofs, kind=self.tangent if with_tangent else None)
-        F, KL, V, CL = self.p.load_terms(dofs, self.t, velocity=v, with_damping=True)
+        F, KL, V, CL = self.p.load_terms(dofs, self.t, velocity=v, with_damping=True, tangent=with_tangent)
         dx = dofs - self.x_hat
         Ma = self.M @ dx / (s.beta * dt * dt)
         Cdx = self.C @ dx

@@ -302,7 +302,10 @@ class Fluid(_Cached):
         a0 = np.linalg.norm(np.cross(r1, r2), axis=1)
         return {"P": P, "P1": P1, "P2": P2, "w": w / a0}  # w / |a0| = da1 da2 weights
 
-    def terms(self, shell, dofs, time=0.0, velocity=None):
+    #: :meth:`terms` takes ``tangent=False`` (residual only: no damping matrix)
+    skips_tangent = True
+
+    def terms(self, shell, dofs, time=0.0, velocity=None, *, tangent=True):
         d = self._setup(shell)
         k = self.scale(time) * self.k
         a = np.cross((d["P1"] @ dofs).reshape(-1, 3), (d["P2"] @ dofs).reshape(-1, 3))
@@ -313,8 +316,14 @@ class Fluid(_Cached):
         c = k * d["w"] / na
         f = (c * rel)[:, None] * a
         force = d["P"].T @ f.ravel()
-        damping = d["P"].T @ _block_diag(c[:, None, None] * np.einsum("ni,nj->nij", a, a)) @ d["P"]
-        return LoadTerms(force, None, None, damping.tocsr())
+        if not tangent:
+            return LoadTerms(force, None, None, None)
+        D = c[:, None, None] * np.einsum("ni,nj->nij", a, a)
+        if hasattr(shell, "quadrature_tensor_matrix"):  # assembled per element (finite elements)
+            damping = shell.quadrature_tensor_matrix(D)
+        else:
+            damping = (d["P"].T @ _block_diag(D) @ d["P"]).tocsr()
+        return LoadTerms(force, None, None, damping)
 
     def __repr__(self):
         return f"Fluid(k={self.k}, velocity={self.velocity.tolist()})"

@@ -111,3 +111,19 @@ def test_mass_matrix_is_symmetric_and_integrates_the_area():
     t = np.zeros(shell.dof_count)
     t[shell.dof_index(np.arange(shell.node_count), (0,), (0,))] = 1.0
     assert t @ (M @ t) == pytest.approx(3.0, rel=1e-12)
+
+
+@pytest.mark.parametrize("mesh", [rectangle((0, 2), (0, 1), nodes=(7, 5)), grid([0, 0.3, 1.0, 1.2], [0, 0.5, 0.6, 2.0])])
+def test_quadrature_tensor_matrix_is_the_operator_product(mesh, rng):
+    """The per-element assembly of sum_q P_q^T D_q P_q (the fluid's damping) equals the product
+    of the point-value operator with the block-diagonal D, on a uniform and a graded grid."""
+    import scipy.sparse as sp
+
+    shell = Shell(mesh, Material(1.0, 1e-2, 1e-3))
+    a1, a2, _ = shell.surface_quadrature()
+    P = shell.point_operator(a1, a2)
+    A = rng.normal(size=(a1.size, 3, 3))
+    D = A + A.transpose(0, 2, 1)
+    reference = P.T @ sp.block_diag(list(D), format="csr") @ P
+    K = shell.quadrature_tensor_matrix(D)
+    assert abs(K - reference).max() <= 1e-13 * abs(reference).max()

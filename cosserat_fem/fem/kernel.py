@@ -186,6 +186,26 @@ class ElementKernel:
             self.pattern.add_symmetric(data, chunk, blocks, UPPER_PAIRS)
         return self.pattern.to_csr(data)
 
+    def weighted_tensor_mass(self, D):
+        """Sparse matrix of sum_q N_k(q) N_l(q) D_q over the quadrature points, for a symmetric
+        3 x 3 tensor D_q per point, (ne*nq, 3, 3), already weighted (it carries the quadrature
+        weight and area element). This is P^T blockdiag(D) P with P the point-value operator,
+        assembled element by element. CSR (dof_count, dof_count)."""
+        data = self.pattern.zeros()
+        D = np.asarray(D, dtype=float)
+        nq, m = self.nq, len(UPPER_PAIRS)
+        N0 = self.N0.reshape(4, 4, nq)  # node, kind, q
+        # table PN[q, (pair, k, l)] = N_k(q) N_l(q) on the upper node pairs
+        PN = np.stack([np.einsum("kq,lq->qkl", N0[i], N0[j]) for i, j in UPPER_PAIRS], axis=1).reshape(nq, m * 16)
+        for chunk in self.chunks:
+            n = chunk.stop - chunk.start
+            Dq = D[self._rows(chunk)].reshape(n, nq, 9).transpose(0, 2, 1).reshape(n * 9, nq)
+            K = (Dq @ PN).reshape(n, 3, 3, m, 4, 4)  # e, a, b, pair, k, l
+            sc = self.kind_scale[chunk]
+            K *= sc[:, None, None, None, :, None] * sc[:, None, None, None, None, :]
+            self.pattern.add_symmetric(data, chunk, K.transpose(0, 3, 4, 1, 5, 2), UPPER_PAIRS)
+        return self.pattern.to_csr(data)
+
     def _to_element_vector(self, gq, chunk, index):
         """(n*nq, 5, 3) weighted variable gradients -> element dof vectors (n, 48)."""
         n = chunk.stop - chunk.start

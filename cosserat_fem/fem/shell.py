@@ -316,6 +316,13 @@ class Shell:
             return sp.diags(d * (self.damping / d[values].sum())).tocsr() if d[values].sum() > 0 else C
         return C
 
+    def quadrature_tensor_matrix(self, D):
+        """sum over the quadrature points of P_q^T D_q P_q, for one symmetric 3 x 3 tensor D_q
+        per point of :meth:`surface_quadrature` (shape (point_count, 3, 3), weights included),
+        P_q the point-value operator: the matrix of a force density f = -D (dr/dt) or
+        f = -D r. Assembled per element; CSR (dof_count, dof_count)."""
+        return self.kernel.weighted_tensor_mass(D)
+
     def rest_area(self):
         """Area of the rest surface [length^2]."""
         return float(self.kernel.rest_area)
