@@ -23,11 +23,9 @@ def simulate(name, t_end, nodes=None):
     scenario = load_scenario(name)
     shell, problem, x0 = scenario.build(nodes=nodes)
     start = time.perf_counter()
-    last = None
-    for last in problem.simulate(t_end, scenario.time["dt"], every=t_end, initial=x0):
-        pass
+    frames = list(problem.simulate(t_end, scenario.time["dt"], every=t_end, initial=x0))
     seconds = time.perf_counter() - start
-    return seconds, last
+    return seconds, frames[-1]
 
 
 def main():

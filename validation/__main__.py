@@ -1,0 +1,287 @@
+"""``python -m validation [--quick] [--out DIR]``: run the suite, print one line per check,
+write the report, exit 1 if any check fails."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+# one BLAS thread: the suite runs alongside other work on small machines, and the sparse solves
+# gain little from threads at these sizes
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+from . import benchmarks, geometry_checks, renders, shapes  # noqa: E402
+from .runs import Runner  # noqa: E402
+
+#: grids and times; the paper's grids are 31 (tablecloths), 30 (handkerchief), 15/20 (flag), 20
+#: (folds, creases). Point loads of folds/creases sit on nodes of the 20 and 39 grids only.
+CONFIG = {
+    "quick": {
+        "dt_newmark": 0.1,
+        "dt_semi": 0.01,
+        "dynamic": [
+            ("flag", (8, 15), 2.0),
+            ("tablecloth", (11, 16), 1.0),
+            ("square-tablecloth", (11, 16), 1.0),
+            ("handkerchief", (9, 16), 1.0),
+        ],
+        "static": [("square-tablecloth", (16, 31))],
+        "symmetry": (16, 1.0, (16, 31)),
+        "invariance": [("flag", (8, 15, 20), 2.0)],
+        "codazzi": ("flag", (8, 15), 2.0),
+        "phi": [("folds", 20, 4.0), ("creases", 20, 4.0)],
+        "renders": [
+            ("flag", 15, 2.0, None),
+            ("tablecloth", 16, 1.0, None),
+            ("square-tablecloth", 16, 1.0, None),
+            ("handkerchief", 16, 1.0, None),
+            ("folds", 20, 4.0, None),
+            ("creases", 20, 4.0, None),
+            ("square-tablecloth", 31, None, (16, 31)),
+        ],
+    },
+    "full": {
+        "dt_newmark": 0.1,
+        "dt_semi": 0.005,
+        "dynamic": [
+            ("flag", (15, 20, 30, 40), 2.0),
+            ("tablecloth", (16, 31, 61), 1.0),
+            ("square-tablecloth", (16, 31, 61), 1.0),
+            ("handkerchief", (16, 30, 60), 1.0),
+            ("folds", (20, 39), 2.0),
+            ("creases", (20, 39), 2.0),
+        ],
+        "static": [("square-tablecloth", (16, 31, 61))],
+        "symmetry": (31, 1.0, (16, 31, 61)),
+        "invariance": [("flag", (15, 20, 40), 2.0), ("handkerchief", (16, 30, 60), 1.0)],
+        "codazzi": ("flag", (15, 30), 2.0),
+        "phi": [("folds", 20, 8.0), ("creases", 20, 8.0)],
+        "renders": [
+            ("flag", 15, 2.0, None),
+            ("tablecloth", 31, 1.0, None),
+            ("square-tablecloth", 31, 1.0, None),
+            ("handkerchief", 30, 1.0, None),
+            ("folds", 20, 8.0, None),
+            ("creases", 20, 8.0, None),
+            ("square-tablecloth", 61, None, (16, 31, 61)),
+        ],
+    },
+}
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="python -m validation", description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="reduced grids and durations (a few minutes)")
+    parser.add_argument("--out", default=str(Path(__file__).parent / "report"), help="report folder")
+    parser.add_argument(
+        "--only",
+        default="",
+        help="comma-separated section labels to (re)run, merged into the results.json of a previous run "
+        "(labels: benchmarks, fd vs fem, symmetry, invariance, codazzi, phi, renders)",
+    )
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="rewrite README.md from the results.json of a previous run (no computation)",
+    )
+    args = parser.parse_args(argv)
+    if args.report_only:
+        return _rewrite(Path(args.out))
+    only = set(args.only.split(",")) if args.only else None
+    mode = "quick" if args.quick else "full"
+    cfg = CONFIG[mode]
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    log = lambda s: print(s, file=sys.stderr, flush=True)  # noqa: E731
+    runner = Runner(dt_newmark=cfg["dt_newmark"], dt_semi=cfg["dt_semi"], log=log)
+    steps = [
+        ("benchmarks", lambda: benchmarks.run(args.quick)),
+        ("fd vs fem", lambda: shapes.fd_vs_fem(runner, cfg["dynamic"], cfg["static"])),
+        ("symmetry", lambda: shapes.symmetry(runner, *cfg["symmetry"])),
+        ("invariance", lambda: shapes.invariance(runner, cfg["invariance"])),
+        ("codazzi", lambda: geometry_checks.codazzi(runner, *cfg["codazzi"], every=None, out_dir=out)),
+        ("phi", lambda: geometry_checks.phi_effect(runner, cfg["phi"])),
+        ("renders", lambda: renders.renders(runner, cfg["renders"], out)),
+    ]
+    sections = []
+    if only:
+        steps = [(label, make) for label, make in steps if label in only]
+    for label, make in steps:
+        log(f"[{time.perf_counter() - start:6.0f} s] {label}")
+        try:
+            sec = make()
+        except Exception as exc:  # a crashed section is a failed check, not a silent gap
+            import traceback
+
+            traceback.print_exc()
+            from .common import Section, failed
+
+            sec = Section(label)
+            sec.checks.append(failed(f"{label}: section crashed", "runs", f"{type(exc).__name__}: {exc}"))
+        for c in sec.checks:
+            print(c.line() + (f"   ({c.detail})" if c.detail and not c.passed else ""), flush=True)
+        sections.append(sec)
+    seconds = time.perf_counter() - start
+    if only:
+        sections, seconds = _merge(out / "results.json", sections, seconds)
+    checks = [c for s in sections for c in s.checks]
+    failures = [c for c in checks if not c.passed]
+    _save(out / "results.json", sections, mode=mode, seconds=seconds, cfg=cfg)
+    write_report(out / "README.md", sections, mode=mode, seconds=seconds, cfg=cfg)
+    print(
+        f"{len(checks) - len(failures)} passed, {len(failures)} failed, {seconds:.0f} s ({mode} mode); "
+        f"report: {out / 'README.md'}"
+    )
+    return 1 if failures else 0
+
+
+def _save(path, sections, **meta):
+    import dataclasses
+    import json
+
+    data = {
+        "meta": meta,
+        "sections": [
+            {"title": s.title, "text": s.text, "checks": [dataclasses.asdict(c) for c in s.checks]} for s in sections
+        ],
+    }
+    path.write_text(json.dumps(data, indent=1, default=float))
+
+
+def _merge(path, fresh, seconds):
+    """Sections of a previous run with the fresh ones in their place (same title)."""
+    import json
+
+    from .common import Check, Section
+
+    data = json.loads(path.read_text())
+    old = [Section(s["title"], s["text"], [Check(**c) for c in s["checks"]]) for s in data["sections"]]
+    by_title = {s.title: s for s in fresh}
+    merged = [by_title.pop(s.title, s) for s in old] + list(by_title.values())
+    return merged, data["meta"]["seconds"]
+
+
+def _rewrite(out):
+    import json
+
+    from .common import Check, Section
+
+    data = json.loads((out / "results.json").read_text())
+    sections = [Section(s["title"], s["text"], [Check(**c) for c in s["checks"]]) for s in data["sections"]]
+    write_report(out / "README.md", sections, **data["meta"])
+    failures = [c for s in sections for c in s.checks if not c.passed]
+    return 1 if failures else 0
+
+
+#: what a failing check most likely means: (substring of the check name, note). Interpretations
+#: written before the measurements, shown only when such a check fails; they say what was NOT
+#: verified.
+NOTES = [
+    (
+        "fd-fem flag",
+        "The flag hangs from two point pins. A point constraint on a membrane has no "
+        "continuum limit (a point has zero capacity: the displacement near a point support grows like "
+        "log(1/h)), so near the pins each discretisation converges only logarithmically, each with its own "
+        "constant, and the FD-FEM distance need not shrink at a power rate on these grids. This is a "
+        "hypothesis consistent with the largest distances lying along the pole edge a2_min between the pins; "
+        "it was not verified separately here.",
+    ),
+    ("finest fem flag", "See the note on the flag above (point pins)."),
+    (
+        "handkerchief",
+        "The handkerchief is held at its centre: one node on some grids, the four or "
+        "sixteen nodes of the central box on others (the scenario's box of 4 x 4 length units), so the "
+        "support itself changes with the grid, and the point-support argument of the flag applies.",
+    ),
+    (
+        "K stays",
+        "The paper gives no number for 'the Gaussian curvature stays'; the criterion used "
+        "(int |K| changes less than int |H|) is the weakest reading. Where it fails, the measurement does "
+        "not support the claim for that discretisation and time.",
+    ),
+    (
+        "codazzi",
+        "The Codazzi residual did not decrease from the coarse to the fine grid at the final time "
+        "for this discretisation.",
+    ),
+    (
+        "paper border band",
+        "The band along the paper variant's ill-defined borders shrank under "
+        "refinement at this time: the border artefact of the paper's Figure 7 is not visible in the "
+        "distance at this (early) time.",
+    ),
+    (
+        "D4",
+        "A symmetric discretisation lost its 4-fold symmetry beyond round-off, or the paper's borders "
+        "did not break it measurably.",
+    ),
+    ("cost to 1 %", "The FD reached 1 % error in less time than the FEM."),
+]
+
+
+#: measured facts about what could not be compared, found while building the suite (see the
+#: report of issue 4); shown under the section they concern
+LIMITS = {
+    "FD against FEM on the paper's scenarios": [
+        "Static rest states are compared only for FEM and FD conservative, on the square tablecloth, "
+        "by continuation (FD conservative from the flat start on the coarsest grid, each finer grid and "
+        "the FEM started from a bicubic spline of the FD solution). Not compared statically, because "
+        "they could not be computed: (1) the circular tablecloth: solve_static from the flat start failed "
+        "for FD conservative on 16 x 16 (load step cut below 1e-4 at load factor 0.31, the hanging "
+        "corners fold) and the FEM failed likewise on the square tablecloth from the flat start (load "
+        "factor 0.375); (2) the paper-force variants (paper, one-sided): their force is not the gradient "
+        "of an energy and K(r) is not its tangent, so Newton with K(r) did not converge from the "
+        "conservative rest state (16 x 16 square tablecloth, 60 iterations per step); the semi-implicit "
+        "dynamics from that state with 10x the damping still crept after 40 time units (paper variant: "
+        "max speed 0.08, moved 4 length units; one-sided: speed 0.002, moved 0.17). They are compared "
+        "dynamically only.",
+        "",
+    ],
+}
+
+
+def write_report(path, sections, *, mode, seconds, cfg):
+    checks = [c for s in sections for c in s.checks]
+    failures = [c for c in checks if not c.passed]
+    lines = [
+        "# Validation report",
+        "",
+        f"Generated by `python -m validation{' --quick' if mode == 'quick' else ''}` ({mode} mode) in "
+        f"{seconds:.0f} s on {platform.node() or 'this machine'} ({os.cpu_count()} cores, Python "
+        f"{platform.python_version()}). Time steps: Newmark dt = {cfg['dt_newmark']}, semi-implicit dt = "
+        f"{cfg['dt_semi']}. FEM and FD conservative use Newmark; FD paper and one-sided use the paper's "
+        "semi-implicit step (eq. 34).",
+        "",
+        f"**{len(checks) - len(failures)} of {len(checks)} checks pass; {len(failures)} fail.** A FAIL is a "
+        "measured result, reported as it is; tolerances come from the discretisation orders and the "
+        "solver tolerances (each section says which), not from the measured numbers.",
+        "",
+        "## Summary of the checks",
+        "",
+        "| check | measured | tolerance | result | source |",
+        "|---|---|---|---|---|",
+    ]
+    for c in checks:
+        v = "nan" if c.value != c.value else f"{c.value:.4g}"
+        note = c.source + (f"; {c.detail}" if c.detail else "")
+        lines.append(f"| {c.name} | {v} | {c.tolerance} | {'PASS' if c.passed else '**FAIL**'} | {note} |")
+    lines.append("")
+    notes = [(key, note) for key, note in NOTES if any(key in c.name for c in failures)]
+    if notes:
+        lines += ["## What the failures may mean", ""]
+        for key, note in notes:
+            names = ", ".join(f"`{c.name}`" for c in failures if key in c.name)
+            lines += [f"- {names}: {note}", ""]
+    for s in sections:
+        lines += [f"## {s.title}", ""] + s.text + [""] + LIMITS.get(s.title, [])
+    path.write_text("\n".join(lines))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,252 @@
+"""FD against FEM on the paper's scenarios, the border artefact (D4 symmetry of the square
+tablecloth) and the mesh invariance of eta, xi, phi.
+
+Distances are taken at common parametric points (the FD nodes, where the FEM surface is
+evaluated with ``shell.evaluate``), divided by the largest FEM displacement of the compared state
+(so they are relative shape errors): "interior" is the max over the free (not held) points at
+least 15 % of the side from every border (8 % for the tablecloths, whose middle lies on the
+table), a1_min ... a2_max the max over each outermost row without its end 15 % (the corners).
+
+Tolerances (first principles, not the measured numbers):
+- interior FD-FEM distance shrinks under refinement: the lowest order of the schemes compared is
+  1 (the paper's forward differences for the metric, the semi-implicit step's O(dt) at a fixed
+  small dt), so the fitted rate must exceed 0.5 (half of it, for pre-asymptotic grids);
+- the paper-border variant's band along its ill-defined borders (a1_max, a2_max) is claimed
+  (paper, Figure 7) NOT to shrink: fitted rate < 0.5;
+- D4 symmetry: FEM and FD one-sided treat the four sides alike, so their deviation from 4-fold
+  symmetry is round-off plus the Newton tolerance (1e-8 relative): < 1e-6 of the sag; the paper's
+  borders break the symmetry visibly (Figure 7): > 1e-3 of the sag;
+- mesh invariance: the same eta, xi, phi on a finer grid give a closer shape: the distance to the
+  finest grid's shape decreases monotonically with the grid spacing.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .common import Section, bound, failed, fitted_rate, node_params, shape_distance
+
+BORDERS = ("a1_min", "a1_max", "a2_min", "a2_max")
+VARIANTS = ("fd:paper", "fd:one-sided", "fd:conservative")
+
+
+def _displacement(shell, state, points):
+    A1, A2 = points
+    return float(np.linalg.norm(shell.evaluate(state, A1, A2) - shell.evaluate(shell.rest_dofs, A1, A2), axis=-1).max())
+
+
+#: the interior band: 15 % of the side, 8 % for the tablecloths (whose middle lies on the table)
+BAND = {"tablecloth": 0.08, "square-tablecloth": 0.08}
+
+
+def compare(fem, fd, name):
+    """Distances of an FD run to a FEM run (same scenario, grid and time), at the FD nodes;
+    the held nodes are left out of the interior (both discretisations hold them exactly)."""
+    pts = node_params(fd.shell)
+    scale = _displacement(fem.shell, fem.final, pts)
+    free = np.ones(fd.shell.node_count, dtype=bool)
+    free[np.unique(np.asarray(fd.problem.fixed, dtype=int) // 3)] = False
+    return shape_distance(
+        fd.shell,
+        fd.final,
+        fem.shell,
+        fem.final,
+        points=pts,
+        size=scale,
+        band=BAND.get(name, 0.15),
+        free=free.reshape(pts[0].shape),
+    )
+
+
+def fd_vs_fem(runner, cases, statics):
+    sec = Section("FD against FEM on the paper's scenarios")
+    sec.add(__doc__.split("Distances", 1)[1].join(["Distances", ""]).split("Tolerances")[0].strip(), "")
+    rows = []
+    for name, grids, t_end in cases:
+        _compare_family(
+            sec,
+            rows,
+            name,
+            grids,
+            {n: runner.dynamic(name, n, "fem", t_end) for n in grids},
+            {v: {n: runner.dynamic(name, n, v, t_end) for n in grids} for v in VARIANTS},
+            f"t={t_end}",
+        )
+    for name, grids in statics:
+        fem = runner.static_drape(name, grids, "fem")
+        cons = runner.static_drape(name, grids, "fd:conservative")
+        _compare_family(sec, rows, name, grids, fem, {"fd:conservative": cons}, "static")
+    sec.add(
+        "Relative distances (divided by the largest FEM displacement); the last column is the "
+        "interior distance of the FD shape to the FEM shape of the finest grid of the row's family:",
+        "",
+    )
+    sec.table(["scenario", "state", "variant", "nodes", "interior", *BORDERS, "interior to finest FEM"], rows)
+    return sec
+
+
+def _compare_family(sec, rows, name, grids, fem_runs, variant_runs, label):
+    h = [1.0 / (n - 1) for n in grids]
+    for v, runs in variant_runs.items():
+        d = {}
+        for n in grids:
+            fem, fd = fem_runs[n], runs[n]
+            if fem.error or fd.error:
+                reason = "; ".join(f"{r.describe()}: {r.error}" for r in (fem, fd) if r.error)
+                rows.append([name, label, v, n, "FAIL", "", "", "", "", ""])
+                sec.checks.append(failed(f"fd-fem {name} {label} {v} {n}x{n}", "runs", reason))
+                continue
+            d[n] = compare(fem, fd, name)
+            fine = fem_runs[max(grids)]
+            d[n]["to_fine"] = compare(fine, fd, name)["interior"] if not fine.error else float("nan")
+            rows.append([name, label, v, n, d[n]["interior"], *(d[n][b] for b in BORDERS), d[n]["to_fine"]])
+        if len(d) < 2:
+            continue
+        ns = sorted(d)
+        hs = [1.0 / (n - 1) for n in ns]
+        rate = fitted_rate(hs, [d[n]["interior"] for n in ns])
+        sec.checks.append(
+            bound(
+                f"fd-fem {name} {label} {v}: interior rate", rate, above=0.5, source="lowest scheme order 1, half of it"
+            )
+        )
+        rate_fine = fitted_rate(hs, [d[n]["to_fine"] for n in ns])
+        sec.checks.append(
+            bound(
+                f"fd-finest fem {name} {label} {v}: interior rate",
+                rate_fine,
+                above=0.5,
+                source="lowest scheme order 1, half of it",
+            )
+        )
+        if v == "fd:paper" and name in ("tablecloth", "square-tablecloth"):
+            band = fitted_rate(hs, [max(d[n]["a1_max"], d[n]["a2_max"]) for n in ns])
+            sec.checks.append(
+                bound(
+                    f"fd-fem {name} {label} paper border band rate (no shrink)",
+                    band,
+                    below=0.5,
+                    source="paper Fig. 7: ill-defined borders",
+                )
+            )
+    del h
+
+
+# ---------------------------------------------------------------------------------- symmetry
+def _d4_images(X, center):
+    """The 8 images g(X) of node positions X (n, n, 3) under the square's symmetries."""
+    c = np.array([center[0], center[1], 0.0])
+    Y = X - c
+    images = []
+    for transpose in (False, True):
+        Z = np.swapaxes(Y, 0, 1)[..., [1, 0, 2]] if transpose else Y
+        for f1 in (False, True):
+            for f2 in (False, True):
+                W = Z
+                if f1:
+                    W = W[::-1] * [-1, 1, 1]
+                if f2:
+                    W = W[:, ::-1] * [1, -1, 1]
+                images.append(W + c)
+    return images
+
+
+def d4_deviation(run):
+    n1, n2 = run.shell.grid.shape
+    X = run.final.x.reshape(n1, n2, 3)
+    X0 = run.shell.positions(run.shell.rest_dofs).reshape(n1, n2, 3)
+    center = X0[..., :2].reshape(-1, 2).mean(axis=0)
+    sag = np.linalg.norm(X - X0, axis=-1).max()
+    return max(float(np.abs(img - X).max()) for img in _d4_images(X, center)) / sag
+
+
+def symmetry(runner, grid, t_end, static_grids):
+    sec = Section("The border artefact: 4-fold symmetry of the square tablecloth")
+    sec.add(
+        "Deviation from D4 symmetry: max over the 8 symmetries g of the square and over the "
+        "nodes of |x(g a) - g x(a)|, divided by the largest displacement (the sag). Source of "
+        "the claim: the paper's Figure 7 (two opposite sides crease with its differences).",
+        "",
+    )
+    rows = []
+    for disc in ("fem", "fd:paper", "fd:one-sided", "fd:conservative"):
+        run = runner.dynamic("square-tablecloth", grid, disc, t_end)
+        label = f"{disc} dynamic t={t_end} {grid}x{grid}"
+        if run.error:
+            sec.checks.append(failed(f"D4 {label}", "runs", run.error))
+            rows.append([label, "FAIL", run.error])
+            continue
+        dev = d4_deviation(run)
+        rows.append([label, dev, ""])
+        if disc == "fd:paper":
+            sec.checks.append(
+                bound(f"D4 deviation {disc} t={t_end} (paper: broken)", dev, above=1e-3, source="paper Fig. 7")
+            )
+        else:
+            sec.checks.append(
+                bound(
+                    f"D4 deviation {disc} t={t_end}",
+                    dev,
+                    below=1e-6,
+                    source="symmetric stencils: round-off + Newton tol",
+                )
+            )
+    for disc in ("fem", "fd:conservative"):
+        runs = runner.static_drape("square-tablecloth", static_grids, disc)
+        run = runs[static_grids[-1]]
+        label = f"{disc} static {static_grids[-1]}x{static_grids[-1]}"
+        if run.error:
+            sec.checks.append(failed(f"D4 {label}", "runs", run.error))
+            rows.append([label, "FAIL", run.error])
+            continue
+        dev = d4_deviation(run)
+        rows.append([label, dev, ""])
+        sec.checks.append(
+            bound(f"D4 deviation {disc} static", dev, below=1e-6, source="symmetric stencils: round-off + Newton tol")
+        )
+    sec.table(["state", "D4 deviation / sag", "note"], rows)
+    return sec
+
+
+# ---------------------------------------------------------------------------------- invariance
+def invariance(runner, families, discs=("fem", "fd:paper", "fd:conservative")):
+    sec = Section("Mesh invariance of eta, xi, phi")
+    sec.add(
+        "The paper: eta, xi, phi need no retuning when the mesh changes. Same constants on "
+        "several grids; distance of each grid's shape to the finest grid's shape at a fixed "
+        "(early, smooth) time, on a common 41 x 41 parametric grid, relative to the largest "
+        "displacement. It must decrease as the grid is refined.",
+        "",
+    )
+    rows = []
+    for name, grids, t_end in families:
+        for disc in discs:
+            runs = {n: runner.dynamic(name, n, disc, t_end) for n in grids}
+            bad = [r for r in runs.values() if r.error]
+            if bad:
+                sec.checks.append(
+                    failed(f"invariance {name} {disc}", "shrinks", "; ".join(f"{r.describe()}: {r.error}" for r in bad))
+                )
+                continue
+            fine = runs[grids[-1]]
+            g = fine.shell.grid
+            A = np.meshgrid(np.linspace(g.a1[0], g.a1[-1], 41), np.linspace(g.a2[0], g.a2[-1], 41), indexing="ij")
+            scale = _displacement(fine.shell, fine.final, A)
+            dist = [
+                shape_distance(runs[n].shell, runs[n].final, fine.shell, fine.final, points=A, size=scale)["all"]
+                for n in grids[:-1]
+            ]
+            for n, dd in zip(grids[:-1], dist):
+                rows.append([name, disc, f"{n} vs {grids[-1]}", f"t={t_end}", dd])
+            worst = max(b / a for a, b in zip(dist[:-1], dist[1:])) if len(dist) > 1 else float("nan")
+            if len(dist) > 1:
+                sec.checks.append(
+                    bound(
+                        f"invariance {name} {disc}: max d(next)/d(prev)",
+                        worst,
+                        below=1.0,
+                        source="paper: constants mesh-independent",
+                    )
+                )
+    sec.table(["scenario", "disc.", "grids", "time", "max distance / displacement"], rows)
+    return sec
