@@ -74,6 +74,9 @@ def newton(problem, dofs, eq, *, tolerance=1e-8, max_iterations=25, force_scale=
             return x, False, residuals
         if rnorm <= max(tolerance * scale, floor):
             return x, True, residuals
+        if K is None:  # the tangent at the point the line search accepted, only when needed
+            R, K, merit, s = eq.evaluate(x)
+            scale = max(scale, s)
         dx, shift = _descent_step(problem, K, R, shift)
         if dx is None:
             return x, False, residuals
@@ -85,11 +88,9 @@ def newton(problem, dofs, eq, *, tolerance=1e-8, max_iterations=25, force_scale=
         alpha, x_new, R_new, merit_new = _line_search(eq, x, dx, R, merit)
         if x_new is None:
             return x, False, residuals
-        x, R, merit = x_new, R_new, merit_new
+        x, R, merit, K = x_new, R_new, merit_new, None
         if alpha == 1.0:
             shift *= 0.1
-        R, K, merit, s = eq.evaluate(x)
-        scale = max(scale, s)
     rnorm = np.abs(R).max()
     residuals.append(float(rnorm))
     return x, bool(rnorm <= max(tolerance * scale, floor)), residuals
