@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import CosseratError, SolverError
+from .linalg import combine
 from .state import SolveRecord, State
 from .static import newton
 
@@ -128,12 +129,16 @@ class DynamicEquations:
         if not with_tangent:
             return R, None, merit, scale
         ceff = s.gamma / (s.beta * dt)
-        T = ((1 - am) / (s.beta * dt * dt)) * self.M + ((1 - af) * ceff) * self.C + (1 - af) * K
-        if KL is not None:
-            T = T + (1 - af) * KL
-        if CL is not None:
-            T = T + ((1 - af) * ceff) * CL
-        return R, T.tocsr(), merit, scale
+        T = combine(
+            [
+                ((1 - af), K),
+                ((1 - am) / (s.beta * dt * dt), self.M),
+                ((1 - af) * ceff, self.C),
+                ((1 - af), KL),
+                ((1 - af) * ceff, CL),
+            ]
+        )
+        return R, T, merit, scale
 
     def merit(self, dofs):
         R, _, merit, _ = self.evaluate(dofs, with_tangent=False)

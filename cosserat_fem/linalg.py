@@ -24,7 +24,7 @@ import scipy.sparse.linalg as spla
 
 from .errors import SolverError
 
-__all__ = ["LinearSolver", "available_backends", "reproducible_mode"]
+__all__ = ["LinearSolver", "available_backends", "combine", "reproducible_mode", "shift_diagonal"]
 
 _CBWR_BY_USER = "MKL_CBWR" in os.environ
 os.environ.setdefault("MKL_CBWR", "AUTO")  # before MKL loads: see the module docstring
@@ -251,3 +251,52 @@ def _sym_inf_norm(U):
     a = abs(U)
     rows = np.asarray(a.sum(axis=1)).ravel() + np.asarray(a.sum(axis=0)).ravel() - a.diagonal()
     return float(rows.max()) if rows.size else 0.0
+
+
+def _same_pattern(A, B):
+    return A.shape == B.shape and (
+        A.indices is B.indices
+        or (A.nnz == B.nnz and np.array_equal(A.indptr, B.indptr) and np.array_equal(A.indices, B.indices))
+    )
+
+
+def combine(terms):
+    """sum c A over ``terms``, pairs (c, A) of a number and a sparse matrix or None (skipped).
+
+    Matrices with the CSR pattern of the first are summed on its values, so that the pattern,
+    explicit zeros included, stays the same from call to call (SciPy's sparse sum drops the
+    entries that happen to be zero, which would change the pattern and force a new symbolic
+    analysis of every solve); the others are added as sparse matrices. CSR.
+    """
+    terms = [(float(c), A) for c, A in terms if A is not None]
+    c0, A0 = terms[0]
+    A0 = A0.tocsr()
+    data = c0 * A0.data
+    others = []
+    for c, A in terms[1:]:
+        A = A.tocsr()
+        if _same_pattern(A, A0):
+            data += c * A.data
+        elif A.nnz and c != 0.0:  # (an empty matrix would only prune the sum's zeros)
+            others.append(c * A)
+    out = sp.csr_matrix((data, A0.indices, A0.indptr), shape=A0.shape)
+    out.has_sorted_indices = A0.has_sorted_indices
+    for B in others:
+        out = out + B
+    return out.tocsr()
+
+
+def shift_diagonal(K, d):
+    """K + diag(d) with the pattern of K kept (its diagonal entries must be stored, as in any
+    assembled stiffness matrix); otherwise the plain sparse sum. CSR."""
+    K = K.tocsr()
+    n = K.shape[0]
+    rows = np.repeat(np.arange(n), np.diff(K.indptr))
+    on = K.indices == rows
+    if np.count_nonzero(on) != n or not np.array_equal(rows[on], np.arange(n)):
+        return (K + sp.diags(d)).tocsr()
+    data = K.data.copy()
+    data[on] += d
+    out = sp.csr_matrix((data, K.indices, K.indptr), shape=K.shape)
+    out.has_sorted_indices = K.has_sorted_indices
+    return out

@@ -8,6 +8,7 @@ import time
 import numpy as np
 
 from .errors import SolverError
+from .linalg import combine, shift_diagonal
 from .state import SolveRecord, State
 
 __all__ = ["solve_static", "newton", "StaticEquations"]
@@ -42,7 +43,7 @@ class StaticEquations:
         R = g - F
         R[self.p.fixed] = 0.0
         if with_tangent and KL is not None:
-            K = K + KL
+            K = combine([(1.0, K), (1.0, KL)])
         merit = None if V is None else E + V
         return R, K, merit, max(np.abs(F).max(), np.abs(g).max())
 
@@ -104,14 +105,12 @@ def _size(problem):
 def _descent_step(problem, K, R, shift):
     """Solve (K + mu D) dx = -R, raising mu until the shifted matrix is positive definite (by
     the solver's inertia) or, without inertia, until dx is a descent direction."""
-    import scipy.sparse as sp
-
-    D = sp.diags(1.0 / problem.shell.dof_scale**2)  # identity in the scaled dofs
+    D = 1.0 / problem.shell.dof_scale**2  # the identity in the scaled dofs
     diag = np.abs(K.diagonal()) * problem.shell.dof_scale**2
     base = max(np.median(diag[problem.free]) if problem.free.size else 1.0, 1e-300)
     mu = shift
     for _ in range(12):
-        A = K if mu == 0.0 else K + (mu * base) * D
+        A = K if mu == 0.0 else shift_diagonal(K, (mu * base) * D)
         try:
             dx, negative = problem.reduced_solve(A, -R)
         except SolverError:
@@ -161,7 +160,7 @@ class ProximalEquations(StaticEquations):
         if merit is not None:
             merit = merit + 0.5 * float(d @ Md)
         if K is not None:
-            K = (K + self.M / self.tau).tocsr()
+            K = combine([(1.0, K), (1.0 / self.tau, self.M)])
         return R, K, merit, scale
 
 

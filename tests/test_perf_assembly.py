@@ -127,3 +127,27 @@ def test_quadrature_tensor_matrix_is_the_operator_product(mesh, rng):
     reference = P.T @ sp.block_diag(list(D), format="csr") @ P
     K = shell.quadrature_tensor_matrix(D)
     assert abs(K - reference).max() <= 1e-13 * abs(reference).max()
+
+
+def test_tangent_sums_keep_the_assembled_pattern(rng):
+    """Sums of matrices on the shell's pattern keep it, explicit zeros included (SciPy's sum
+    drops them, which changed the pattern at every step and forced a new symbolic analysis of
+    every solve); the values are those of the plain sum; a diagonal shift keeps it too."""
+    import scipy.sparse as sp
+
+    from cosserat_fem.linalg import combine, shift_diagonal
+
+    shell = Shell(rectangle((0, 1), (0, 1), nodes=(5, 4)), Material(1.0, 1e-2, 1e-3), mass=2.0, damping=0.5)
+    x = shell.rest_dofs + 0.01 * rng.normal(size=shell.dof_count)
+    _, _, K = shell.assemble(x, kind="exact")
+    M, C = shell.mass_matrix(), shell.damping_matrix(x)
+    K.data[::7] = 0.0  # entries that happen to vanish
+    other = sp.random(shell.dof_count, shell.dof_count, density=1e-3, random_state=1, format="csr")
+    T = combine([(2.0, K), (3.0, M), (0.5, C), (1.0, None), (1.0, sp.csr_matrix(K.shape))])
+    assert T.nnz == K.nnz and np.array_equal(T.indices, K.indices) and np.array_equal(T.indptr, K.indptr)
+    assert abs(T - (2.0 * K + 3.0 * M + 0.5 * C)).max() <= 1e-14 * abs(T).max()
+    U = combine([(1.0, K), (2.0, other)])  # another pattern: the plain sum
+    assert abs(U - (K + 2.0 * other)).max() <= 1e-14 * abs(U).max()
+    d = rng.uniform(1, 2, size=shell.dof_count)
+    S = shift_diagonal(K, d)
+    assert S.nnz == K.nnz and abs(S - (K + sp.diags(d))).max() <= 1e-14 * abs(S).max()
