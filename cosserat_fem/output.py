@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .sampling import sample_grid, sampled_fields
+
 __all__ = [
     "FrameWriter",
     "atomic_write_text",
@@ -50,13 +52,7 @@ def atomic_write_text(path, text):
 
 def sample_points(shell, per_element=2):
     """Parametric sample grid refining each element ``per_element`` times, (m1, m2) each."""
-    g = shell.grid
-
-    def refine(v):
-        s = np.linspace(0.0, 1.0, per_element + 1)[:-1]
-        return np.concatenate([(v[:-1, None] + s[None, :] * np.diff(v)[:, None]).ravel(), v[-1:]])
-
-    return np.meshgrid(refine(g.a1), refine(g.a2), indexing="ij")
+    return sample_grid(shell, per_element)
 
 
 def frame_data(shell, state, per_element=2):
@@ -67,22 +63,18 @@ def frame_data(shell, state, per_element=2):
     Mainardi-Codazzi residuals).
     """
     A1, A2 = sample_points(shell, per_element)
-    geo = shell.geometry(state, A1, A2)
+    fields = sampled_fields(shell, state, A1, A2)
+    r = fields.pop("r")
     rest = shell.evaluate(shell.rest_dofs, A1, A2)
     m1, m2 = A1.shape
-    data = {
-        "displacement": (geo.r - rest).reshape(-1, 3),
-        "mean_curvature": geo.H.ravel(),
-        "gaussian_curvature": geo.K.ravel(),
-        "energy_density": shell.energy_density(state.dofs, A1, A2).ravel(),
-        "codazzi": np.linalg.norm(geo.codazzi, axis=-1).ravel(),
-    }
+    data = {"displacement": (r - rest).reshape(-1, 3)}
+    data.update({k: v.ravel() for k, v in fields.items()})
     if state.velocity is not None:
         P = shell.point_operator(A1.ravel(), A2.ravel())
         data["velocity"] = (P @ state.velocity).reshape(-1, 3)
     idx = np.arange(m1 * m2).reshape(m1, m2)
     quads = np.column_stack([idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()])
-    return geo.r.reshape(-1, 3), quads, {k: np.nan_to_num(v) for k, v in data.items()}
+    return r.reshape(-1, 3), quads, {k: np.nan_to_num(v) for k, v in data.items()}
 
 
 class FrameWriter:

@@ -10,6 +10,8 @@ import os
 
 import numpy as np
 
+from .sampling import sample_grid, sampled_fields
+
 __all__ = ["surface_mesh", "render_png", "render_mesh", "import_pyvista", "add_table"]
 
 
@@ -23,30 +25,18 @@ def import_pyvista():
     return pv
 
 
-def sample_grid(shell, per_element=4):
-    """Parametric sample points refining every element ``per_element`` times: (A1, A2) of
-    shape (m1, m2)."""
-    g = shell.grid
-
-    def refine(v):
-        s = np.linspace(0.0, 1.0, per_element + 1)[:-1]
-        return np.concatenate([(v[:-1, None] + s[None, :] * np.diff(v)[:, None]).ravel(), v[-1:]])
-
-    return np.meshgrid(refine(g.a1), refine(g.a2), indexing="ij")
-
-
 def surface_mesh(shell, state, *, per_element=4):
     """A pyvista StructuredGrid of the surface with point data ``mean_curvature``,
     ``gaussian_curvature`` and ``displacement`` (from the rest state)."""
     pv = import_pyvista()
     A1, A2 = sample_grid(shell, per_element)
-    geo = shell.geometry(state, A1, A2)
-    r = geo.r
+    fields = sampled_fields(shell, state, A1, A2)
+    r = fields["r"]
     rest = shell.evaluate(shell.rest_dofs, A1, A2)
     mesh = pv.StructuredGrid(r[..., 0], r[..., 1], r[..., 2])
     # StructuredGrid point order is Fortran-like over (i, j)
-    mesh.point_data["mean_curvature"] = geo.H.ravel(order="F")
-    mesh.point_data["gaussian_curvature"] = geo.K.ravel(order="F")
+    mesh.point_data["mean_curvature"] = fields["mean_curvature"].ravel(order="F")
+    mesh.point_data["gaussian_curvature"] = fields["gaussian_curvature"].ravel(order="F")
     mesh.point_data["displacement"] = (r - rest).reshape(-1, 3, order="F")
     return mesh
 
