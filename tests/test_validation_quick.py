@@ -1,0 +1,48 @@
+"""The validation suite's quick mode runs end to end (as CI runs it) and shows what issue 4
+asks of it: every benchmark within its tolerance, FEM and FD converging to the same tablecloth
+shapes in the interior, the paper's borders breaking the square tablecloth's 4-fold symmetry
+while FEM and the well-defined FD variants keep it. Other checks are reported as measured (the
+report says which fail and why); they are not asserted here."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SECTIONS = {
+    "Benchmarks: Kirchhoff plates and the roll-up",
+    "FD against FEM on the paper's scenarios",
+    "The border artefact: 4-fold symmetry of the square tablecloth",
+    "Mesh invariance of eta, xi, phi",
+    "Mainardi-Codazzi residual over time",
+    "The effect of phi: folds and creases",
+    "Renders: FEM and FD side by side",
+}
+
+
+def test_quick_validation_runs_and_shows_the_claims(tmp_path):
+    out = tmp_path / "report"
+    result = subprocess.run(
+        [sys.executable, "-m", "validation", "--quick", "--out", str(out)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
+    assert result.returncode in (0, 1), result.stderr[-3000:]  # 1: some check failed (reported)
+    data = json.loads((out / "results.json").read_text())
+    assert {s["title"] for s in data["sections"]} == SECTIONS
+    checks = {c["name"]: c for s in data["sections"] for c in s["checks"]}
+    assert not [n for n in checks if "section crashed" in n], result.stderr[-3000:]
+    report = (out / "README.md").read_text()
+    assert "| check | measured | tolerance | result | source |" in report
+    assert len(list(out.glob("render-*.png"))) >= 6
+
+    benchmarks = next(s for s in data["sections"] if s["title"].startswith("Benchmarks"))["checks"]
+    assert benchmarks and all(c["passed"] for c in benchmarks), [c["name"] for c in benchmarks if not c["passed"]]
+    for name, c in checks.items():
+        if name.startswith("D4 deviation") or (name.startswith("fd-fem") and "tablecloth" in name):
+            assert c["passed"], (name, c["value"], c["tolerance"])
+    assert any(n.startswith("D4 deviation fd:paper") for n in checks)
+    print(result.stdout.splitlines()[-1])
