@@ -222,6 +222,46 @@ NOTES = [
         "did not break it measurably.",
     ),
     ("cost to 1 %", "The FD reached 1 % error in less time than the FEM."),
+    (
+        "D4 deviation fem static",
+        "Measured: the 61 x 61 rest states of FEM and FD conservative are both asymmetric (a few % of the "
+        "sag), while on 31 x 31 both are symmetric to 1e-14 (quick mode). Both discretisations losing the "
+        "symmetry together on the finer grid, from a symmetric start, points to a symmetry-breaking "
+        "bifurcation (the symmetric equilibrium a saddle, which the Levenberg-shifted energy descent "
+        "leaves) rather than to a discretisation that is not symmetric; the inertia of the tangent at the "
+        "symmetric state was not inspected, so this is not verified.",
+    ),
+    (
+        "tablecloth t=1.0 fd:",
+        "Measured by hand on the square tablecloth at t = 1 (dt = 0.1): the largest interior FD-FEM "
+        "difference sits at the first free node beside the table edge (31 x 31: z = -0.185 FEM, -0.285 FD "
+        "conservative, sag 0.42), in the bending boundary layer where the cloth leaves the support, whose "
+        "width (bending constant 0.01 against the membrane's 0.8) the 16 to 61 grids do not resolve; on "
+        "the round table the set of held nodes (a staircase disk) also changes irregularly from grid to "
+        "grid. The comparison is pre-asymptotic there, not a measured divergence of the schemes.",
+    ),
+    (
+        "folds t=",
+        "The folds and creases sheets buckle: which way each fold goes is decided by differences at the "
+        "level of the discretisation error, so after the buckling the shapes of two discretisations need "
+        "not approach each other on these grids (a hypothesis, not verified separately).",
+    ),
+    ("creases t=", "See the note on the folds."),
+    (
+        "roll-up k=1.0: fd",
+        "The FD conservative static solve did not roll the 25 x 4 strip into a full circle (the load "
+        "stepping stalled at 74 % of the moment), so no FD rate could be fitted at k = 1.",
+    ),
+    (
+        "int|H| ratio",
+        "With phi != 0 the integral of |H| did not rise over the run with phi = 0 for this discretisation "
+        "and time: the paper's claim is not supported by this measurement.",
+    ),
+    (
+        "static fd:conservative: interior rate",
+        "The 61 x 61 static states are the asymmetric ones (see the D4 note), so the distance to them does "
+        "not shrink.",
+    ),
 ]
 
 
