@@ -84,9 +84,15 @@ def bench(n, compare):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--quick", action="store_true", help="31 x 31 only")
+    parser.add_argument("--nodes", type=int, help="one grid of N x N nodes only (e.g. to read its peak memory)")
+    parser.add_argument("--no-compare", action="store_true", help="skip scikit-fem's assembly (its memory too)")
     args = parser.parse_args(argv)
     sizes = [(31, True)] if args.quick else [(31, True), (61, True), (101, True), (201, False)]
+    if args.nodes:
+        sizes = [(args.nodes, args.nodes <= 101)]
+    if args.no_compare:
+        sizes = [(n, False) for n, _ in sizes]
     cols = ["nodes", "dofs", "energy+gradient s", "hessian s", "solve s", "newton iteration s",
             "skfem BilinearForm s", "speed-up", "backend"]
     print(" | ".join(cols))
