@@ -18,6 +18,9 @@ from .loads import EdgeLoad, EdgeMoment, Fluid, Gravity, NormalLoad, PointLoad, 
 from .materials import Material, MixedMaterial
 from .problem import Problem
 from .state import SolveRecord, State
+from .threads import configure_threads
+
+configure_threads()
 
 __version__ = "0.1.0"
 

@@ -28,6 +28,7 @@ __all__ = ["LinearSolver", "available_backends", "combine", "reproducible_mode",
 
 _CBWR_BY_USER = "MKL_CBWR" in os.environ
 os.environ.setdefault("MKL_CBWR", "AUTO")  # before MKL loads: see the module docstring
+os.environ.setdefault("KMP_BLOCKTIME", "0")  # idle MKL threads sleep at once: cosserat_fem/threads.py
 
 _CBWR_BRANCH, _CBWR_OFF, _CBWR_AUTO = 1, 1, 2
 _CBWR_NAMES = {1: "off", 2: "AUTO", 3: "COMPATIBLE"}

@@ -16,8 +16,9 @@ from .hermite import DERIVATIVES
 
 __all__ = ["ElementKernel"]
 
-# elements per chunk: bounds the (chunk, quadrature, 15, 15) temporaries to a few tens of MB
-CHUNK = 512
+# elements per chunk: keeps the (chunk, quadrature, 15, 15) temporaries (4 MB at 128) near the
+# caches; measured on 2026-12-15, 31 x 31 assembly: 0.067 s at 128, 0.085 at 256, 0.10 at 512
+CHUNK = 128
 # element sizes that differ by less than this (relative) count as equal, so that a uniform grid
 # built with linspace, whose sizes differ in the last bit, takes the pre-scaled tables
 SIZE_RTOL = 1e-12
