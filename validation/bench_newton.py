@@ -42,7 +42,7 @@ def skfem_bilinear_seconds(grid):
         # vector fields: hessians (3, 2, 2, ...), gradients (3, 2, ...)
         return np.einsum("ijk...,ijk...->...", dd(u), dd(v)) + np.einsum("ij...,ij...->...", grad(u), grad(v))
 
-    seconds, K = timed(lambda: plate_membrane.assemble(basis))
+    seconds, K = timed(lambda: plate_membrane.assemble(basis), repeat=3)
     return seconds, K.shape[0]
 
 
@@ -55,8 +55,8 @@ def bench(n, compare):
                          loads=[cf.SurfaceLoad((0.0, 0.0, -1e-3))])
     # a smooth, curved, deformed state
     x = shell.interpolate(lambda a1, a2: (a1, a2, 0.1 * np.sin(np.pi * a1) * np.cos(np.pi * a2)))
-    t_grad, _ = timed(lambda: shell.assemble(x, kind=None), repeat=2)
-    t_both, (E, g, K) = timed(lambda: shell.assemble(x, kind="exact"), repeat=2)
+    t_grad, _ = timed(lambda: shell.assemble(x, kind=None), repeat=3)
+    t_both, (E, g, K) = timed(lambda: shell.assemble(x, kind="exact"), repeat=3)
     R = g.copy()
     R[problem.fixed] = 0.0
     problem.reduced_solve(K, -R)  # first call: symbolic analysis (done once per pattern)
