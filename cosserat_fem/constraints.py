@@ -54,12 +54,6 @@ class Clamp:
         return f"Clamp(where={self.where!r})"
 
 
-def fixed_dofs(shell, constraints):
-    """Union of the dofs held by all constraints, sorted int array."""
-    parts = [np.asarray(c.dofs(shell), dtype=int) for c in constraints]
-    return np.unique(np.concatenate(parts)) if parts else np.zeros(0, dtype=int)
-
-
 _MOTION_NAMES = (
     "translation along x",
     "translation along y",

@@ -101,6 +101,16 @@ class Grid:
         X, Y = np.meshgrid(self.a1[:-1], self.a2[:-1], indexing="ij")
         return np.column_stack([X.ravel(), Y.ravel()])
 
+    def refined(self, per_element):
+        """Coordinates refining every element ``per_element`` times: (s1, s2), shapes
+        (per_element (n1 - 1) + 1,) and (per_element (n2 - 1) + 1,); the nodes are among them."""
+
+        def refine(v):
+            t = np.linspace(0.0, 1.0, per_element + 1)[:-1]
+            return np.concatenate([(v[:-1, None] + t[None, :] * np.diff(v)[:, None]).ravel(), v[-1:]])
+
+        return refine(self.a1), refine(self.a2)
+
     def locate(self, a1, a2):
         """Element index and local coordinates (s, t) in [0, 1] of parametric points.
 

@@ -24,8 +24,8 @@ import numpy as np
 
 from .errors import CosseratError, SolverError
 from .linalg import combine
-from .state import SolveRecord, State
-from .static import newton
+from .state import SolveRecord, State, start_of_run
+from .static import body_size, newton
 
 __all__ = ["Newmark", "GeneralizedAlpha", "simulate", "INTEGRATORS", "IntegratorState"]
 
@@ -101,6 +101,7 @@ class DynamicEquations:
         # the part of the residual that does not depend on x
         self.const = am * (M @ a) + C @ ((1 - af) * self.v_hat + af * v) + af * (g_n - F_n)
         self.a_n = a
+        self.last = None  # (dofs, E, g, F) of the last evaluation, reused for the accepted state
 
     def kinematics(self, x):
         a = (x - self.x_hat) / (self.s.beta * self.dt**2)
@@ -112,6 +113,7 @@ class DynamicEquations:
         a, v = self.kinematics(dofs)
         E, g, K = self.p.shell.assemble(dofs, kind=self.tangent if with_tangent else None)
         F, KL, V, CL = self.p.load_terms(dofs, self.t, velocity=v, with_damping=True, tangent=with_tangent)
+        self.last = (dofs, float(E), g, F)
         dx = dofs - self.x_hat
         Ma = self.M @ dx / (s.beta * dt * dt)
         Cdx = self.C @ dx
@@ -241,7 +243,7 @@ def simulate(
     h = min(start_state.h, dt_max) if resume is not None else min(dt_max, every)  # dt may be changed on resume
     next_out = start_state.next_out if resume is not None else t + every
     # energy below this is round-off: 1e-12 of the kinetic energy of crossing the body's size in t_end
-    size = _size(shell)
+    size = body_size(shell)
     floor = 1e-12 * shell.mass * (size / t_end) ** 2
 
     def snapshot():
@@ -319,20 +321,7 @@ def simulate(
 def _initial(problem, M, initial, velocity, damping_rule):
     """The start of a run: dofs, velocity, consistent acceleration, forces and energies."""
     shell = problem.shell
-    if initial is None:
-        x, t = shell.rest_dofs.copy(), 0.0
-    else:
-        x = np.asarray(getattr(initial, "dofs", initial), dtype=float).copy()
-        t = float(getattr(initial, "t", 0.0))
-        if velocity is None and getattr(initial, "velocity", None) is not None:
-            velocity = initial.velocity
-    v = np.zeros_like(x) if velocity is None else np.asarray(velocity, dtype=float).copy()
-    for name, value in (("initial", x), ("velocity", v)):
-        if value.shape != (shell.dof_count,):
-            raise SolverError(f"{name} has shape {value.shape}, the shell has {shell.dof_count} dofs")
-        if not np.all(np.isfinite(value)):
-            raise SolverError(f"{name} has {int(np.sum(~np.isfinite(value)))} non-finite dofs (NaN or inf)")
-    v[problem.fixed] = 0.0
+    x, v, t = start_of_run(shell, problem.fixed, initial, velocity)
     C = shell.damping_matrix(x, rule=damping_rule)
     E, g, _ = shell.assemble(x, kind=None)
     F, _, _ = problem.load_terms(x, t, velocity=v)
@@ -383,8 +372,12 @@ def _attempt(problem, scheme, M, C, start, t, h, tangent, tolerance, max_iterati
             a_new, v_new = eq.kinematics(y)
             a_new[problem.fixed] = 0.0
             v_new[problem.fixed] = 0.0
-            E, g, _ = problem.shell.assemble(y, kind=None)
-            F, _, _ = problem.load_terms(y, t + h, velocity=v_new)
+            last = eq.last  # newton returns the point it evaluated last: its forces are known
+            if last is not None and (last[0] is y or np.array_equal(last[0], y)):
+                E, g, F = last[1:]
+            else:
+                E, g, _ = problem.shell.assemble(y, kind=None)
+                F, _, _ = problem.load_terms(y, t + h, velocity=v_new)
             kinetic = 0.5 * float(v_new @ (M @ v_new))
             dxs = y - x
             work = 0.5 * float((F_n + F) @ dxs)
@@ -416,11 +409,6 @@ def _energy_created(energies, step, reservoir):
     step["reservoir"] = max(reservoir, abs(after), abs(e["external_work"]) + abs(e["dissipated"]))
     created = (after - before) - step["work"] + step["dissipated"]
     return created, max(step["reservoir"], abs(before))
-
-
-def _size(shell):
-    x = shell.positions(shell.rest_dofs)
-    return float(np.ptp(x, axis=0).max()) or 1.0
 
 
 def _state(shell, x, v, a, t, energies, record):

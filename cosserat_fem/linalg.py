@@ -17,6 +17,7 @@ from __future__ import annotations
 import ctypes
 import os
 import warnings
+from types import SimpleNamespace
 
 import numpy as np
 import scipy.sparse as sp
@@ -24,11 +25,11 @@ import scipy.sparse.linalg as spla
 
 from .errors import SolverError
 
-__all__ = ["LinearSolver", "available_backends", "combine", "reproducible_mode", "shift_diagonal"]
+__all__ = ["LinearSolver", "available_backends", "combine", "pattern_of", "reproducible_mode", "same_pattern", "shift_diagonal"]
 
 _CBWR_BY_USER = "MKL_CBWR" in os.environ
 os.environ.setdefault("MKL_CBWR", "AUTO")  # before MKL loads: see the module docstring
-os.environ.setdefault("KMP_BLOCKTIME", "0")  # idle MKL threads sleep at once: cosserat_fem/threads.py
+os.environ.setdefault("KMP_BLOCKTIME", "0")  # idle MKL threads sleep at once (cosserat_fem/threads.py)
 
 _CBWR_BRANCH, _CBWR_OFF, _CBWR_AUTO = 1, 1, 2
 _CBWR_NAMES = {1: "off", 2: "AUTO", 3: "COMPATIBLE"}
@@ -104,26 +105,17 @@ class _Pardiso:
         # the analysis (ordering, matching, scaling) depends on the values it saw first
         self._stale = True
 
-    def _same_pattern(self, U):
-        p = self._pattern
-        return (
-            p is not None
-            and p[0] == U.shape
-            and np.array_equal(p[1], U.indptr)
-            and np.array_equal(p[2], U.indices)
-        )
-
     def factor(self, U):
         """Analyse (when the pattern is new or after :meth:`reset_analysis`) and factorise U."""
         s = self._solver
-        if self._stale or not self._same_pattern(U):
+        if self._stale or self._pattern is None or not same_pattern(self._pattern, U):
             self._stale = False
             if self._pattern is not None:
                 s.set_phase(-1)
                 s._call_pardiso(U, np.zeros((U.shape[0], 1)))
             s.set_phase(11)
             s._call_pardiso(U, np.zeros((U.shape[0], 1)))
-            self._pattern = (U.shape, U.indptr.copy(), U.indices.copy())
+            self._pattern = pattern_of(U)
         s.set_phase(22)
         try:
             s._call_pardiso(U, np.zeros((U.shape[0], 1)))
@@ -254,7 +246,13 @@ def _sym_inf_norm(U):
     return float(rows.max()) if rows.size else 0.0
 
 
-def _same_pattern(A, B):
+def pattern_of(A):
+    """A copy of the CSR pattern of A (shape, nnz, indptr, indices), to compare with later."""
+    return SimpleNamespace(shape=A.shape, nnz=A.nnz, indptr=A.indptr.copy(), indices=A.indices.copy())
+
+
+def same_pattern(A, B):
+    """Whether two CSR matrices (or :func:`pattern_of` records) have the same pattern."""
     return A.shape == B.shape and (
         A.indices is B.indices
         or (A.nnz == B.nnz and np.array_equal(A.indptr, B.indptr) and np.array_equal(A.indices, B.indices))
@@ -276,7 +274,7 @@ def combine(terms):
     others = []
     for c, A in terms[1:]:
         A = A.tocsr()
-        if _same_pattern(A, A0):
+        if same_pattern(A, A0):
             data += c * A.data
         elif A.nnz and c != 0.0:  # (an empty matrix would only prune the sum's zeros)
             others.append(c * A)

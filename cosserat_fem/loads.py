@@ -319,11 +319,7 @@ class Fluid(_Cached):
         if not tangent:
             return LoadTerms(force, None, None, None)
         D = c[:, None, None] * np.einsum("ni,nj->nij", a, a)
-        if hasattr(shell, "quadrature_tensor_matrix"):  # assembled per element (finite elements)
-            damping = shell.quadrature_tensor_matrix(D)
-        else:
-            damping = (d["P"].T @ _block_diag(D) @ d["P"]).tocsr()
-        return LoadTerms(force, None, None, damping)
+        return LoadTerms(force, None, None, shell.quadrature_tensor_matrix(D))
 
     def __repr__(self):
         return f"Fluid(k={self.k}, velocity={self.velocity.tolist()})"

@@ -50,11 +50,6 @@ def atomic_write_text(path, text):
     _atomic(path, lambda f: f.write(text))
 
 
-def sample_points(shell, per_element=2):
-    """Parametric sample grid refining each element ``per_element`` times, (m1, m2) each."""
-    return sample_grid(shell, per_element)
-
-
 def frame_data(shell, state, per_element=2):
     """Points (m, 3), quads (c, 4) and point data of a state on a refined sample grid.
 
@@ -62,7 +57,7 @@ def frame_data(shell, state, per_element=2):
     [1/L, 1/L^2], energy_density (W per unit rest area), codazzi (norm of the two
     Mainardi-Codazzi residuals).
     """
-    A1, A2 = sample_points(shell, per_element)
+    A1, A2 = sample_grid(shell, per_element)
     fields = sampled_fields(shell, state, A1, A2)
     r = fields.pop("r")
     rest = shell.evaluate(shell.rest_dofs, A1, A2)

@@ -11,9 +11,9 @@ import numpy as np
 import scipy.sparse as sp
 from skfem import condense
 
-from .constraints import check_supports, fixed_dofs
-from .errors import ConstraintError, LoadError
-from .linalg import LinearSolver
+from .constraints import check_supports
+from .errors import ConstraintError, CosseratError, LoadError
+from .linalg import LinearSolver, pattern_of, same_pattern
 from .state import State
 
 __all__ = ["Problem"]
@@ -34,13 +34,17 @@ class Problem:
         for load in self.loads:
             if not hasattr(load, "terms"):
                 raise LoadError(f"{load!r} is not a load (it has no terms(shell, dofs, time) method)")
-        self.fixed = fixed_dofs(shell, self.constraints)
+        # errors of a piece name it (e.g. "constraints[0]: Pin: where selects no node ...")
+        held = [
+            np.asarray(_named(f"constraints[{i}]", c.dofs, shell), dtype=int) for i, c in enumerate(self.constraints)
+        ]
+        self.fixed = np.unique(np.concatenate(held)) if held else np.zeros(0, dtype=int)
         free = np.ones(shell.dof_count, dtype=bool)
         free[self.fixed] = False
         self.free = np.flatnonzero(free)
-        for load in self.loads:
-            if hasattr(load, "prepare"):
-                load.prepare(shell)  # selections and operators now, so that errors come early
+        for i, load in enumerate(self.loads):
+            if hasattr(load, "prepare"):  # selections and operators now, so that errors come early
+                _named(f"loads[{i}]", load.prepare, shell)
         self._check_loads_on_fixed_nodes()
         self.linear_solver = LinearSolver(solver)
         self._reduction = None
@@ -130,14 +134,8 @@ class Problem:
         """Upper triangle of S K_II S, with the gather map of the pattern built once."""
         K = K.tocsr()
         K.sort_indices()
-        cached = self._reduction
-        same = (
-            cached is not None
-            and np.array_equal(cached[0][0], K.indptr)
-            and np.array_equal(cached[0][1], K.indices)
-        )
-        if not same:
-            key = (K.indptr.copy(), K.indices.copy())
+        if self._reduction is None or not same_pattern(self._reduction[0], K):
+            key = pattern_of(K)
             probe = sp.csr_matrix((np.arange(K.nnz, dtype=float) + 1.0, K.indices, K.indptr), shape=K.shape)
             reduced = condense(probe, D=self.fixed, expand=False) if self.fixed.size else probe
             reduced = sp.triu(reduced if not isinstance(reduced, tuple) else reduced[0], format="csr")
@@ -200,3 +198,11 @@ class Problem:
         from .dynamics import simulate
 
         return simulate(self, t_end, dt, every=every, integrator=integrator, **options)
+
+
+def _named(path, make, *args):
+    """``make(*args)``; an error of the family gets ``path`` (the piece) in front of its message."""
+    try:
+        return make(*args)
+    except CosseratError as exc:
+        raise type(exc)(f"{path}: {exc}") from None

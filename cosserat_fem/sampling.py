@@ -23,13 +23,7 @@ SIDE_OFFSET = 1e-9
 def sample_grid(shell, per_element=2):
     """Parametric sample points refining every element ``per_element`` times: (A1, A2), each
     of shape (m1, m2), m_i = per_element (n_i - 1) + 1; the grid's nodes are among them."""
-    g = shell.grid
-
-    def refine(v):
-        s = np.linspace(0.0, 1.0, per_element + 1)[:-1]
-        return np.concatenate([(v[:-1, None] + s[None, :] * np.diff(v)[:, None]).ravel(), v[-1:]])
-
-    return np.meshgrid(refine(g.a1), refine(g.a2), indexing="ij")
+    return np.meshgrid(*shell.grid.refined(per_element), indexing="ij")
 
 
 def _offsets(values, nodes):

@@ -6,7 +6,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["State", "SolveRecord"]
+from .errors import SolverError
+
+__all__ = ["State", "SolveRecord", "start_of_run"]
 
 
 @dataclass
@@ -62,3 +64,24 @@ class State:
         dofs = np.asarray(dofs, dtype=float).copy()
         v = None if velocity is None else shell.positions(velocity)
         return State(dofs, shell.positions(dofs), float(t), velocity, v, record)
+
+
+def start_of_run(shell, fixed, initial=None, velocity=None):
+    """(dofs, velocity, time) a time integrator starts from, checked, with the velocity of the
+    fixed dofs zeroed. initial: a State (its velocity is taken unless ``velocity`` is given) or
+    a dof vector, default the rest state at t = 0; velocity: dof velocities (N,) [length/time]."""
+    if initial is None:
+        x, t = shell.rest_dofs.copy(), 0.0
+    else:
+        x = np.asarray(getattr(initial, "dofs", initial), dtype=float).copy()
+        t = float(getattr(initial, "t", 0.0))
+        if velocity is None and getattr(initial, "velocity", None) is not None:
+            velocity = initial.velocity
+    v = np.zeros_like(x) if velocity is None else np.asarray(velocity, dtype=float).copy()
+    for name, value in (("initial", x), ("velocity", v)):
+        if value.shape != (shell.dof_count,):
+            raise SolverError(f"{name} has shape {value.shape}, the shell has {shell.dof_count} dofs")
+        if not np.all(np.isfinite(value)):
+            raise SolverError(f"{name} has {int(np.sum(~np.isfinite(value)))} non-finite dofs (NaN or inf)")
+    v[np.asarray(fixed, dtype=int)] = 0.0
+    return x, v, t

@@ -67,7 +67,8 @@ def newton(problem, dofs, eq, *, tolerance=1e-8, max_iterations=25, force_scale=
     scale = max(scale, force_scale or 0.0, 1e-300)
     # forces below this are round-off of the internal forces (stiffness x size x eps)
     s = problem.shell.dof_scale[problem.free]
-    floor = 16 * np.finfo(float).eps * _size(problem) * float(np.abs(K.diagonal()[problem.free] * s).max(initial=0))
+    size = body_size(problem.shell)
+    floor = 16 * np.finfo(float).eps * size * float(np.abs(K.diagonal()[problem.free] * s).max(initial=0))
     for _ in range(max_iterations):
         rnorm = np.abs(R).max()
         residuals.append(float(rnorm))
@@ -81,7 +82,7 @@ def newton(problem, dofs, eq, *, tolerance=1e-8, max_iterations=25, force_scale=
         dx, shift = _descent_step(problem, K, R, shift)
         if dx is None:
             return x, False, residuals
-        if np.abs(dx[problem.free] / problem.shell.dof_scale[problem.free]).max() <= 1e-12 * _size(problem) and (
+        if np.abs(dx[problem.free] / problem.shell.dof_scale[problem.free]).max() <= 1e-12 * size and (
             rnorm <= np.sqrt(tolerance) * scale
         ):
             # the Newton correction is at round-off: the residual cannot get any smaller
@@ -97,8 +98,9 @@ def newton(problem, dofs, eq, *, tolerance=1e-8, max_iterations=25, force_scale=
     return x, bool(rnorm <= max(tolerance * scale, floor)), residuals
 
 
-def _size(problem):
-    x = problem.shell.positions(problem.shell.rest_dofs)
+def body_size(shell):
+    """The largest extent of the rest shape along x, y or z [length] (1 if it has none)."""
+    x = shell.positions(shell.rest_dofs)
     return float(np.ptp(x, axis=0).max()) or 1.0
 
 

@@ -8,7 +8,8 @@ iteration on 31 x 31 nodes took 0.21 s with both pools at their defaults and 0.1
 OpenBLAS on one thread; a flag time unit 9.2 s against 6.4 s with KMP_BLOCKTIME = 0 as well.
 
 So, unless the user says otherwise:
-- ``KMP_BLOCKTIME=0`` is set before MKL loads (a value already in the environment is kept);
+- ``KMP_BLOCKTIME=0`` is set before MKL loads (by :mod:`cosserat_fem.linalg`, which loads it; a
+  value already in the environment is kept);
 - OpenBLAS is limited to ``COSSERAT_OPENBLAS_THREADS`` threads (default 1) through
   threadpoolctl; ``COSSERAT_OPENBLAS_THREADS=keep`` leaves it alone. This is a process-wide
   setting: other numpy code in the same process then runs its BLAS on one thread too.
@@ -19,8 +20,6 @@ from __future__ import annotations
 import os
 
 __all__ = ["configure_threads", "openblas_threads"]
-
-os.environ.setdefault("KMP_BLOCKTIME", "0")
 
 _state = {"openblas": None}
 

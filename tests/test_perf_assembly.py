@@ -151,3 +151,18 @@ def test_tangent_sums_keep_the_assembled_pattern(rng):
     d = rng.uniform(1, 2, size=shell.dof_count)
     S = shift_diagonal(K, d)
     assert S.nnz == K.nnz and abs(S - (K + sp.diags(d))).max() <= 1e-14 * abs(S).max()
+
+
+def test_fd_quadrature_tensor_matrix_is_the_operator_product(rng):
+    """The same identity for the finite-difference shell (its quadrature points are the nodes)."""
+    import scipy.sparse as sp
+
+    from cosserat_fem.fd import FDShell
+
+    shell = FDShell(rectangle((0, 2), (0, 1), nodes=(6, 4)), Material(1.0, 1e-2, 1e-3))
+    a1, a2, _ = shell.surface_quadrature()
+    P = shell.point_operator(a1, a2)
+    A = rng.normal(size=(a1.size, 3, 3))
+    D = A + A.transpose(0, 2, 1)
+    reference = P.T @ sp.block_diag(list(D), format="csr") @ P
+    assert abs(shell.quadrature_tensor_matrix(D) - reference).max() <= 1e-13 * abs(reference).max()

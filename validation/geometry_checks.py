@@ -23,9 +23,9 @@ from .common import Section, bound, failed
 
 
 def _refined(shell, per=4, band=0.0):
-    g = shell.grid
-    s1 = np.linspace(g.a1[0], g.a1[-1], per * (g.a1.size - 1) + 1)
-    s2 = np.linspace(g.a2[0], g.a2[-1], per * (g.a2.size - 1) + 1)
+    """Sample coordinates refining every element ``per`` times, without a ``band`` (fraction
+    of the side) along the borders."""
+    s1, s2 = shell.grid.refined(per)
     if band:
         L1, L2 = s1[-1] - s1[0], s2[-1] - s2[0]
         s1 = s1[(s1 - s1[0] >= band * L1) & (s1[-1] - s1 >= band * L1)]

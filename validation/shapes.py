@@ -168,42 +168,28 @@ def symmetry(runner, grid, t_end, static_grids):
         "the claim: the paper's Figure 7 (two opposite sides crease with its differences).",
         "",
     )
-    rows = []
+    symmetric = {"below": 1e-6, "source": "symmetric stencils: round-off + Newton tol"}
+    cases = []  # (label of the row, run, name of the check, its bound)
     for disc in ("fem", "fd:paper", "fd:one-sided", "fd:conservative"):
         run = runner.dynamic("square-tablecloth", grid, disc, t_end)
-        label = f"{disc} dynamic t={t_end} {grid}x{grid}"
-        if run.error:
-            sec.checks.append(failed(f"D4 {label}", "runs", run.error))
-            rows.append([label, "FAIL", run.error])
-            continue
-        dev = d4_deviation(run)
-        rows.append([label, dev, ""])
         if disc == "fd:paper":
-            sec.checks.append(
-                bound(f"D4 deviation {disc} t={t_end} (paper: broken)", dev, above=1e-3, source="paper Fig. 7")
-            )
+            check = (f"D4 deviation {disc} t={t_end} (paper: broken)", {"above": 1e-3, "source": "paper Fig. 7"})
         else:
-            sec.checks.append(
-                bound(
-                    f"D4 deviation {disc} t={t_end}",
-                    dev,
-                    below=1e-6,
-                    source="symmetric stencils: round-off + Newton tol",
-                )
-            )
+            check = (f"D4 deviation {disc} t={t_end}", symmetric)
+        cases.append((f"{disc} dynamic t={t_end} {grid}x{grid}", run, *check))
     for disc in ("fem", "fd:conservative"):
-        runs = runner.static_drape("square-tablecloth", static_grids, disc)
-        run = runs[static_grids[-1]]
+        run = runner.static_drape("square-tablecloth", static_grids, disc)[static_grids[-1]]
         label = f"{disc} static {static_grids[-1]}x{static_grids[-1]}"
+        cases.append((label, run, f"D4 deviation {disc} static", symmetric))
+    rows = []
+    for label, run, name, limits in cases:
         if run.error:
             sec.checks.append(failed(f"D4 {label}", "runs", run.error))
             rows.append([label, "FAIL", run.error])
             continue
         dev = d4_deviation(run)
         rows.append([label, dev, ""])
-        sec.checks.append(
-            bound(f"D4 deviation {disc} static", dev, below=1e-6, source="symmetric stencils: round-off + Newton tol")
-        )
+        sec.checks.append(bound(name, dev, **limits))
     sec.table(["state", "D4 deviation / sag", "note"], rows)
     return sec
 

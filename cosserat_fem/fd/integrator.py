@@ -14,10 +14,8 @@ from __future__ import annotations
 
 import time as _time
 
-import numpy as np
-
 from ..errors import SolverError
-from ..state import SolveRecord, State
+from ..state import SolveRecord, State, start_of_run
 from .semi_implicit import semi_implicit_step
 
 __all__ = ["simulate_semi_implicit"]
@@ -36,16 +34,8 @@ def simulate_semi_implicit(
     dissipative, so the balance drifts at O(dt).
     """
     shell = problem.shell
-    if initial is None:
-        x, t = shell.rest_dofs.copy(), 0.0
-    else:
-        x = np.asarray(getattr(initial, "dofs", initial), dtype=float).copy()
-        t = float(getattr(initial, "t", 0.0))
-        if velocity is None and getattr(initial, "velocity", None) is not None:
-            velocity = initial.velocity
-    v = np.zeros_like(x) if velocity is None else np.asarray(velocity, dtype=float).copy()
-    fixed = np.asarray(problem.fixed, dtype=int)
-    v[fixed] = 0.0
+    fixed = problem.fixed
+    x, v, t = start_of_run(shell, fixed, initial, velocity)
     m = shell.lumped_mass()
     energies = {
         "kinetic": 0.5 * float(v @ (m * v)),

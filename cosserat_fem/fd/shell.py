@@ -192,6 +192,18 @@ class FDShell:
         nodes = self.grid.nodes()
         return nodes[:, 0].copy(), nodes[:, 1].copy(), self.node_area.copy()
 
+    def quadrature_tensor_matrix(self, D):
+        """sum over the points of :meth:`surface_quadrature` (the nodes) of P_q^T D_q P_q for a
+        3 x 3 tensor D_q per point (shape (node_count, 3, 3), weights included): the point-value
+        operator at a node is the identity on its position, so this is block-diagonal. CSR (N, N)."""
+        D = np.asarray(D, dtype=float)
+        n = self.node_count
+        if D.shape != (n, 3, 3):
+            raise MeshError(f"D must have shape ({n}, 3, 3), one tensor per node, got {D.shape}")
+        rows = np.repeat(np.arange(3 * n), 3)
+        cols = (3 * np.arange(n)[:, None, None] + np.arange(3)[None, None, :]).repeat(3, axis=1).ravel()
+        return sp.csr_matrix((D.ravel(), (rows, cols)), shape=(3 * n, 3 * n))
+
     def edge_quadrature(self, node_mask, points=2):
         """:class:`~cosserat_fem.quadrature.EdgeQuadrature` of the boundary segments with both
         end nodes selected (Gauss points, weights = rest chord length)."""

@@ -93,13 +93,7 @@ class Shell:
         third of an element is reported too (the grid cannot resolve it). Not seen: a fold-over
         narrower than a third of an element.
         """
-        g = self.grid
-
-        def refine(v):
-            t = np.linspace(0.0, 1.0, per_element + 1)[:-1]
-            return np.concatenate([(v[:-1, None] + t[None, :] * np.diff(v)[:, None]).ravel(), v[-1:]])
-
-        s1, s2 = refine(g.a1), refine(g.a2)
+        s1, s2 = self.grid.refined(per_element)
         rows = max(3, chunk // s2.size)
         previous = None  # the last two sample rows of the previous chunk
         for start in range(0, s1.size, rows):

@@ -189,7 +189,8 @@ class Scenario:
 
     def build(self, *, nodes=None, discretization="fem", solver="auto"):
         """(shell, problem, initial dofs). Errors of the pieces (a ``where`` that selects no
-        node, a load on fixed nodes...) name the scenario entry they come from."""
+        node, a load on fixed nodes...) name the scenario entry they come from (the Problem
+        names them ``constraints[i]``, ``loads[i]``)."""
         grid = self.mesh(nodes)
         if discretization == "fem":
             from ..fem.shell import Shell
@@ -204,11 +205,6 @@ class Scenario:
             raise ScenarioError(f"discretization must be 'fem' or 'fd[:variant]', got {discretization!r}")
         constraints = [build(grid) for build in self.constraints]
         loads = [build(grid) for build in self.loads]
-        for i, constraint in enumerate(constraints):
-            _in_entry(f"constraints[{i}]", constraint.dofs, shell)
-        for i, load in enumerate(loads):
-            if hasattr(load, "prepare"):
-                _in_entry(f"loads[{i}]", load.prepare, shell)
         problem = Problem(shell, constraints=constraints, loads=loads, solver=solver)
         x0 = shell.rest_dofs.copy()
         if self.perturbation:
