@@ -25,7 +25,7 @@ import numpy as np
 from .errors import CosseratError, SolverError
 from .linalg import combine
 from .state import SolveRecord, State, start_of_run
-from .static import body_size, newton
+from .static import FrozenTangent, body_size, newton
 
 __all__ = ["Newmark", "GeneralizedAlpha", "simulate", "INTEGRATORS", "IntegratorState"]
 
@@ -168,6 +168,7 @@ def simulate(
     tangent="exact",
     tolerance=1e-8,
     max_iterations=15,
+    reuse_tangent=True,
     adaptive=True,
     min_dt=None,
     energy_tolerance=0.1,
@@ -185,6 +186,11 @@ def simulate(
     Each State carries ``energies``: kinetic, elastic, external_work, dissipated and balance
     (kinetic + elastic - external_work + dissipated, constant for an exact integration), and
     ``checkpoint``, an :class:`IntegratorState` to continue from.
+
+    reuse_tangent: modified Newton (:class:`~cosserat_fem.static.FrozenTangent`): a factorised
+    tangent is kept across iterations and steps while it shrinks the residual tenfold per
+    iteration, and rebuilt otherwise (False: a new tangent at every iteration). The steps
+    converge to the same tolerance either way.
 
     A step fails when Newton does not converge, when anything turns NaN or infinite (forces,
     loads, the solution), or when it creates energy: kinetic + elastic grows by more than the
@@ -257,10 +263,14 @@ def simulate(
         yield state
     eps = 1e-12 * max(t_end, 1.0)
     cuts = 0
+    frozen = FrozenTangent() if reuse_tangent else None
     while t < t_end - eps:
         h = min(h, next_out - t, t_end - t)
         C = shell.damping_matrix(x, rule=damping_rule)
-        step = _attempt(problem, scheme, M, C, (x, v, a, g, F), t, h, tangent, tolerance, max_iterations)
+        factorisations = frozen.factorisations if frozen is not None else 0
+        step = _attempt(problem, scheme, M, C, (x, v, a, g, F), t, h, tangent, tolerance, max_iterations, frozen)
+        if frozen is not None:
+            factorisations = frozen.factorisations - factorisations
         entry = {
             "time": t + h,
             "dt": h,
@@ -268,6 +278,8 @@ def simulate(
             "residuals": step["residuals"],
             "converged": step["ok"],
         }
+        if frozen is not None:
+            entry["factorisations"] = factorisations
         if step["ok"]:
             created, scale = _energy_created(energies, step, reservoir)
             if created > energy_tolerance * scale + floor:
@@ -296,13 +308,17 @@ def simulate(
                 raise error
             h /= 2
             cuts += 1
+            if frozen is not None:
+                frozen.drop()
             continue
         cuts = 0
         energies, reservoir = step["energies"], max(reservoir, step["reservoir"])
         x, v, a, t, g, F = step["x"], step["v"], step["a"], t + h, step["g"], step["F"]
         problem.commit(x)
         counts["steps"] += 1
-        if adaptive and entry["iterations"] <= 4:
+        # an easy step: few iterations, or (modified Newton) at most one tangent and few more
+        easy = entry["iterations"] <= 4 or (frozen is not None and factorisations <= 1 and entry["iterations"] <= 8)
+        if adaptive and easy:
             h = min(dt_max, 1.5 * h)
         out = t >= next_out - eps or t >= t_end - eps
         if out:
@@ -352,7 +368,7 @@ def _resumed(problem, checkpoint):
     return checkpoint
 
 
-def _attempt(problem, scheme, M, C, start, t, h, tangent, tolerance, max_iterations):
+def _attempt(problem, scheme, M, C, start, t, h, tangent, tolerance, max_iterations, frozen=None):
     """One implicit step from ``start`` = (x, v, a, g, F) at t with step h: a dict with ``ok``,
     ``reason``, ``iterations``, ``residuals`` and, on success, the new x, v, a, g, F and energies.
     Anything non-finite, and any error a load or the assembly raises, is a failed step."""
@@ -363,7 +379,9 @@ def _attempt(problem, scheme, M, C, start, t, h, tangent, tolerance, max_iterati
             eq = DynamicEquations(problem, scheme, M, C, start, h, t + h, tangent)
             guess = x + h * v + 0.5 * h * h * a
             guess[problem.fixed] = x[problem.fixed]
-            y, ok, residuals = newton(problem, guess, eq, tolerance=tolerance, max_iterations=max_iterations)
+            y, ok, residuals = newton(
+                problem, guess, eq, tolerance=tolerance, max_iterations=max_iterations, frozen=frozen, key=h
+            )
             out.update(iterations=max(len(residuals) - 1, 0), residuals=residuals)
             if not ok:
                 finite = bool(residuals) and np.isfinite(residuals[-1])

@@ -195,6 +195,8 @@ class LinearSolver:
         self.tolerance = float(tolerance)
         self.negative = None
         self.backward_error = None
+        self.generation = 0  # counts factorisations: a kept factorisation is known by its number
+        self._U = None
 
     @property
     def reports_inertia(self):
@@ -204,14 +206,29 @@ class LinearSolver:
         """Solve with the symmetric matrix whose upper triangle (diagonal included) is U."""
         if not np.all(np.isfinite(U.data)) or not np.all(np.isfinite(b)):
             raise SolverError("the tangent matrix or the residual contains NaN or infinity")
+        self._U = None
+        self.generation += 1
+        self._impl.factor(U)
+        self._U, self._diag, self._norm = U, U.diagonal(), _sym_inf_norm(U)
+        self.negative = self._impl.negative
+        return self._substitute(b)
+
+    def resolve(self, b):
+        """Solve with the matrix of the last :meth:`solve` again, reusing its factorisation
+        (substitutions and refinement only), for modified Newton (see ``generation``)."""
+        if self._U is None:
+            raise SolverError("no factorisation to reuse: call solve(U, b) first")
+        if not np.all(np.isfinite(b)):
+            raise SolverError("the residual contains NaN or infinity")
+        return self._substitute(b)
+
+    def _substitute(self, b):
+        U, diag, norm_a = self._U, self._diag, self._norm
 
         def matvec(v):
-            return U @ v + U.T @ v - U.diagonal() * v
+            return U @ v + U.T @ v - diag * v
 
-        self._impl.factor(U)
         x = self._impl.solve(b)
-        self.negative = self._impl.negative
-        norm_a = _sym_inf_norm(U)
         for _ in range(3):
             r = b - matvec(x)
             eta = np.linalg.norm(r, np.inf) / (norm_a * np.linalg.norm(x, np.inf) + np.linalg.norm(b, np.inf) + 1e-300)
@@ -232,7 +249,9 @@ class LinearSolver:
     def reset_analysis(self):
         """Redo the analysis (ordering, matching, scaling) at the next solve. PARDISO's analysis
         depends on the values of the first matrix it sees, so the time integrator resets it at
-        every checkpoint: a run resumed there repeats the uninterrupted run bit for bit."""
+        every checkpoint: a run resumed there repeats the uninterrupted run bit for bit. A kept
+        factorisation is not to be reused after it either (``generation`` moves on)."""
+        self.generation += 1
         self._impl.reset_analysis()
 
     def release(self):

@@ -130,6 +130,15 @@ class Problem:
         dx[self.free] = s * y
         return dx, self.linear_solver.negative
 
+    def reduced_resolve(self, rhs):
+        """Solve with the matrix of the last :meth:`reduced_solve` again, its factorisation
+        reused: dx, shape (dof_count,), 0 on the fixed dofs."""
+        s = self.shell.dof_scale[self.free]
+        y = self.linear_solver.resolve(s * rhs[self.free])
+        dx = np.zeros(self.shell.dof_count)
+        dx[self.free] = s * y
+        return dx
+
     def _reduce(self, K):
         """Upper triangle of S K_II S, with the gather map of the pattern built once."""
         K = K.tocsr()

@@ -11,7 +11,7 @@ from .errors import SolverError
 from .linalg import combine, shift_diagonal
 from .state import SolveRecord, State
 
-__all__ = ["solve_static", "newton", "StaticEquations"]
+__all__ = ["solve_static", "newton", "FrozenTangent", "StaticEquations"]
 
 _TANGENTS = ("exact", "gauss-newton", "projected")
 
@@ -52,23 +52,59 @@ class StaticEquations:
         return R, merit
 
 
-def newton(problem, dofs, eq, *, tolerance=1e-8, max_iterations=25, force_scale=None):
+class FrozenTangent:
+    """Modified Newton: a factorised tangent kept and reused while it still contracts the
+    residual fast, across iterations and across :func:`newton` calls (time steps).
+
+    A kept factorisation is used for the next iteration only if the last iteration, with it,
+    took the full step and shrank the residual by at least ``contraction``; otherwise the tangent
+    is assembled and factorised anew, so a hard step falls back to full Newton. ``key`` (e.g.
+    the time step) must match the one the tangent was built with; the linear solver's
+    ``generation`` must be the one it had, so any other factorisation or a checkpoint
+    (:meth:`LinearSolver.reset_analysis`) ends the reuse. The converged solution is the same (to
+    the tolerance); only the path to it changes.
+    """
+
+    def __init__(self, contraction=0.1):
+        if not 0.0 < contraction < 1.0:
+            raise SolverError(f"contraction must be in (0, 1), got {contraction!r}")
+        self.contraction = float(contraction)
+        self.drop()
+        self.factorisations = 0  # tangents factorised so far
+
+    def drop(self):
+        self._generation, self.key, self.floor = None, None, 0.0
+
+    def usable(self, problem, key):
+        return self._generation is not None and self._generation == problem.linear_solver.generation and key == self.key
+
+    def keep(self, problem, key, floor):
+        self._generation, self.key, self.floor = problem.linear_solver.generation, key, floor
+        self.factorisations += 1
+
+
+def newton(problem, dofs, eq, *, tolerance=1e-8, max_iterations=25, force_scale=None, frozen=None, key=None):
     """Newton iterations on the equations ``eq`` (e.g. :class:`StaticEquations`) from ``dofs``.
 
     Returns (dofs, converged, residuals). The tangent is shifted (Levenberg) when it is not
     positive definite on the free dofs, so that every step is a descent direction of the total
     potential; a backtracking line search on that potential (or on |R|^2 for non-conservative
-    loads) follows.
+    loads) follows. frozen: a :class:`FrozenTangent` for modified Newton (None: the tangent
+    at every iteration), with ``key`` naming what the tangent depends on besides the state.
     """
     x = dofs.copy()
     residuals = []
     shift = 0.0
-    R, K, merit, scale = eq.evaluate(x)
+    reuse = frozen is not None and frozen.usable(problem, key)
+    R, K, merit, scale = eq.evaluate(x, with_tangent=not reuse)
     scale = max(scale, force_scale or 0.0, 1e-300)
     # forces below this are round-off of the internal forces (stiffness x size x eps)
     s = problem.shell.dof_scale[problem.free]
     size = body_size(problem.shell)
-    floor = 16 * np.finfo(float).eps * size * float(np.abs(K.diagonal()[problem.free] * s).max(initial=0))
+    if K is not None:
+        floor = 16 * np.finfo(float).eps * size * float(np.abs(K.diagonal()[problem.free] * s).max(initial=0))
+    else:
+        floor = frozen.floor
     for _ in range(max_iterations):
         rnorm = np.abs(R).max()
         residuals.append(float(rnorm))
@@ -76,10 +112,23 @@ def newton(problem, dofs, eq, *, tolerance=1e-8, max_iterations=25, force_scale=
             return x, False, residuals
         if rnorm <= max(tolerance * scale, floor):
             return x, True, residuals
-        if K is None:  # the tangent at the point the line search accepted, only when needed
+        if K is None and not reuse:  # the tangent at the point the line search accepted, only when needed
             R, K, merit, s = eq.evaluate(x)
             scale = max(scale, s)
-        dx, shift = _descent_step(problem, K, R, shift)
+        if K is not None:
+            dx, shift = _descent_step(problem, K, R, shift)
+            if dx is not None and frozen is not None:
+                frozen.keep(problem, key, floor)
+        else:
+            try:
+                dx = problem.reduced_resolve(-R)
+            except SolverError:
+                dx = None
+            if dx is None or not np.all(np.isfinite(dx)) or float(dx @ R) >= 0.0:
+                frozen.drop()  # not a descent direction any more: a fresh tangent
+                reuse = False
+                residuals.pop()
+                continue
         if dx is None:
             return x, False, residuals
         if np.abs(dx[problem.free] / problem.shell.dof_scale[problem.free]).max() <= 1e-12 * size and (
@@ -89,7 +138,20 @@ def newton(problem, dofs, eq, *, tolerance=1e-8, max_iterations=25, force_scale=
             return x, True, residuals
         alpha, x_new, R_new, merit_new = _line_search(eq, x, dx, R, merit)
         if x_new is None:
+            if K is None:  # the kept tangent failed: retry from here with a fresh one
+                frozen.drop()
+                reuse = False
+                residuals.pop()
+                continue
             return x, False, residuals
+        reuse = (
+            frozen is not None
+            and alpha == 1.0
+            and np.abs(R_new).max() <= frozen.contraction * rnorm
+            and frozen.usable(problem, key)
+        )
+        if frozen is not None and not reuse:
+            frozen.drop()
         x, R, merit, K = x_new, R_new, merit_new, None
         if alpha == 1.0:
             shift *= 0.1
