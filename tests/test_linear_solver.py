@@ -1,0 +1,81 @@
+"""The sparse solver: accuracy, inertia (Cholesky first, LDL^T when indefinite), reuse."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from cosserat_fem.linalg import LinearSolver, available_backends
+
+needs_pardiso = pytest.mark.skipif("pardiso" not in available_backends(), reason="PARDISO does not load here")
+
+
+def symmetric(n, shift, seed=2):
+    A = sp.random(n, n, density=0.05, random_state=seed)
+    A = (A + A.T + shift * sp.eye(n)).tocsr()
+    return A, np.linalg.eigvalsh(A.toarray())
+
+
+@needs_pardiso
+@pytest.mark.parametrize("shift", [8.0, 2.0, 0.7, -1.0])
+def test_pardiso_reports_the_inertia_and_solves_accurately(shift, rng):
+    A, eig = symmetric(120, shift)
+    assert np.abs(eig).min() > 1e-3  # well away from singular
+    solver = LinearSolver("pardiso")
+    b = rng.normal(size=A.shape[0])
+    x = solver.solve(sp.triu(A, format="csr"), b)
+    assert solver.negative == int((eig < 0).sum())
+    assert np.abs(A @ x - b).max() <= 1e-9 * (np.abs(A).max() * np.abs(x).max() + np.abs(b).max())
+
+
+@needs_pardiso
+def test_cholesky_first_then_ldlt_while_indefinite_then_cholesky_again(rng):
+    spd, eig = symmetric(80, 10.0)
+    assert eig.min() > 0
+    indefinite, eig_i = symmetric(80, 0.5)
+    assert (eig_i < 0).sum() > 0
+    solver = LinearSolver("pardiso")
+    impl = solver._impl
+    b = rng.normal(size=80)
+    solver.solve(sp.triu(spd, format="csr"), b)
+    assert impl._active is impl._chol and solver.negative == 0
+    solver.solve(sp.triu(indefinite, format="csr"), b)
+    assert impl._active is impl._ldlt and solver.negative == int((eig_i < 0).sum())
+    # the next SKIP factorisations, positive definite or not, go straight to LDL^T ...
+    for _ in range(impl.SKIP):
+        solver.solve(sp.triu(spd, format="csr"), b)
+        assert impl._active is impl._ldlt and solver.negative == 0
+    # ... and then Cholesky is tried again
+    solver.solve(sp.triu(spd, format="csr"), b)
+    assert impl._active is impl._chol
+    # a checkpoint resets the choice as well as the analysis
+    solver.solve(sp.triu(indefinite, format="csr"), b)
+    solver.reset_analysis()
+    solver.solve(sp.triu(spd, format="csr"), b)
+    assert impl._active is impl._chol
+
+
+@pytest.mark.parametrize("backend", available_backends())
+def test_both_backends_agree(backend, rng):
+    A, _ = symmetric(60, -0.3, seed=5)
+    b = rng.normal(size=60)
+    x = LinearSolver(backend).solve(sp.triu(A, format="csr"), b)
+    assert np.allclose(x, np.linalg.solve(A.toarray(), b), rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("backend", available_backends())
+def test_a_matrix_without_stored_diagonal_entries_is_solved(backend, rng):
+    """PARDISO needs every diagonal entry stored; a matrix missing some (zero on the diagonal,
+    nonzero off it) is completed with explicit zeros instead of crashing the solver."""
+    n = 6
+    A = np.diag([2.0, 0.0, 3.0, 0.0, 5.0, 4.0])
+    A[0, 1] = A[1, 0] = 1.0
+    A[2, 3] = A[3, 2] = 1.0
+    U = sp.triu(sp.csr_matrix(A), format="csr")
+    U.eliminate_zeros()
+    assert U.diagonal()[1] == 0.0 and U.nnz == 6
+    b = rng.normal(size=n)
+    solver = LinearSolver(backend)
+    x = solver.solve(U, b)
+    assert np.allclose(A @ x, b, atol=1e-10)
+    if solver.reports_inertia:
+        assert solver.negative == int((np.linalg.eigvalsh(A) < 0).sum())
