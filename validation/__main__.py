@@ -111,6 +111,11 @@ def main(argv=None):
     ]
     sections = []
     if only:
+        unknown = sorted(only - {label for label, _ in steps})
+        if unknown:
+            parser.error(f"--only: unknown section label(s) {unknown}; labels: {', '.join(l for l, _ in steps)}")
+        if not (out / "results.json").exists():
+            parser.error(f"--only merges into {out / 'results.json'}, which does not exist: run without --only first")
         steps = [(label, make) for label, make in steps if label in only]
     for label, make in steps:
         log(f"[{time.perf_counter() - start:6.0f} s] {label}")

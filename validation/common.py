@@ -121,7 +121,10 @@ def shape_distance(shell_a, state_a, shell_b, state_b, *, points, size, band=0.1
     least ``band`` * side from every border and not held, ``free`` a boolean (m1, m2) mask), and
     per border (a1_min, a1_max, a2_min, a2_max) the max over the outermost row of points without
     its first and last ``band`` (so that the corners, shared by two borders, do not decide every
-    border); all divided by ``size`` (a length scale)."""
+    border); interior_rms, the root mean square over the interior points; bulk, the max over the
+    interior points that are also at least ``band`` * side from every held point (the edge of a
+    support is a border too: the bending boundary layer along it is left out); all divided by
+    ``size`` (a length scale)."""
     A1, A2 = points
     ra = shell_a.evaluate(state_a, A1, A2)
     rb = shell_b.evaluate(state_b, A1, A2)
@@ -129,8 +132,17 @@ def shape_distance(shell_a, state_a, shell_b, state_b, *, points, size, band=0.1
     lo1, hi1, lo2, hi2 = A1.min(), A1.max(), A2.min(), A2.max()
     inner = ((A1 - lo1) >= band * (hi1 - lo1) - 1e-12) & ((hi1 - A1) >= band * (hi1 - lo1) - 1e-12)
     inner &= ((A2 - lo2) >= band * (hi2 - lo2) - 1e-12) & ((hi2 - A2) >= band * (hi2 - lo2) - 1e-12)
+    bulk = inner.copy()
     if free is not None:
         inner &= free
+        held = ~free
+        if held.any():
+            # Chebyshev distance (in fractions of the sides) to the nearest held point
+            u1, u2 = (A1 - lo1) / (hi1 - lo1), (A2 - lo2) / (hi2 - lo2)
+            gap = np.maximum(
+                np.abs(u1.reshape(-1, 1) - u1[held][None, :]), np.abs(u2.reshape(-1, 1) - u2[held][None, :])
+            ).min(axis=1)
+            bulk &= (gap >= band - 1e-12).reshape(A1.shape)
     s1, s2 = A1[:, 0], A2[0, :]
     along1 = ((s1 - lo1) >= band * (hi1 - lo1) - 1e-12) & ((hi1 - s1) >= band * (hi1 - lo1) - 1e-12)
     along2 = ((s2 - lo2) >= band * (hi2 - lo2) - 1e-12) & ((hi2 - s2) >= band * (hi2 - lo2) - 1e-12)
@@ -140,6 +152,8 @@ def shape_distance(shell_a, state_a, shell_b, state_b, *, points, size, band=0.1
 
     return {
         "interior": peak(d[inner]),
+        "interior_rms": float(np.sqrt(np.mean(d[inner] ** 2))) if inner.any() else float("nan"),
+        "bulk": peak(d[bulk]),
         "a1_min": peak(d[0, along2]),
         "a1_max": peak(d[-1, along2]),
         "a2_min": peak(d[along1, 0]),

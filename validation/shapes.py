@@ -5,12 +5,18 @@ Distances are taken at common parametric points (the FD nodes, where the FEM sur
 evaluated with ``shell.evaluate``), divided by the largest FEM displacement of the compared state
 (so they are relative shape errors): "interior" is the max over the free (not held) points at
 least 15 % of the side from every border (8 % for the tablecloths, whose middle lies on the
-table), a1_min ... a2_max the max over each outermost row without its end 15 % (the corners).
+table), a1_min ... a2_max the max over each outermost row without its end 15 % (the corners);
+"interior rms" the root mean square over the interior points; "bulk" the max over the interior
+points that are also that far from every held point (the edge of a support is a border as well:
+where the cloth leaves the table or hangs from a pin, a bending boundary layer forms whose width
+the grids here do not resolve, and the largest interior distances sit in it).
 
 Tolerances (first principles, not the measured numbers):
 - interior FD-FEM distance shrinks under refinement: the lowest order of the schemes compared is
   1 (the paper's forward differences for the metric, the semi-implicit step's O(dt) at a fixed
-  small dt), so the fitted rate must exceed 0.5 (half of it, for pre-asymptotic grids);
+  small dt), so the fitted rate must exceed 0.5 (half of it, for pre-asymptotic grids); the
+  same bound for the interior rms and the bulk distances, which leave out (rms: weigh down) the
+  unresolved layers along the borders of the supports, and so test the same claim away from them;
 - the paper-border variant's band along its ill-defined borders (a1_max, a2_max) is claimed
   (paper, Figure 7) NOT to shrink: fitted rate < 0.5;
 - D4 symmetry: FEM and FD one-sided treat the four sides alike, so their deviation from 4-fold
@@ -81,7 +87,10 @@ def fd_vs_fem(runner, cases, statics):
         "interior distance of the FD shape to the FEM shape of the finest grid of the row's family:",
         "",
     )
-    sec.table(["scenario", "state", "variant", "nodes", "interior", *BORDERS, "interior to finest FEM"], rows)
+    sec.table(
+        ["scenario", "state", "variant", "nodes", "interior", "interior rms", "bulk", *BORDERS, "interior to finest FEM"],
+        rows,
+    )
     return sec
 
 
@@ -93,13 +102,25 @@ def _compare_family(sec, rows, name, grids, fem_runs, variant_runs, label):
             fem, fd = fem_runs[n], runs[n]
             if fem.error or fd.error:
                 reason = "; ".join(f"{r.describe()}: {r.error}" for r in (fem, fd) if r.error)
-                rows.append([name, label, v, n, "FAIL", "", "", "", "", ""])
+                rows.append([name, label, v, n, "FAIL", "", "", "", "", "", "", ""])
                 sec.checks.append(failed(f"fd-fem {name} {label} {v} {n}x{n}", "runs", reason))
                 continue
             d[n] = compare(fem, fd, name)
             fine = fem_runs[max(grids)]
             d[n]["to_fine"] = compare(fine, fd, name)["interior"] if not fine.error else float("nan")
-            rows.append([name, label, v, n, d[n]["interior"], *(d[n][b] for b in BORDERS), d[n]["to_fine"]])
+            rows.append(
+                [
+                    name,
+                    label,
+                    v,
+                    n,
+                    d[n]["interior"],
+                    d[n]["interior_rms"],
+                    d[n]["bulk"],
+                    *(d[n][b] for b in BORDERS),
+                    d[n]["to_fine"],
+                ]
+            )
         if len(d) < 2:
             continue
         ns = sorted(d)
@@ -110,6 +131,29 @@ def _compare_family(sec, rows, name, grids, fem_runs, variant_runs, label):
                 f"fd-fem {name} {label} {v}: interior rate", rate, above=0.5, source="lowest scheme order 1, half of it"
             )
         )
+        for key, what in (("interior_rms", "interior rms"), ("bulk", "bulk")):
+            values = [d[n][key] for n in ns]
+            if all(np.isfinite(values)) and min(values) > 0:
+                sec.checks.append(
+                    bound(
+                        f"fd-fem {name} {label} {v}: {what} rate",
+                        fitted_rate(hs, values),
+                        above=0.5,
+                        source="lowest scheme order 1, half of it",
+                    )
+                )
+            elif key == "bulk" and all(np.isfinite(d[n]["interior"]) for n in ns):
+                # not a failed measurement: on some grid no node lies that far from both the
+                # borders and the supports (the square table leaves a free frame of 1/5 of the side)
+                sec.add(
+                    f"{name} {label} {v}: no bulk rate, no node beyond both bands on some grid "
+                    f"(bulk distances {', '.join(f'{x:.3g}' for x in values)}).",
+                    "",
+                )
+            else:
+                sec.checks.append(
+                    failed(f"fd-fem {name} {label} {v}: {what} rate", "distances", f"no rate: distances {values}")
+                )
         rate_fine = fitted_rate(hs, [d[n]["to_fine"] for n in ns])
         sec.checks.append(
             bound(
