@@ -258,6 +258,18 @@ NOTES = [
         "stepping stalled at 74 % of the moment), so no FD rate could be fitted at k = 1.",
     ),
     (
+        "roll-up k=1.0: fem",
+        "Measured (2026-12-15): the roll-up's full circle is a saddle of the total potential with this "
+        "fixed-axis end moment, not a minimum: the lowest eigenvalue of the FEM tangent at the 25 x 3 "
+        "solution is -0.0166 at k = 1 (next +0.028) and +0.006 at k = 0.9. The static solver's "
+        "Levenberg-shifted Newton steps descend the potential, so over the last load step they approach "
+        "the saddle only linearly (residual halved per iteration), and whether a given grid converges "
+        "within the iteration and load-step limits is decided by round-off: the same 49 x 3 solve "
+        "converged or not depending on the summation order of a dense product. Plain Newton steps near "
+        "the saddle were tried and needed line-search cuts to 1/4 (no quadratic convergence there "
+        "either). The same may hold for the FD strip above (not checked).",
+    ),
+    (
         "int|H| ratio",
         "With phi != 0 the integral of |H| did not rise over the run with phi = 0 for this discretisation "
         "and time: the paper's claim is not supported by this measurement.",

@@ -164,30 +164,43 @@ def run(quick):
     for k in ks:
         fem_n = (7, 13) if quick else (7, 13, 25)
         ref_n = 2 * fem_n[-1] - 1
-        example = RollUp(k, nodes=(ref_n, 3))
-        ref_tip = example.tip(example.solve())
+        try:
+            example = RollUp(k, nodes=(ref_n, 3))
+            ref_tip = example.tip(example.solve())
+        except Exception as exc:  # report, do not hide (see the note on the full circle)
+            ref_tip = None
+            sec.checks.append(
+                failed(f"roll-up k={k}: fem rate vs fem {ref_n} x 3", "> 1.8", f"fem {ref_n} x 3: {type(exc).__name__}: {exc}")
+            )
         errs, to_ref = [], []
         for n in fem_n:
-            e, dofs, secs, tip = fem_rollup(k, n)
+            try:
+                e, dofs, secs, tip = fem_rollup(k, n)
+            except Exception as exc:
+                sec.checks.append(failed(f"roll-up k={k}: fem {n} x 3", "converges", f"{type(exc).__name__}: {exc}"))
+                rows.append(["fem", k, f"{n} x 3", "FAIL", "", "", "", "", ""])
+                continue
             errs.append(e)
-            to_ref.append(float(np.hypot(*(tip - ref_tip)) / RollUp.length))
+            to_ref.append(float(np.hypot(*(tip - ref_tip)) / RollUp.length) if ref_tip is not None else float("nan"))
             rows.append(["fem", k, f"{n} x 3", e, to_ref[-1], dofs, secs, e * dofs, e * secs])
-        sec.checks.append(
-            bound(
-                f"roll-up k={k}: fem tip error/L at {fem_n[-1]} x 3",
-                errs[-1],
-                below=0.005,
-                source="elastica closed form; 0.5 % of L as tests/test_benchmarks_static.py",
+        if errs:
+            sec.checks.append(
+                bound(
+                    f"roll-up k={k}: fem tip error/L at {fem_n[len(errs) - 1]} x 3",
+                    errs[-1],
+                    below=0.005,
+                    source="elastica closed form; 0.5 % of L as tests/test_benchmarks_static.py",
+                )
             )
-        )
-        sec.checks.append(
-            bound(
-                f"roll-up k={k}: fem rate vs fem {ref_n} x 3",
-                fitted_rate([1 / (n - 1) for n in fem_n], to_ref),
-                above=1.8,
-                source="expected order >= 2 (Hermite)",
+        if ref_tip is not None and len(to_ref) == len(fem_n):
+            sec.checks.append(
+                bound(
+                    f"roll-up k={k}: fem rate vs fem {ref_n} x 3",
+                    fitted_rate([1 / (n - 1) for n in fem_n], to_ref),
+                    above=1.8,
+                    source="expected order >= 2 (Hermite)",
+                )
             )
-        )
         # no rate against the elastica: it is not the limit of the shell model (which stretches
         # its membrane and applies the moment as a load on the edge), so that error stalls at
         # the model difference (~1e-4 L here); the table shows it beside the discretisation error

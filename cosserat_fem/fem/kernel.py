@@ -11,7 +11,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import MeshError
-from ..threads import matmul
 from ..strain import curvature, metric, second_variation_blocks, strain_jacobian, strains
 from .hermite import DERIVATIVES
 
@@ -239,7 +238,7 @@ class ElementKernel:
             H = H * (ih[:, None, :, None, None, None] * ih[:, None, None, None, :, None])
             P = self._pair_tables.setdefault(None, _upper_pair_table(self.T))
         Hr = H.transpose(0, 3, 5, 2, 4, 1).reshape(n * 9, 25 * nq)
-        K = matmul(Hr, P).reshape(n, 3, 3, len(UPPER_PAIRS), 4, 4)  # e, a, b, pair, kind_k, kind_l
+        K = (Hr @ P).reshape(n, 3, 3, len(UPPER_PAIRS), 4, 4)  # e, a, b, pair, kind_k, kind_l
         if index not in self._scaled:
             sc = self.kind_scale[chunk]  # (n, 4) per kind
             K *= sc[:, None, None, None, :, None] * sc[:, None, None, None, None, :]
