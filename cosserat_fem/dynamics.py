@@ -267,19 +267,16 @@ def simulate(
     while t < t_end - eps:
         h = min(h, next_out - t, t_end - t)
         C = shell.damping_matrix(x, rule=damping_rule)
-        factorisations = frozen.factorisations if frozen is not None else 0
+        generation = problem.linear_solver.generation
         step = _attempt(problem, scheme, M, C, (x, v, a, g, F), t, h, tangent, tolerance, max_iterations, frozen)
-        if frozen is not None:
-            factorisations = frozen.factorisations - factorisations
         entry = {
             "time": t + h,
             "dt": h,
             "iterations": step["iterations"],
+            "factorisations": problem.linear_solver.generation - generation,
             "residuals": step["residuals"],
             "converged": step["ok"],
         }
-        if frozen is not None:
-            entry["factorisations"] = factorisations
         if step["ok"]:
             created, scale = _energy_created(energies, step, reservoir)
             if created > energy_tolerance * scale + floor:
@@ -317,7 +314,7 @@ def simulate(
         problem.commit(x)
         counts["steps"] += 1
         # an easy step: few iterations, or (modified Newton) at most one tangent and few more
-        easy = entry["iterations"] <= 4 or (frozen is not None and factorisations <= 1 and entry["iterations"] <= 8)
+        easy = entry["iterations"] <= 4 or (frozen is not None and entry["factorisations"] <= 1 and entry["iterations"] <= 8)
         if adaptive and easy:
             h = min(dt_max, 1.5 * h)
         out = t >= next_out - eps or t >= t_end - eps

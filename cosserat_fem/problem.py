@@ -124,19 +124,18 @@ class Problem:
         """Solve K dx = rhs on the free dofs (dx = 0 on fixed ones), scaled; returns (dx,
         negative eigenvalue count or None)."""
         U = self._reduce(K)
-        s = self.shell.dof_scale[self.free]
-        y = self.linear_solver.solve(U, s * rhs[self.free])
-        dx = np.zeros(self.shell.dof_count)
-        dx[self.free] = s * y
-        return dx, self.linear_solver.negative
+        return self._on_free(lambda b: self.linear_solver.solve(U, b), rhs), self.linear_solver.negative
 
     def reduced_resolve(self, rhs):
         """Solve with the matrix of the last :meth:`reduced_solve` again, its factorisation
         reused: dx, shape (dof_count,), 0 on the fixed dofs."""
+        return self._on_free(self.linear_solver.resolve, rhs)
+
+    def _on_free(self, solve, rhs):
+        """dx with dx_free = S solve(S rhs_free), S the dof scaling, and 0 on the fixed dofs."""
         s = self.shell.dof_scale[self.free]
-        y = self.linear_solver.resolve(s * rhs[self.free])
         dx = np.zeros(self.shell.dof_count)
-        dx[self.free] = s * y
+        dx[self.free] = s * solve(s * rhs[self.free])
         return dx
 
     def _reduce(self, K):

@@ -70,7 +70,6 @@ class FrozenTangent:
             raise SolverError(f"contraction must be in (0, 1), got {contraction!r}")
         self.contraction = float(contraction)
         self.drop()
-        self.factorisations = 0  # tangents factorised so far
 
     def drop(self):
         self._generation, self.key, self.floor = None, None, 0.0
@@ -80,7 +79,10 @@ class FrozenTangent:
 
     def keep(self, problem, key, floor):
         self._generation, self.key, self.floor = problem.linear_solver.generation, key, floor
-        self.factorisations += 1
+
+
+def _kept(frozen, problem, key):
+    return frozen is not None and frozen.usable(problem, key)
 
 
 def newton(problem, dofs, eq, *, tolerance=1e-8, max_iterations=25, force_scale=None, frozen=None, key=None):
@@ -95,8 +97,7 @@ def newton(problem, dofs, eq, *, tolerance=1e-8, max_iterations=25, force_scale=
     x = dofs.copy()
     residuals = []
     shift = 0.0
-    reuse = frozen is not None and frozen.usable(problem, key)
-    R, K, merit, scale = eq.evaluate(x, with_tangent=not reuse)
+    R, K, merit, scale = eq.evaluate(x, with_tangent=not _kept(frozen, problem, key))
     scale = max(scale, force_scale or 0.0, 1e-300)
     # forces below this are round-off of the internal forces (stiffness x size x eps)
     s = problem.shell.dof_scale[problem.free]
@@ -112,52 +113,45 @@ def newton(problem, dofs, eq, *, tolerance=1e-8, max_iterations=25, force_scale=
             return x, False, residuals
         if rnorm <= max(tolerance * scale, floor):
             return x, True, residuals
-        if K is None and not reuse:  # the tangent at the point the line search accepted, only when needed
+        if K is None and not _kept(frozen, problem, key):  # the tangent here, only when needed
             R, K, merit, s = eq.evaluate(x)
             scale = max(scale, s)
-        if K is not None:
+        if K is None:  # modified Newton: the kept factorisation, while it gives descent directions
+            dx = _kept_step(problem, R)
+        else:
             dx, shift = _descent_step(problem, K, R, shift)
             if dx is not None and frozen is not None:
                 frozen.keep(problem, key, floor)
-        else:
-            try:
-                dx = problem.reduced_resolve(-R)
-            except SolverError:
-                dx = None
-            if dx is None or not np.all(np.isfinite(dx)) or float(dx @ R) >= 0.0:
-                frozen.drop()  # not a descent direction any more: a fresh tangent
-                reuse = False
-                residuals.pop()
-                continue
-        if dx is None:
-            return x, False, residuals
-        if np.abs(dx[problem.free] / problem.shell.dof_scale[problem.free]).max() <= 1e-12 * size and (
-            rnorm <= np.sqrt(tolerance) * scale
-        ):
+        if dx is not None and np.abs(dx[problem.free] / problem.shell.dof_scale[problem.free]).max() <= (
+            1e-12 * size
+        ) and rnorm <= np.sqrt(tolerance) * scale:
             # the Newton correction is at round-off: the residual cannot get any smaller
             return x, True, residuals
-        alpha, x_new, R_new, merit_new = _line_search(eq, x, dx, R, merit)
+        alpha, x_new, R_new, merit_new = (None,) * 4 if dx is None else _line_search(eq, x, dx, R, merit)
         if x_new is None:
-            if K is None:  # the kept tangent failed: retry from here with a fresh one
+            if K is None:  # the kept factorisation failed here: again from this point, with a fresh tangent
                 frozen.drop()
-                reuse = False
                 residuals.pop()
                 continue
             return x, False, residuals
-        reuse = (
-            frozen is not None
-            and alpha == 1.0
-            and np.abs(R_new).max() <= frozen.contraction * rnorm
-            and frozen.usable(problem, key)
-        )
-        if frozen is not None and not reuse:
-            frozen.drop()
+        if frozen is not None and not (alpha == 1.0 and np.abs(R_new).max() <= frozen.contraction * rnorm):
+            frozen.drop()  # it no longer contracts fast: a fresh tangent next time
         x, R, merit, K = x_new, R_new, merit_new, None
         if alpha == 1.0:
             shift *= 0.1
     rnorm = np.abs(R).max()
     residuals.append(float(rnorm))
     return x, bool(rnorm <= max(tolerance * scale, floor)), residuals
+
+
+def _kept_step(problem, R):
+    """The Newton step with the kept factorisation, or None when it fails or is no descent
+    direction."""
+    try:
+        dx = problem.reduced_resolve(-R)
+    except SolverError:
+        return None
+    return dx if np.all(np.isfinite(dx)) and float(dx @ R) < 0.0 else None
 
 
 def body_size(shell):

@@ -172,7 +172,7 @@ def run(quick):
             sec.checks.append(
                 failed(f"roll-up k={k}: fem rate vs fem {ref_n} x 3", "> 1.8", f"fem {ref_n} x 3: {type(exc).__name__}: {exc}")
             )
-        errs, to_ref = [], []
+        tips = {}  # grid -> (tip error / L against the elastica, tip); failed grids left out
         for n in fem_n:
             try:
                 e, dofs, secs, tip = fem_rollup(k, n)
@@ -180,23 +180,26 @@ def run(quick):
                 sec.checks.append(failed(f"roll-up k={k}: fem {n} x 3", "converges", f"{type(exc).__name__}: {exc}"))
                 rows.append(["fem", k, f"{n} x 3", "FAIL", "", "", "", "", ""])
                 continue
-            errs.append(e)
-            to_ref.append(float(np.hypot(*(tip - ref_tip)) / RollUp.length) if ref_tip is not None else float("nan"))
-            rows.append(["fem", k, f"{n} x 3", e, to_ref[-1], dofs, secs, e * dofs, e * secs])
-        if errs:
+            tips[n] = (e, tip)
+            to_ref = float(np.hypot(*(tip - ref_tip)) / RollUp.length) if ref_tip is not None else ""
+            rows.append(["fem", k, f"{n} x 3", e, to_ref, dofs, secs, e * dofs, e * secs])
+        if fem_n[-1] in tips:
             sec.checks.append(
                 bound(
-                    f"roll-up k={k}: fem tip error/L at {fem_n[len(errs) - 1]} x 3",
-                    errs[-1],
+                    f"roll-up k={k}: fem tip error/L at {fem_n[-1]} x 3",
+                    tips[fem_n[-1]][0],
                     below=0.005,
                     source="elastica closed form; 0.5 % of L as tests/test_benchmarks_static.py",
                 )
             )
-        if ref_tip is not None and len(to_ref) == len(fem_n):
+        if ref_tip is not None and len(tips) == len(fem_n):
             sec.checks.append(
                 bound(
                     f"roll-up k={k}: fem rate vs fem {ref_n} x 3",
-                    fitted_rate([1 / (n - 1) for n in fem_n], to_ref),
+                    fitted_rate(
+                        [1 / (n - 1) for n in fem_n],
+                        [float(np.hypot(*(tips[n][1] - ref_tip)) / RollUp.length) for n in fem_n],
+                    ),
                     above=1.8,
                     source="expected order >= 2 (Hermite)",
                 )

@@ -95,7 +95,6 @@ def fd_vs_fem(runner, cases, statics):
 
 
 def _compare_family(sec, rows, name, grids, fem_runs, variant_runs, label):
-    h = [1.0 / (n - 1) for n in grids]
     for v, runs in variant_runs.items():
         d = {}
         for n in grids:
@@ -125,13 +124,7 @@ def _compare_family(sec, rows, name, grids, fem_runs, variant_runs, label):
             continue
         ns = sorted(d)
         hs = [1.0 / (n - 1) for n in ns]
-        rate = fitted_rate(hs, [d[n]["interior"] for n in ns])
-        sec.checks.append(
-            bound(
-                f"fd-fem {name} {label} {v}: interior rate", rate, above=0.5, source="lowest scheme order 1, half of it"
-            )
-        )
-        for key, what in (("interior_rms", "interior rms"), ("bulk", "bulk")):
+        for key, what in (("interior", "interior"), ("interior_rms", "interior rms"), ("bulk", "bulk")):
             values = [d[n][key] for n in ns]
             if all(np.isfinite(values)) and min(values) > 0:
                 sec.checks.append(
@@ -173,7 +166,6 @@ def _compare_family(sec, rows, name, grids, fem_runs, variant_runs, label):
                     source="paper Fig. 7: ill-defined borders",
                 )
             )
-    del h
 
 
 # ---------------------------------------------------------------------------------- symmetry
