@@ -13,6 +13,8 @@ low-rank parts of the second variation with one batched matrix product.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 __all__ = [
@@ -22,6 +24,9 @@ __all__ = [
     "strain_jacobian",
     "strain_second_variation",
     "second_variation_blocks",
+    "second_variation_factors",
+    "SecondVariation",
+    "Frame",
     "VARIABLES",
 ]
 
@@ -68,8 +73,10 @@ def strains(q, G0, B0):
     return np.concatenate([0.5 * (G - G0), -(B - B0)], axis=1)
 
 
-class _Frame:
-    """The quantities of (r_1, r_2) that the strains and both their derivatives share."""
+class Frame:
+    """The quantities of the derivative vectors q (N, 5, 3) that the strains and both their
+    derivatives share; computed once per point set and passed to :func:`strain_jacobian` and
+    :func:`second_variation_blocks` as ``frame=`` (each computes its own without it)."""
 
     def __init__(self, q):
         self.r1, self.r2 = q[:, 0], q[:, 1]
@@ -86,9 +93,9 @@ class _Frame:
         )
 
 
-def strain_jacobian(q, G0, B0):
-    """s (N, 6) and ds/dq (N, 6, 15)."""
-    f = _Frame(q)
+def strain_jacobian(q, G0, B0, frame=None):
+    """s (N, 6) and ds/dq (N, 6, 15); frame: the :class:`Frame` of q, if already computed."""
+    f = Frame(q) if frame is None else frame
     r1, r2, iJ = f.r1, f.r2, f.iJ
     N = q.shape[0]
     ds = np.zeros((N, 6, VARIABLES))
@@ -109,55 +116,87 @@ def strain_jacobian(q, G0, B0):
     return s, ds
 
 
-def second_variation_blocks(q, sigma):
-    """The non-zero blocks of sum_m sigma_m d^2 s_m / dq^2 (sigma: (N, 6), e.g. dW/ds).
+class SecondVariation(NamedTuple):
+    """The non-zero blocks of sum_m sigma_m d^2 s_m / dq^2, in factored form (see
+    :func:`second_variation_factors`); N points."""
 
-    Returns (H6, M, w): H6 (N, 6, 6), the symmetric (r_1, r_2) x (r_1, r_2) block; the
-    (r_1, r_2) x r_ij block for pair p = (11, 12, 22) is w[:, p] * M with M (N, 6, 3) shared by
-    the three pairs, w (N, 3); the r_ij x r_kl blocks are zero (B is linear in each r_ij).
+    P: np.ndarray  # (N, 6, 5): low-rank part P Q^T of the (r_1, r_2) x (r_1, r_2) block
+    Q: np.ndarray  # (N, 6, 5)
+    diagonal: np.ndarray  # (N, 3): d_11, d_12, d_22, the multiples of I in its 3 x 3 blocks
+    skew: np.ndarray  # (N, 3): v, its skew part [v]_x in the (r_2, r_1) block, -[v]_x in (r_1, r_2)
+    M: np.ndarray  # (N, 6, 3): the (r_1, r_2) x r_ij block for pair p is w[:, p] * M
+    w: np.ndarray  # (N, 3)
+
+    def H6(self):
+        """The (r_1, r_2) x (r_1, r_2) block, (N, 6, 6), symmetric."""
+        N = self.P.shape[0]
+        H6 = np.matmul(self.P, np.swapaxes(self.Q, 1, 2))
+        d11, d12, d22 = self.diagonal.T
+        flat = H6.reshape(N, 36)
+        flat[:, 0:18:7] += d11[:, None]
+        flat[:, 21:36:7] += d22[:, None]
+        flat[:, 3:18:7] += d12[:, None]
+        flat[:, 18:33:7] += d12[:, None]
+        S = _skew(self.skew)
+        H6[:, 0:3, 3:6] -= S
+        H6[:, 3:6, 0:3] += S
+        return H6
+
+
+def second_variation_factors(q, sigma, frame=None):
+    """The second variation sum_m sigma_m d^2 s_m / dq^2 (sigma: (N, 6), e.g. dW/ds) as a
+    :class:`SecondVariation`: its (r_1, r_2) x (r_1, r_2) block is
+    P Q^T + [[d_11 I, d_12 I - [v]_x], [d_12 I + [v]_x, d_22 I]], its (r_1, r_2) x r_ij block for
+    pair p = (11, 12, 22) is w[:, p] * M with M shared by the three pairs, and its r_ij x r_kl
+    blocks are zero (B is linear in each r_ij). The element kernel feeds these factors into
+    one product; :func:`second_variation_blocks` forms the blocks.
 
     The curvature part uses B_ij = m_ij / J with m_ij = (r_1 x r_2) . r_ij and J = sqrt(g),
     g = G_11 G_22 - G_12^2, so that
     d2B = d2m / J - (dm dg^T + dg dm^T) / (2 J^3) - m d2g / (2 J^3) + 3 m dg dg^T / (4 J^5);
     the three pairs share every term in (r_1, r_2), which are summed before they are formed.
+    frame: the :class:`Frame` of q, if already computed.
     """
-    f = _Frame(q)
+    f = Frame(q) if frame is None else frame
     r1, r2, G, iJ, iJ3, dg = f.r1, f.r2, f.G, f.iJ, f.iJ3, f.dg
     N = q.shape[0]
     w = -sigma[:, 3:]  # weights of B_ij (kappa = -B)
     wm = np.einsum("np,np->n", w, f.m)
     cw = np.einsum("np,npi->ni", w, f.c)
     t = wm * iJ3
-    # rank-one terms as one batched product L @ R^T (k = 5 columns):
+    # rank-one terms as P Q^T (5 columns):
     #   -(u dg^T + dg u^T) with u = V / (2 J^3) - 3 wm dg / (8 J^5), V = d(cw . a)/d(r_1, r_2);
     #   t P P^T with P = (r_2, r_1) gives t r_2 r_2^T, t r_1 r_1^T and t r_2 r_1^T off the diagonal;
     #   -2 t (Rq Rp^T + Rp Rq^T) with Rq = (r_1, 0), Rp = (0, r_2) gives -2 t r_1 r_2^T there
-    L = np.zeros((N, 6, 5))
-    R = np.zeros((N, 6, 5))
+    P = np.zeros((N, 6, 5))
+    Q = np.zeros((N, 6, 5))
     V = np.concatenate([_cross(r2, cw), _cross(cw, r1)], axis=1)
     u = (0.5 * iJ3)[:, None] * V - (0.375 * wm * iJ**5)[:, None] * dg
-    L[:, :, 0], R[:, :, 0] = -u, dg
-    L[:, :, 1], R[:, :, 1] = -dg, u
-    L[:, 0:3, 2], L[:, 3:6, 2] = t[:, None] * r2, t[:, None] * r1
-    R[:, 0:3, 2], R[:, 3:6, 2] = r2, r1
-    L[:, 0:3, 3], R[:, 3:6, 3] = -2.0 * t[:, None] * r1, r2
-    L[:, 3:6, 4], R[:, 0:3, 4] = -2.0 * t[:, None] * r2, r1
-    H6 = np.matmul(L, np.swapaxes(R, 1, 2))
+    P[:, :, 0], Q[:, :, 0] = -u, dg
+    P[:, :, 1], Q[:, :, 1] = -dg, u
+    P[:, 0:3, 2], P[:, 3:6, 2] = t[:, None] * r2, t[:, None] * r1
+    Q[:, 0:3, 2], Q[:, 3:6, 2] = r2, r1
+    P[:, 0:3, 3], Q[:, 3:6, 3] = -2.0 * t[:, None] * r1, r2
+    P[:, 3:6, 4], Q[:, 0:3, 4] = -2.0 * t[:, None] * r2, r1
     # identity terms (metric stresses and -wm d2g / (2 J^3)) and the skew part of d2m
-    flat = H6.reshape(N, 36)
-    flat[:, 0:18:7] += (sigma[:, 0] - t * G[:, 2])[:, None]  # diagonal of (r_1, r_1)
-    flat[:, 21:36:7] += (sigma[:, 2] - t * G[:, 0])[:, None]  # diagonal of (r_2, r_2)
-    off = (0.5 * sigma[:, 1] + t * G[:, 1])[:, None]
-    flat[:, 3:18:7] += off
-    flat[:, 18:33:7] += off
-    Sc = _skew(cw * iJ[:, None])
-    H6[:, 0:3, 3:6] -= Sc
-    H6[:, 3:6, 0:3] += Sc
+    diagonal = np.column_stack([sigma[:, 0] - t * G[:, 2], 0.5 * sigma[:, 1] + t * G[:, 1], sigma[:, 2] - t * G[:, 0]])
     # d n / d(r_1, r_2), the (r_1, r_2) x r_ij block of d2B / w
     M = dg[:, :, None] * (-0.5 * iJ3[:, None] * f.a)[:, None, :]
     M[:, 0:3] += _skew(r2 * iJ[:, None])
     M[:, 3:6] -= _skew(r1 * iJ[:, None])
-    return H6, M, w
+    return SecondVariation(P, Q, diagonal, cw * iJ[:, None], M, w)
+
+
+def second_variation_blocks(q, sigma, frame=None):
+    """The non-zero blocks of sum_m sigma_m d^2 s_m / dq^2 (sigma: (N, 6), e.g. dW/ds).
+
+    Returns (H6, M, w): H6 (N, 6, 6), the symmetric (r_1, r_2) x (r_1, r_2) block; the
+    (r_1, r_2) x r_ij block for pair p = (11, 12, 22) is w[:, p] * M with M (N, 6, 3) shared by
+    the three pairs, w (N, 3); the r_ij x r_kl blocks are zero. See
+    :func:`second_variation_factors`.
+    """
+    sv = second_variation_factors(q, sigma, frame=frame)
+    return sv.H6(), sv.M, sv.w
 
 
 def strain_second_variation(q, sigma):

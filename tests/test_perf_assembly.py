@@ -44,11 +44,14 @@ def _reference(shell, x, kind):
             H = ds[0].T @ Q2 @ ds[0]
             if kind != "gauss-newton":
                 H = H + strain_second_variation(q, sigma[None])[0]
+            if kind == "projected":
+                lam, V = np.linalg.eigh(H * w)
+                H = (V * np.maximum(lam, 0.0)) @ V.T / w
             K[np.ix_(dofs, dofs)] += L.T @ H @ L * w
     return E, g, K
 
 
-@pytest.mark.parametrize("kind", ["exact", "gauss-newton"])
+@pytest.mark.parametrize("kind", ["exact", "gauss-newton", "projected"])
 @pytest.mark.parametrize(
     "mesh",
     [rectangle((0.0, 1.2), (0.0, 1.0), nodes=(4, 3)), grid([0.0, 0.3, 0.5, 1.2], [0.0, 0.4, 1.0])],
@@ -73,7 +76,8 @@ def test_prescaled_tables_match_per_element_scaling(rng):
     x = shell.rest_dofs + 0.05 * rng.normal(size=shell.dof_count) * shell.dof_scale
     E, g, K = shell.assemble(x)
     shell.kernel._scaled.clear()
-    shell.kernel._pair_tables.clear()
+    shell.kernel._product_tables.clear()
+    shell.kernel._plans.clear()
     E1, g1, K1 = shell.assemble(x)
     assert E == pytest.approx(E1, rel=1e-13)
     assert np.abs(g - g1).max() <= 1e-10 * np.abs(g).max()

@@ -29,7 +29,9 @@ def timed(f, repeat=1):
     return best, out
 
 
-def skfem_bilinear_seconds(grid):
+def skfem_bilinear_form(grid):
+    """scikit-fem's assembly of a linear biharmonic + membrane operator on the vector basis of
+    the element-local BFS element: returns (assemble, dof count)."""
     import skfem
     from skfem.helpers import dd, grad
 
@@ -42,11 +44,10 @@ def skfem_bilinear_seconds(grid):
         # vector fields: hessians (3, 2, 2, ...), gradients (3, 2, ...)
         return np.einsum("ijk...,ijk...->...", dd(u), dd(v)) + np.einsum("ij...,ij...->...", grad(u), grad(v))
 
-    seconds, K = timed(lambda: plate_membrane.assemble(basis), repeat=3)
-    return seconds, K.shape[0]
+    return (lambda: plate_membrane.assemble(basis)), basis.N
 
 
-def bench(n, compare):
+def bench(n, compare, rounds):
     import cosserat_fem as cf
 
     mesh = cf.rectangle((0.0, 1.0), (0.0, 1.0), nodes=(n, n))
@@ -55,8 +56,21 @@ def bench(n, compare):
                          loads=[cf.SurfaceLoad((0.0, 0.0, -1e-3))])
     # a smooth, curved, deformed state
     x = shell.interpolate(lambda a1, a2: (a1, a2, 0.1 * np.sin(np.pi * a1) * np.cos(np.pi * a2)))
-    t_grad, _ = timed(lambda: shell.assemble(x, kind=None), repeat=3)
-    t_both, (E, g, K) = timed(lambda: shell.assemble(x, kind="exact"), repeat=3)
+    shell.assemble(x, kind="exact")  # first call: builds the scatter plans (once per shell)
+    skfem_assemble = None
+    if compare:
+        skfem_assemble, ndofs = skfem_bilinear_form(mesh)
+        assert ndofs == shell.dof_count
+    # The machine's speed drifts by tens of per cent over seconds (a shared VM), so the two
+    # assemblies being compared are timed in alternation, each round taking both, and the
+    # best time of each is kept: their ratio is then not a ratio of two different phases.
+    t_grad = t_both = t_skfem = np.inf
+    for _ in range(rounds):
+        t_grad = min(t_grad, timed(lambda: shell.assemble(x, kind=None))[0])
+        t, (E, g, K) = timed(lambda: shell.assemble(x, kind="exact"))
+        t_both = min(t_both, t)
+        if skfem_assemble is not None:
+            t_skfem = min(t_skfem, timed(skfem_assemble)[0])
     R = g.copy()
     R[problem.fixed] = 0.0
     problem.reduced_solve(K, -R)  # first call: symbolic analysis (done once per pattern)
@@ -68,15 +82,13 @@ def bench(n, compare):
         R[problem.fixed] = 0.0
         return problem.reduced_solve(K, -R)
 
-    t_iter, _ = timed(iteration, repeat=2)
+    t_iter, _ = timed(iteration, repeat=3)
     row = {
         "nodes": f"{n} x {n}", "dofs": shell.dof_count, "energy+gradient s": t_grad,
         "hessian s": t_both - t_grad, "solve s": t_solve, "newton iteration s": t_iter,
         "backend": problem.linear_solver.backend,
     }
     if compare:
-        t_skfem, ndofs = skfem_bilinear_seconds(mesh)
-        assert ndofs == shell.dof_count
         row["skfem BilinearForm s"] = t_skfem
         row["speed-up"] = t_skfem / (t_both - t_grad)
     return row
@@ -97,7 +109,7 @@ def main(argv=None):
             "skfem BilinearForm s", "speed-up", "backend"]
     print(" | ".join(cols))
     for n, compare in sizes:
-        row = bench(n, compare)
+        row = bench(n, compare, rounds=9 if n <= 31 else 5 if n <= 61 else 3)
         cells = []
         for c in cols:
             v = row.get(c, "-")

@@ -5,6 +5,13 @@ Degrees of freedom are node-blocked: dof = node * block + local, so every elemen
 blocks to it are built once. The values are accumulated directly in the CSR order of the final
 matrix, so an assembly ends without a conversion: in CSR every row of a node block is a run of
 ``block`` consecutive values, and an element block is added as ``block`` such runs.
+
+The hot path (the tangent of the shell) adds whole element matrices of a chunk of elements at
+once through a precomputed :class:`ScatterPlan`: the CSR position of every entry, relative to
+the start of the slice of the data that the chunk touches (on a grid numbered row by row,
+consecutive elements touch consecutive node rows), so that the chunk is added with one
+``np.bincount`` on that slice. Measured on 2026-12-16 (128 elements of a 31 x 31 grid,
+2 cores): 1.2 to 1.5 ms, against 3 to 6 ms for the sixteen gathers and scatters of node blocks.
 """
 
 from __future__ import annotations
@@ -12,7 +19,24 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["BlockPattern"]
+__all__ = ["BlockPattern", "ScatterPlan"]
+
+
+class ScatterPlan:
+    """CSR positions of the entries of a chunk's element matrices: ``start`` (int) and
+    ``offsets`` (one per entry of the matrices in their C order), relative to start.
+
+    The offsets are kept in numpy's index type (8 bytes per entry, 18 kB per element: 0.18 GB
+    at 101 x 101 nodes): np.bincount converts 4-byte indices on every call, which measured
+    0.5 ms more per chunk of 128 elements (2026-12-16)."""
+
+    __slots__ = ("start", "stop", "offsets")
+
+    def __init__(self, positions):
+        positions = np.asarray(positions, dtype=np.int64).reshape(-1)
+        self.start = int(positions.min())
+        self.stop = int(positions.max()) + 1
+        self.offsets = (positions - self.start).astype(np.intp)
 
 
 class BlockPattern:
@@ -108,6 +132,29 @@ class BlockPattern:
             self._add_block(data, idx[:, i, j], blocks[:, p])
             if i != j:
                 self._add_block(data, idx[:, j, i], blocks[:, p], transposed=True)
+
+    def element_plan(self, element_slice, kinds):
+        """The :class:`ScatterPlan` of full element matrices of the elements in
+        ``element_slice``, laid out as (n, m, kinds, c, c, m, kinds) with c = block // kinds:
+        element, row node, row kind, row component, column component, column node, column kind
+        (a node's local dof is kind * c + component). This is the layout in which
+        :mod:`cosserat_fem.fem.kernel` computes them, so they are added without a transpose."""
+        m, c = self.nodes_per_element, self.block // kinds
+        idx = self.element_block[element_slice]  # (n, m, m) node blocks
+        n = idx.shape[0]
+        # row run of (row node i, column node j, row r = kind * c + component), as (n, i, k, a, j)
+        runs = self.runs[idx].reshape(n, m, m, kinds, c).transpose(0, 1, 3, 4, 2)
+        column = np.arange(c)[:, None, None] + c * np.arange(kinds)[None, None, :]  # (b, 1, l)
+        positions = runs[..., None, :, None] * self.block + column[None, None, None, None]
+        return ScatterPlan(positions)
+
+    def add_elements(self, data, plan, values):
+        """data += the element matrices ``values`` (any shape of plan.offsets.size entries, in
+        the layout the plan was made for)."""
+        flat = data.reshape(-1)
+        flat[plan.start : plan.stop] += np.bincount(
+            plan.offsets, weights=values.reshape(-1), minlength=plan.stop - plan.start
+        )
 
     def to_csr(self, data):
         """The assembled matrix as a CSR matrix with sorted indices (shares ``data``)."""

@@ -4,6 +4,13 @@ Per chunk of elements: gather the scaled local coefficients, take the five deriv
 every quadrature point from the reference tables, evaluate the strain kernel
 (:mod:`cosserat_fem.strain`), and map back with the same tables. No Python loop runs over
 elements or over pairs of basis functions; the loops below are over chunks and quadrature points.
+
+The tangent of a chunk is built in three products and one scatter: the 15 x 15 point Hessians as
+one widened batched product of two factors (:func:`_point_hessians`), the element matrices by sum
+factorisation of the quadrature sum (:meth:`ElementKernel._element_matrices`), and a bincount into
+the CSR data along a precomputed plan (:meth:`~cosserat_fem.fem.assembly.BlockPattern.element_plan`).
+Measured on 2026-12-16 against the pair-table product and node-block scatter it replaces (31 x 31
+nodes, in one process, alternating): 225 ms -> 170 ms per tangent.
 """
 
 from __future__ import annotations
@@ -11,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import MeshError
-from ..strain import curvature, metric, second_variation_blocks, strain_jacobian, strains
+from ..strain import Frame, curvature, metric, second_variation_factors, strain_jacobian, strains
 from .hermite import DERIVATIVES
 
 __all__ = ["ElementKernel"]
@@ -19,50 +26,129 @@ __all__ = ["ElementKernel"]
 # elements per chunk: keeps the (chunk, quadrature, 15, 15) temporaries (4 MB at 128) near the
 # caches; measured on 2026-12-15, 31 x 31 assembly: 0.067 s at 128, 0.085 at 256, 0.10 at 512
 CHUNK = 128
+#: dof kinds per node of the Hermite element (value, two slopes, twist)
+KINDS = 4
 # element sizes that differ by less than this (relative) count as equal, so that a uniform grid
 # built with linspace, whose sizes differ in the last bit, takes the pre-scaled tables
 SIZE_RTOL = 1e-12
-#: node pairs (i, j), i <= j, of an element's 4 x 4 node blocks: a symmetric element matrix is
-#: computed on these only
+#: node pairs (i, j), i <= j, of an element's 4 x 4 node blocks: the symmetric mass matrices
+#: are computed on these only
 UPPER_PAIRS = tuple((i, j) for i in range(4) for j in range(i, 4))
 
 
-def _upper_pair_table(T):
-    """P[(x, y, q), (pair, kind_k, kind_l)] = T[x, k, q] T[y, l, q] for k, l on the node pairs
-    of :data:`UPPER_PAIRS`; T: (5, 16, nq) tables. Shape (25 nq, 160)."""
+#: column of the component-major point Hessian (5 b + y) holding variable 3 y + b, and back
+_VARIABLE_COLUMNS = np.arange(15).reshape(3, 5).T.ravel()
+_COMPONENT_COLUMNS = np.arange(15).reshape(5, 3).T.ravel()
+
+
+def _product_tables(T):
+    """The two tables of the element product (see :meth:`ElementKernel._element_matrices`) for
+    reference tables T (5, 16, nq): Tq[q, y, l] = T[y, l, q], shape (nq, 5, 16), and
+    Tt[k, (q, x)] = T[x, k, q], shape (16, 5 nq)."""
     nq = T.shape[2]
-    Tn = T.reshape(5, 4, 4, nq)  # x, node, kind, q
-    cols = [np.einsum("xkq,ylq->xyqkl", Tn[:, i], Tn[:, j]) for i, j in UPPER_PAIRS]
-    return np.stack(cols, axis=3).reshape(25 * nq, len(UPPER_PAIRS) * 16)
+    return (np.ascontiguousarray(T.transpose(2, 0, 1)),
+            np.ascontiguousarray(T.transpose(1, 2, 0).reshape(T.shape[1], 5 * nq)))
 
 
-def _point_hessians(ds, C, q=None, sigma=None):
-    """Hessians (N, 15, 15) of the weighted energy at the points: the Gauss-Newton part
+class _Workspace:
+    """Arrays reused from chunk to chunk of an assembly: the two factors of the point-Hessian
+    product (their zero pattern and constant parts are fixed, so only the varying parts are
+    written again) and the outputs of the products, which live only until the chunk is added.
+    Fresh temporaries of this size cost page faults on every chunk: measured on 2026-12-16,
+    1.3 us per 4 kB page, about 5 ms per chunk of 128 elements. Not shared between threads.
+    """
+
+    def __init__(self):
+        self._arrays = {}
+
+    def factors(self, N, k, init=None):
+        """(L, R) of shapes (N, 15, k) and (N, k, 15), zero where not written; init(L, R)
+        runs once on new ones."""
+        key = ("factors", N, k)
+        if key not in self._arrays:
+            L, R = np.zeros((N, 15, k)), np.zeros((N, k, 15))
+            if init is not None:
+                init(L, R)
+            self._arrays[key] = (L, R)
+        return self._arrays[key]
+
+    def array(self, name, shape):
+        """An uninitialised array of this shape, the same one on every call with these
+        arguments: its contents last until the next call."""
+        key = (name, shape)
+        if key not in self._arrays:
+            self._arrays[key] = np.empty(shape)
+        return self._arrays[key]
+
+
+# columns of the widened point-Hessian product (see _point_hessians): L = [ds^T, M, w (x) I, P, D]
+_M, _W, _P, _D = 6, 9, 12, 17
+_WIDTH = 23
+
+
+def _identity_columns(L, R):
+    """R[:, _D + 3 y + b, (b, y)] = 1 for y = 0, 1: the rows that carry D into the product."""
+    for y in range(2):
+        for b in range(3):
+            R[:, _D + 3 * y + b, 5 * b + y] = 1.0
+
+
+def _d_entries():
+    """(rows, cols, source, sign) of the entries of D = [[d11 I, d12 I - S], [d12 I + S, d22 I]],
+    S = [v]_x, from the coefficients (d11, d12, d22, v0, v1, v2)."""
+    entries = []
+    for a in range(3):
+        entries += [(a, a, 0, 1.0), (3 + a, 3 + a, 2, 1.0), (a, 3 + a, 1, 1.0), (3 + a, a, 1, 1.0)]
+    skew = [(0, 1, 5, -1.0), (0, 2, 4, 1.0), (1, 0, 5, 1.0), (1, 2, 3, -1.0), (2, 0, 4, -1.0), (2, 1, 3, 1.0)]
+    for i, j, src, sign in skew:  # S[i, j] = sign * v[src - 3]
+        entries += [(i, 3 + j, src, -sign), (3 + i, j, src, sign)]
+    rows, cols, src, sign = (np.array(x) for x in zip(*entries))
+    return rows, cols, src, sign
+
+
+_D_ROWS, _D_COLS, _D_SOURCE, _D_SIGN = _d_entries()
+
+
+def _point_hessians(ds, C, q=None, sigma=None, frame=None, workspace=None):
+    """Hessians of the weighted energy at the points, shape (N, 15, 15): the Gauss-Newton part
     ds^T C ds and, when q and sigma are given, the second variation sum_m sigma_m d2 s_m.
 
-    The second variation has zero r_ij x r_kl blocks, and its (r_1, r_2) x r_ij blocks are
-    w_ij M with one (N, 6, 3) block M; these are added to the Gauss-Newton product by widening
-    its inner dimension: H = [ds^T, M, w (x) I] [C ds; w^T (x) I; M^T], one batched product
-    (numpy's is fast only on C-contiguous operands, so both factors are built so).
+    Rows are in the variables' order (x, a) (derivative x of component a), columns in the
+    component-major order (b, y): H[n, 3 x + a, 5 b + y] = d2 W / dq_xa dq_yb. The element
+    product contracts y as the last index and x right after the point (see
+    :meth:`ElementKernel._element_matrices`), which this layout gives without a transpose.
+
+    The second variation (:func:`~cosserat_fem.strain.second_variation_factors`) has zero
+    r_ij x r_kl blocks, (r_1, r_2) x r_ij blocks w_ij M, and the (r_1, r_2) x (r_1, r_2) block
+    P Q^T + D; all are added to the Gauss-Newton product by widening its inner dimension:
+    H = [ds^T, M, w (x) I, P, D] [C ds; w^T (x) I; M^T; Q^T; I], one batched product (numpy's
+    is fast only on C-contiguous operands, so both factors are built so).
+    frame: the :class:`~cosserat_fem.strain.Frame` of q; workspace: a :class:`_Workspace`.
     """
     N = ds.shape[0]
     exact = sigma is not None
-    k = 12 if exact else 6
-    L = np.zeros((N, 15, k))
-    R = np.zeros((N, k, 15))
+    k = _WIDTH if exact else 6
+    L, R = (workspace or _Workspace()).factors(N, k, _identity_columns if exact else None)
+    out = None if workspace is None else workspace.array("H", (N, 15, 15))
     L[:, :, 0:6] = np.swapaxes(ds, 1, 2)
-    np.matmul(C, ds, out=R[:, 0:6])
+    Rc = R.reshape(N, k, 3, 5)  # R[:, c, (b, y)]
+    Rc[:, 0:6] = np.swapaxes(np.matmul(C, ds).reshape(N, 6, 5, 3), 2, 3)
     if not exact:
-        return np.matmul(L, R)
-    H6, M, w = second_variation_blocks(q, sigma)
-    eye = np.eye(3)
-    L[:, 0:6, 6:9] = M
-    L.reshape(N, 5, 3, k)[:, 2:5, :, 9:12] = w[:, :, None, None] * eye  # L[(ij, a), 9 + c] = w_ij d_ac
-    R.reshape(N, k, 5, 3)[:, 6:9, 2:5, :] = w[:, None, :, None] * eye[:, None, :]  # R[6 + c, (ij, b)] = w_ij d_cb
-    R[:, 9:12, 0:6] = np.swapaxes(M, 1, 2)
-    H = np.matmul(L, R)
-    H[:, 0:6, 0:6] += H6
-    return H
+        return np.matmul(L, R, out=out)
+    sv = second_variation_factors(q, sigma, frame=frame)
+    M, w = sv.M, sv.w
+    # [M, w (x) I] [w^T (x) I; M^T]: the (r_1, r_2) x r_ij blocks and their transposes
+    L[:, 0:6, _M : _M + 3] = M
+    Rc[:, _W : _W + 3, :, 0:2] = M.reshape(N, 2, 3, 3).transpose(0, 3, 2, 1)  # R[_W + c, (b, y)] = M[(y, b), c]
+    Lc = L.reshape(N, 5, 3, k)
+    for c in range(3):  # only the diagonals: the rest of these blocks stays zero in the workspace
+        Rc[:, _M + c, c, 2:5] = w  # R[_M + c, (b, ij)] = w_ij d_cb
+        Lc[:, 2:5, c, _W + c] = w  # L[(ij, a), _W + c] = w_ij d_ac
+    L[:, 0:6, _P : _P + 5] = sv.P
+    Rc[:, _P : _P + 5, :, 0:2] = sv.Q.reshape(N, 2, 3, 5).transpose(0, 3, 2, 1)  # R[m, (b, y)] = Q[(y, b), m]
+    coefficients = np.concatenate([sv.diagonal, sv.skew], axis=1)  # (N, 6)
+    L[:, _D_ROWS, _D + _D_COLS] = coefficients[:, _D_SOURCE] * _D_SIGN
+    return np.matmul(L, R, out=out)
 
 
 class ElementKernel:
@@ -90,13 +176,15 @@ class ElementKernel:
             if np.all(np.abs(sizes - sizes[0]) <= SIZE_RTOL * sizes[0]):
                 kind = np.tile(self.kind_scale[ch.start], 4)  # (16,)
                 self._scaled[i] = self.T * self.inv_h[ch.start][:, None, None] * kind[None, :, None]
-        self._pair_tables = {}
+        self._product_tables = {}
         by_bytes = {}
         for i, Ts in self._scaled.items():
             key = Ts.tobytes()
             if key not in by_bytes:
-                by_bytes[key] = _upper_pair_table(Ts)
-            self._pair_tables[i] = by_bytes[key]
+                by_bytes[key] = _product_tables(Ts)
+            self._product_tables[i] = by_bytes[key]
+        self._plans = {}  # chunk index -> ScatterPlan of its element matrices, made when needed
+        self._workspace = _Workspace()
         # rest state at the quadrature points
         q0 = self.derivative_vectors(shell.rest_dofs, slice(0, ne))  # (ne*nq, 5, 3)
         G0 = metric(q0[:, 0], q0[:, 1])
@@ -220,36 +308,50 @@ class ElementKernel:
         return ge.reshape(n, 48)
 
     def _element_matrices(self, H, chunk, index):
-        """Point Hessians (n*nq, 15, 15) -> the element's upper node blocks, a strided view of
-        shape (n, 10, 4, 3, 4, 3) (pair, kind, component, kind, component), node pairs as
-        :data:`UPPER_PAIRS` (the lower blocks are their transposes).
+        """Point Hessians (n*nq, 15, 15), columns component-major (see :func:`_point_hessians`)
+        -> full element matrices, shape (n, 16, 3, 3, 16): K[e, k, a, b, l], the second
+        derivative of the energy by the coefficients (k, a) and (l, b), where
+        K[e, ka, lb] = sum_{q, x, y} T[x, k, q] H[e, q, xa, yb] T[y, l, q].
 
-        K[e, ka, lb] = sum_{q, x, y} T[x, k, q] T[y, l, q] H[e, q, xa, yb] as one matrix
-        product with the fixed table P[(x, y, q), (k, l)], restricted to node(k) <= node(l).
-        The product's rows are (e, a, b) and its columns (pair, k, l); the blocks are returned as
-        a strided view of it, which the scatter reads without another copy.
+        Two products, by sum factorisation of the quadrature sum: A[e, q, x, a, b, l] =
+        sum_y H[e, q, xa, by] T[y, l, q], one small product per point, and then
+        K[e, k, (a, b, l)] = sum_{(q, x)} T[x, k, q] A[e, (q, x), (a, b, l)], one product per
+        element with the fixed (16, 5 nq) table. This costs 3,600 + 11,500 multiply-adds per
+        point against 36,000 for the single product with a (25 nq, 16 x 16) table; measured on
+        2026-12-16 (128 elements, 1 thread): 4.9 to 5.6 ms against 6.4 to 6.8 ms.
         """
         n = chunk.stop - chunk.start
         nq = self.nq
-        H = H.reshape(n, nq, 5, 3, 5, 3)
-        P = self._pair_tables.get(index)
-        if P is None:
+        tables = self._product_tables.get(index)
+        if tables is None:  # element sizes vary in the chunk: scale the points, then the kinds
             ih = self.inv_h[chunk]
-            H = H * (ih[:, None, :, None, None, None] * ih[:, None, None, None, :, None])
-            P = self._pair_tables.setdefault(None, _upper_pair_table(self.T))
-        Hr = H.transpose(0, 3, 5, 2, 4, 1).reshape(n * 9, 25 * nq)
-        K = (Hr @ P).reshape(n, 3, 3, len(UPPER_PAIRS), 4, 4)  # e, a, b, pair, kind_k, kind_l
+            H = H.reshape(n, nq, 5, 3, 3, 5) * (
+                ih[:, None, :, None, None, None] * ih[:, None, None, None, None, :]
+            )
+            tables = self._product_tables.setdefault(None, _product_tables(self.T))
+        Tq, Tt = tables
+        ws = self._workspace
+        A = np.matmul(H.reshape(n, nq, 45, 5), Tq, out=ws.array("A", (n, nq, 45, 16)))  # e, q, (x, a, b), l
+        K = np.matmul(Tt, A.reshape(n, 5 * nq, 144), out=ws.array("K", (n, 16, 144))).reshape(n, 16, 3, 3, 16)
         if index not in self._scaled:
-            sc = self.kind_scale[chunk]  # (n, 4) per kind
-            K *= sc[:, None, None, None, :, None] * sc[:, None, None, None, None, :]
-        return K.transpose(0, 3, 4, 1, 5, 2).reshape(n, len(UPPER_PAIRS), 4, 3, 4, 3)
+            sc = np.tile(self.kind_scale[chunk], 4)  # (n, 16) per local function
+            K *= sc[:, :, None, None, None] * sc[:, None, None, None, :]
+        return K
+
+    def _add_tangent(self, data, H, chunk, index):
+        """Add the chunk's element matrices, from point Hessians H, to the CSR data."""
+        plan = self._plans.get(index)
+        if plan is None:
+            plan = self._plans[index] = self.pattern.element_plan(chunk, KINDS)
+        self.pattern.add_elements(data, plan, self._element_matrices(H, chunk, index))
 
     def _point_terms(self, dofs, chunk, index, kind):
         """Energy, weighted variable gradients (n*nq, 5, 3) and, unless kind is None, weighted
         15 x 15 Hessians of W dA0 (n*nq, 15, 15) at the quadrature points of a chunk."""
         rows = self._rows(chunk)
         q = self.derivative_vectors(dofs, chunk, index)
-        s, ds = strain_jacobian(q, self.G0[rows], self.B0[rows])
+        frame = Frame(q)
+        s, ds = strain_jacobian(q, self.G0[rows], self.B0[rows], frame=frame)
         Q2 = 2.0 * self.Q[rows]
         sigma = np.einsum("nij,nj->ni", Q2, s)  # dW/ds
         dA0 = self.dA0[rows]
@@ -262,12 +364,12 @@ class ElementKernel:
             raise ValueError(f"kind must be 'exact', 'gauss-newton' or 'projected', got {kind!r}")
         Q2 *= dA0[:, None, None]
         if kind == "gauss-newton":
-            H = _point_hessians(ds, Q2)
+            H = _point_hessians(ds, Q2, workspace=self._workspace)
         else:
-            H = _point_hessians(ds, Q2, q, sigma)
-        if kind == "projected":
-            lam, V = np.linalg.eigh(H)
-            H = np.einsum("nij,nj,nkj->nik", V, np.maximum(lam, 0.0), V)
+            H = _point_hessians(ds, Q2, q, sigma, frame=frame, workspace=self._workspace)
+        if kind == "projected":  # project in the variables' order, where H is symmetric
+            lam, V = np.linalg.eigh(H[:, :, _VARIABLE_COLUMNS])
+            H = np.einsum("nij,nj,nkj->nik", V, np.maximum(lam, 0.0), V)[:, :, _COMPONENT_COLUMNS]
         return energy, gq, H
 
     def gradient(self, dofs):
@@ -288,6 +390,6 @@ class ElementKernel:
             energy += e
             parts.append(self._to_element_vector(gq, chunk, i))
             if H is not None:
-                self.pattern.add_symmetric(data, chunk, self._element_matrices(H, chunk, i), UPPER_PAIRS)
+                self._add_tangent(data, H, chunk, i)
         g = self.pattern.scatter_vector(np.concatenate(parts), self.element_dofs, self.shell.dof_count)
         return float(energy), g, (None if data is None else self.pattern.to_csr(data))
