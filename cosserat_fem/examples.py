@@ -44,7 +44,11 @@ class RollUp:
         return np.array([self.length * np.sin(th) / th, self.length * (1.0 - np.cos(th)) / th])
 
     def solve(self, **options):
+        # the circle (k = 1) is a saddle of the potential: measured, the lowest eigenvalue of the
+        # 25 x 3 tangent there is -0.0166 (+0.006 at k = 0.9), so the branch is followed with
+        # plain Newton steps where the tangent is indefinite (energy descent only creeps to it)
         options.setdefault("load_steps", max(4, int(round(24 * self.k))))
+        options.setdefault("saddles", True)
         return self.problem.solve_static(**options)
 
     def tip(self, state):

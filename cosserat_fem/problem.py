@@ -170,6 +170,7 @@ class Problem:
         min_step=1e-4,
         progress=None,
         relaxation=True,
+        saddles=False,
     ):
         """Equilibrium under the full loads, reached by Newton with a line search and adaptive
         load stepping (the step is cut on failure and grown after easy steps).
@@ -179,7 +180,11 @@ class Problem:
         tolerance: relative max-norm of the residual; progress: optional callable receiving, after
         every attempted load step, a dict with ``load_factor``, ``iterations``, ``residuals``,
         ``converged`` and ``dofs`` (the converged dofs, or None); relaxation: where load stepping
-        stalls, continue with damping-driven relaxation (proximal steps in the mass metric).
+        stalls, continue with damping-driven relaxation (proximal steps in the mass metric);
+        saddles: also accept plain Newton steps on an indefinite tangent when they halve the
+        residual, so that the solve follows a branch of equilibria past a loss of stability (the
+        roll-up's full circle is a saddle of the potential); by default every step descends the
+        potential, so only stable equilibria (minima) are found.
         Returns a :class:`State` with ``record`` (a :class:`SolveRecord`); raises
         :class:`~cosserat_fem.errors.SolverError` if the load cannot be reached.
         """
@@ -195,6 +200,7 @@ class Problem:
             min_step=min_step,
             progress=progress,
             relaxation=relaxation,
+            saddles=saddles,
         )
 
     def simulate(self, t_end, dt, *, every=None, integrator="newmark", **options):

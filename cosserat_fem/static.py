@@ -85,7 +85,14 @@ def _kept(frozen, problem, key):
     return frozen is not None and frozen.usable(problem, key)
 
 
-def newton(problem, dofs, eq, *, tolerance=1e-8, max_iterations=25, force_scale=None, frozen=None, key=None):
+#: with ``saddles``, an unshifted Newton step on an indefinite tangent is taken when it shrinks
+#: the residual at least this much (Newton's contraction near a regular equilibrium)
+SADDLE_CONTRACTION = 0.5
+
+
+def newton(
+    problem, dofs, eq, *, tolerance=1e-8, max_iterations=25, force_scale=None, frozen=None, key=None, saddles=False
+):
     """Newton iterations on the equations ``eq`` (e.g. :class:`StaticEquations`) from ``dofs``.
 
     Returns (dofs, converged, residuals). The tangent is shifted (Levenberg) when it is not
@@ -93,6 +100,11 @@ def newton(problem, dofs, eq, *, tolerance=1e-8, max_iterations=25, force_scale=
     potential; a backtracking line search on that potential (or on |R|^2 for non-conservative
     loads) follows. frozen: a :class:`FrozenTangent` for modified Newton (None: the tangent
     at every iteration), with ``key`` naming what the tangent depends on besides the state.
+
+    saddles: where the tangent is indefinite, first try the plain (unshifted) Newton step and
+    take it if it shrinks the residual by :data:`SADDLE_CONTRACTION`. Energy descent cannot
+    converge to a saddle of the potential (an unstable equilibrium), only creep towards it while
+    round-off grows the unstable mode; plain Newton converges to it quadratically.
     """
     x = dofs.copy()
     residuals = []
@@ -118,6 +130,10 @@ def newton(problem, dofs, eq, *, tolerance=1e-8, max_iterations=25, force_scale=
             scale = max(scale, s)
         if K is None:  # modified Newton: the kept factorisation, while it gives descent directions
             dx = _kept_step(problem, R)
+        elif saddles and (step := _saddle_step(problem, eq, x, K, R)) is not None:
+            x, R, merit = step
+            K = None
+            continue
         else:
             dx, shift = _descent_step(problem, K, R, shift)
             if dx is not None and frozen is not None:
@@ -142,6 +158,22 @@ def newton(problem, dofs, eq, *, tolerance=1e-8, max_iterations=25, force_scale=
     rnorm = np.abs(R).max()
     residuals.append(float(rnorm))
     return x, bool(rnorm <= max(tolerance * scale, floor)), residuals
+
+
+def _saddle_step(problem, eq, x, K, R):
+    """(x + dx, R, merit) for the plain Newton step dx on an indefinite tangent K, if it shrinks
+    the residual by SADDLE_CONTRACTION; None otherwise, and where the solver's inertia shows K
+    positive definite (the usual step is this one then; without inertia, SuperLU, it is tried)."""
+    try:
+        dx, negative = problem.reduced_solve(K, -R)
+    except SolverError:
+        return None
+    if negative == 0 or not np.all(np.isfinite(dx)):
+        return None
+    R_new, merit_new = eq.merit(x + dx)
+    if not np.all(np.isfinite(R_new)) or np.abs(R_new).max() > SADDLE_CONTRACTION * np.abs(R).max():
+        return None
+    return x + dx, R_new, merit_new
 
 
 def _kept_step(problem, R):
@@ -278,6 +310,7 @@ def solve_static(
     min_step=1e-4,
     progress=None,
     relaxation=True,
+    saddles=False,
 ):
     _check("load_steps", load_steps, numbers.Integral, 1)
     _check("tolerance", tolerance, numbers.Real, 1e-15, 1e-2)
@@ -318,6 +351,7 @@ def solve_static(
                 tolerance=tolerance,
                 max_iterations=max_iterations,
                 force_scale=force_scale * target,
+                saddles=saddles,
             )
             record.steps.append(
                 {

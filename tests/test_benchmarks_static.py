@@ -67,3 +67,11 @@ def test_roll_up_of_a_cantilever_strip(k):
     r = example.shell.evaluate(state, a1, np.full_like(a1, 0.5))
     length = np.sum(np.linalg.norm(np.diff(r, axis=0), axis=1))
     assert length == pytest.approx(example.length, rel=1e-3)
+    if k == 1.0:  # the circle is a saddle of the potential (why RollUp.solve takes saddles=True)
+        problem = example.problem
+        _, g, K = example.shell.assemble(state.dofs)
+        R = g - problem.load_terms(state.dofs)[0]
+        R[problem.fixed] = 0.0
+        _, negative = problem.reduced_solve(K + problem.load_terms(state.dofs)[1], -R)
+        if negative is not None:  # the solver reports the inertia (PARDISO)
+            assert negative >= 1

@@ -74,7 +74,7 @@ def fd_rollup(k, n):
             constraints=[cf.Clamp(lambda a1, a2: np.isclose(a1, lo))],
             loads=[cf.EdgeMoment(lambda a1, a2: np.isclose(a1, L), moment / b, (0.0, -1.0, 0.0))],
         )
-        state = problem.solve_static(load_steps=max(4, int(round(24 * k))))
+        state = problem.solve_static(load_steps=max(4, int(round(24 * k))), saddles=True)  # as RollUp.solve
         r = shell.evaluate(state, np.array(L), np.array(b / 2))
     th = 2 * np.pi * k
     exact = np.array([L * np.sin(th) / th, L * (1 - np.cos(th)) / th])
