@@ -228,13 +228,12 @@ NOTES = [
     ),
     ("cost to 1 %", "The FD reached 1 % error in less time than the FEM."),
     (
-        "D4 deviation fem static",
-        "Measured: the 61 x 61 rest states of FEM and FD conservative are both asymmetric (a few % of the "
-        "sag), while on 31 x 31 both are symmetric to 1e-14 (quick mode). Both discretisations losing the "
-        "symmetry together on the finer grid, from a symmetric start, points to a symmetry-breaking "
-        "bifurcation (the symmetric equilibrium a saddle, which the Levenberg-shifted energy descent "
-        "leaves) rather than to a discretisation that is not symmetric; the inertia of the tangent at the "
-        "symmetric state was not inspected, so this is not verified.",
+        "asymmetric rest state",
+        "The continuation reached an asymmetric rest state that is not a stable equilibrium below the "
+        "symmetric one: its asymmetry would then come from the solver, not from the physics. (Measured "
+        "on 2026-12-16, 61 x 61 FEM: the continuation's state, D4 deviation 2.8 % of the sag, potential "
+        "-2267.4, and the symmetric equilibrium, 1e-14, potential -2178.9, both have positive definite "
+        "tangents: two stable drapes, the asymmetric one lower.)",
     ),
     (
         "tablecloth t=1.0 fd:",
@@ -253,21 +252,12 @@ NOTES = [
     ),
     ("creases t=", "See the note on the folds."),
     (
-        "roll-up k=1.0: fd",
-        "The FD conservative static solve did not roll the 25 x 4 strip into a full circle (the load "
-        "stepping stalled at 74 % of the moment), so no FD rate could be fitted at k = 1.",
-    ),
-    (
-        "roll-up k=1.0: fem",
-        "Measured (2026-12-15): the roll-up's full circle is a saddle of the total potential with this "
-        "fixed-axis end moment, not a minimum: the lowest eigenvalue of the FEM tangent at the 25 x 3 "
-        "solution is -0.0166 at k = 1 (next +0.028) and +0.006 at k = 0.9. The static solver's "
-        "Levenberg-shifted Newton steps descend the potential, so over the last load step they approach "
-        "the saddle only linearly (residual halved per iteration), and whether a given grid converges "
-        "within the iteration and load-step limits is decided by round-off: the same 49 x 3 solve "
-        "converged or not depending on the summation order of a dense product. Plain Newton steps near "
-        "the saddle were tried and needed line-search cuts to 1/4 (no quadratic convergence there "
-        "either). The same may hold for the FD strip above (not checked).",
+        "roll-up k=1.0",
+        "Measured: the roll-up's full circle is a saddle of the total potential with this fixed-axis end "
+        "moment, not a minimum (13 x 3 FEM tangent: one negative eigenvalue at k = 1, none at k = 0.9; "
+        "25 x 3: lowest eigenvalue -0.0166). Energy descent only creeps towards a saddle, so the roll-up "
+        "is solved with solve_static(saddles=True), which takes plain Newton steps where they halve the "
+        "residual; without it the 49 x 3 FEM reference and the FD strips failed (round-off decided).",
     ),
     (
         "int|H| ratio",
@@ -276,8 +266,9 @@ NOTES = [
     ),
     (
         "static fd:conservative: interior rate",
-        "The 61 x 61 static states are the asymmetric ones (see the D4 note), so the distance to them does "
-        "not shrink.",
+        "The 61 x 61 static states of the continuation are asymmetric drapes (a stable equilibrium of lower "
+        "potential than the symmetric one, see the symmetry section), so the distance to them does not "
+        "shrink.",
     ),
 ]
 

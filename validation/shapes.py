@@ -21,7 +21,11 @@ Tolerances (first principles, not the measured numbers):
   (paper, Figure 7) NOT to shrink: fitted rate < 0.5;
 - D4 symmetry: FEM and FD one-sided treat the four sides alike, so their deviation from 4-fold
   symmetry is round-off plus the Newton tolerance (1e-8 relative): < 1e-6 of the sag; the paper's
-  borders break the symmetry visibly (Figure 7): > 1e-3 of the sag;
+  borders break the symmetry visibly (Figure 7): > 1e-3 of the sag. At rest, a drape can have
+  more than one stable equilibrium (fold patterns), and the continuation that computes it need
+  not end in the symmetric one; so the symmetric equilibrium is also computed (plain Newton from
+  the D4 average of the continuation's state) and its deviation is the check, while the
+  continuation's state, its potential and both tangents' inertia are reported;
 - mesh invariance: the same eta, xi, phi on a finer grid give a closer shape: the distance to the
   finest grid's shape decreases monotonically with the grid spacing.
 """
@@ -30,7 +34,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .common import Section, bound, failed, fitted_rate, node_params, shape_distance
+from cosserat_fem.static import StaticEquations
+
+from .common import Section, SplineSurface, bound, failed, fitted_rate, node_params, shape_distance
 
 BORDERS = ("a1_min", "a1_max", "a2_min", "a2_max")
 VARIANTS = ("fd:paper", "fd:one-sided", "fd:conservative")
@@ -187,13 +193,46 @@ def _d4_images(X, center):
     return images
 
 
-def d4_deviation(run):
-    n1, n2 = run.shell.grid.shape
-    X = run.final.x.reshape(n1, n2, 3)
-    X0 = run.shell.positions(run.shell.rest_dofs).reshape(n1, n2, 3)
+def _d4_of(shell, dofs):
+    n1, n2 = shell.grid.shape
+    X = shell.positions(dofs).reshape(n1, n2, 3)
+    X0 = shell.positions(shell.rest_dofs).reshape(n1, n2, 3)
     center = X0[..., :2].reshape(-1, 2).mean(axis=0)
     sag = np.linalg.norm(X - X0, axis=-1).max()
-    return max(float(np.abs(img - X).max()) for img in _d4_images(X, center)) / sag
+    return max(float(np.abs(img - X).max()) for img in _d4_images(X, center)) / sag, X, center
+
+
+def d4_deviation(run):
+    return _d4_of(run.shell, run.final.dofs)[0]
+
+
+def _equilibrium_facts(problem, dofs):
+    """(potential, relative residual, negative eigenvalues of the reduced tangent or None)."""
+    eq = StaticEquations(problem, 1.0, "exact")
+    R, K, merit, scale = eq.evaluate(dofs)
+    _, negative = problem.reduced_solve(K, -R)
+    return merit, float(np.abs(R).max() / scale), negative
+
+
+def symmetric_equilibrium(run, tolerance=1e-10, iterations=40):
+    """The equilibrium reached by plain Newton (backtracking on |R|, no shift: it need not be a
+    minimum) from the D4 average of the run's final state. Returns dofs or raises RuntimeError."""
+    shell, problem = run.shell, run.problem
+    _, X, center = _d4_of(shell, run.final.dofs)
+    x = shell.interpolate(SplineSurface(shell.grid.a1, shell.grid.a2, np.mean(_d4_images(X, center), axis=0)))
+    x[problem.fixed] = shell.rest_dofs[problem.fixed]
+    eq = StaticEquations(problem, 1.0, "exact")
+    for _ in range(iterations):
+        R, K, _, scale = eq.evaluate(x)
+        r = np.abs(R).max()
+        if r <= tolerance * scale:
+            return x
+        dx, _ = problem.reduced_solve(K, -R)
+        alpha = 1.0
+        while alpha > 1e-3 and np.abs(eq.evaluate(x + alpha * dx, with_tangent=False)[0]).max() >= r:
+            alpha *= 0.5
+        x = x + alpha * dx
+    raise RuntimeError(f"plain Newton from the symmetrised state did not converge in {iterations} iterations")
 
 
 def symmetry(runner, grid, t_end, static_grids):
@@ -213,10 +252,12 @@ def symmetry(runner, grid, t_end, static_grids):
         else:
             check = (f"D4 deviation {disc} t={t_end}", symmetric)
         cases.append((f"{disc} dynamic t={t_end} {grid}x{grid}", run, *check))
+    statics = []
     for disc in ("fem", "fd:conservative"):
         run = runner.static_drape("square-tablecloth", static_grids, disc)[static_grids[-1]]
-        label = f"{disc} static {static_grids[-1]}x{static_grids[-1]}"
-        cases.append((label, run, f"D4 deviation {disc} static", symmetric))
+        statics.append((disc, run))
+        label = f"{disc} static {static_grids[-1]}x{static_grids[-1]} (continuation)"
+        cases.append((label, run, None, None))
     rows = []
     for label, run, name, limits in cases:
         if run.error:
@@ -224,9 +265,47 @@ def symmetry(runner, grid, t_end, static_grids):
             rows.append([label, "FAIL", run.error])
             continue
         dev = d4_deviation(run)
-        rows.append([label, dev, ""])
-        sec.checks.append(bound(name, dev, **limits))
+        rows.append([label, dev, "" if name else "reported, see below"])
+        if name:
+            sec.checks.append(bound(name, dev, **limits))
+    facts = []
+    for disc, run in statics:
+        if run.error:
+            continue
+        try:
+            xs = symmetric_equilibrium(run)
+        except Exception as exc:  # reported as FAIL
+            sec.checks.append(failed(f"D4 deviation {disc} static (symmetric equilibrium)", "< 1e-06", str(exc)))
+            continue
+        dev = _d4_of(run.shell, xs)[0]
+        n = run.shell.grid.shape[0]
+        rows.append([f"{disc} static {n}x{n} (symmetric equilibrium)", dev, "plain Newton from the D4 average"])
+        sec.checks.append(bound(f"D4 deviation {disc} static (symmetric equilibrium)", dev, **symmetric))
+        cont, sym = _equilibrium_facts(run.problem, run.final.dofs), _equilibrium_facts(run.problem, xs)
+        dev_cont = _d4_of(run.shell, run.final.dofs)[0]
+        for kind, d, (merit, res, negative) in (("continuation", dev_cont, cont), ("symmetric", dev, sym)):
+            facts.append([f"{disc} {n}x{n} {kind}", d, merit, res, "n/a (no inertia)" if negative is None else negative])
+        if dev_cont > symmetric["below"] and cont[2] is not None:
+            # an asymmetric rest state is physics only if it is a stable equilibrium of lower
+            # potential than the symmetric one (another fold pattern); else a solver artefact
+            drop = (sym[0] - cont[0]) / abs(sym[0]) if cont[2] == 0 else -1.0
+            sec.checks.append(
+                bound(
+                    f"asymmetric rest state {disc} {n}x{n}: stable, potential below the symmetric one",
+                    drop,
+                    above=0.0,
+                    source="multiple stable drapes; (E_sym - E_asym) / |E_sym|, -1 if unstable",
+                )
+            )
     sec.table(["state", "D4 deviation / sag", "note"], rows)
+    if facts:
+        sec.add(
+            "Static equilibria of the square tablecloth: potential (elastic energy + gravity), "
+            "relative residual, and the number of negative eigenvalues of the tangent on the free "
+            "dofs (0: a stable equilibrium, a local minimum; from the solver's LDL^T inertia).",
+            "",
+        )
+        sec.table(["state", "D4 deviation / sag", "potential", "residual", "negative eigenvalues"], facts)
     return sec
 
 
