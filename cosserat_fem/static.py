@@ -130,12 +130,15 @@ def newton(
             scale = max(scale, s)
         if K is None:  # modified Newton: the kept factorisation, while it gives descent directions
             dx = _kept_step(problem, R)
-        elif saddles and (step := _saddle_step(problem, eq, x, K, R)) is not None:
-            x, R, merit = step
-            K = None
-            continue
         else:
-            dx, shift = _descent_step(problem, K, R, shift)
+            plain = None  # the unshifted solve, when the saddle test made it
+            if saddles:
+                step, plain = _saddle_step(problem, eq, x, K, R)
+                if step is not None:
+                    x, R, merit = step
+                    K = None
+                    continue
+            dx, shift = _descent_step(problem, K, R, shift, plain)
             if dx is not None and frozen is not None:
                 frozen.keep(problem, key, floor)
         if dx is not None and np.abs(dx[problem.free] / problem.shell.dof_scale[problem.free]).max() <= (
@@ -161,19 +164,22 @@ def newton(
 
 
 def _saddle_step(problem, eq, x, K, R):
-    """(x + dx, R, merit) for the plain Newton step dx on an indefinite tangent K, if it shrinks
-    the residual by SADDLE_CONTRACTION; None otherwise, and where the solver's inertia shows K
-    positive definite (the usual step is this one then; without inertia, SuperLU, it is tried)."""
+    """(step, plain): step = (x + dx, R, merit) for the plain Newton step dx on an indefinite
+    tangent K if it shrinks the residual by SADDLE_CONTRACTION, else None (also where the solver's
+    inertia shows K positive definite: the usual step is this one then; without inertia,
+    SuperLU, it is tried); plain = (dx, negative), the unshifted solve, or None if it failed,
+    which :func:`_descent_step` reuses instead of solving again."""
     try:
         dx, negative = problem.reduced_solve(K, -R)
     except SolverError:
-        return None
+        return None, None
+    plain = (dx, negative)
     if negative == 0 or not np.all(np.isfinite(dx)):
-        return None
+        return None, plain
     R_new, merit_new = eq.merit(x + dx)
     if not np.all(np.isfinite(R_new)) or np.abs(R_new).max() > SADDLE_CONTRACTION * np.abs(R).max():
-        return None
-    return x + dx, R_new, merit_new
+        return None, plain
+    return (x + dx, R_new, merit_new), plain
 
 
 def _kept_step(problem, R):
@@ -192,19 +198,23 @@ def body_size(shell):
     return float(np.ptp(x, axis=0).max()) or 1.0
 
 
-def _descent_step(problem, K, R, shift):
+def _descent_step(problem, K, R, shift, plain=None):
     """Solve (K + mu D) dx = -R, raising mu until the shifted matrix is positive definite (by
-    the solver's inertia) or, without inertia, until dx is a descent direction."""
+    the solver's inertia) or, without inertia, until dx is a descent direction. plain: the
+    result (dx, negative) of the unshifted solve, if already made (used when mu = 0)."""
     D = 1.0 / problem.shell.dof_scale**2  # the identity in the scaled dofs
     diag = np.abs(K.diagonal()) * problem.shell.dof_scale**2
     base = max(np.median(diag[problem.free]) if problem.free.size else 1.0, 1e-300)
     mu = shift
     for _ in range(12):
-        A = K if mu == 0.0 else shift_diagonal(K, (mu * base) * D)
-        try:
-            dx, negative = problem.reduced_solve(A, -R)
-        except SolverError:
-            negative, dx = None, None
+        if mu == 0.0 and plain is not None:
+            dx, negative = plain
+        else:
+            A = K if mu == 0.0 else shift_diagonal(K, (mu * base) * D)
+            try:
+                dx, negative = problem.reduced_solve(A, -R)
+            except SolverError:
+                negative, dx = None, None
         if dx is not None and np.all(np.isfinite(dx)):
             descent = float(dx @ R) < 0.0
             if (negative == 0 or (negative is None and descent)) and descent:

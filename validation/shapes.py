@@ -259,12 +259,13 @@ def symmetry(runner, grid, t_end, static_grids):
         label = f"{disc} static {static_grids[-1]}x{static_grids[-1]} (continuation)"
         cases.append((label, run, None, None))
     rows = []
+    deviation = {}  # id(run) -> its D4 deviation
     for label, run, name, limits in cases:
         if run.error:
             sec.checks.append(failed(f"D4 {label}", "runs", run.error))
             rows.append([label, "FAIL", run.error])
             continue
-        dev = d4_deviation(run)
+        dev = deviation[id(run)] = d4_deviation(run)
         rows.append([label, dev, "" if name else "reported, see below"])
         if name:
             sec.checks.append(bound(name, dev, **limits))
@@ -282,7 +283,7 @@ def symmetry(runner, grid, t_end, static_grids):
         rows.append([f"{disc} static {n}x{n} (symmetric equilibrium)", dev, "plain Newton from the D4 average"])
         sec.checks.append(bound(f"D4 deviation {disc} static (symmetric equilibrium)", dev, **symmetric))
         cont, sym = _equilibrium_facts(run.problem, run.final.dofs), _equilibrium_facts(run.problem, xs)
-        dev_cont = _d4_of(run.shell, run.final.dofs)[0]
+        dev_cont = deviation[id(run)]
         for kind, d, (merit, res, negative) in (("continuation", dev_cont, cont), ("symmetric", dev, sym)):
             facts.append([f"{disc} {n}x{n} {kind}", d, merit, res, "n/a (no inertia)" if negative is None else negative])
         if dev_cont > symmetric["below"] and cont[2] is not None:

@@ -19,15 +19,13 @@ import numpy as np
 
 from ..errors import MeshError
 from ..strain import Frame, curvature, metric, second_variation_factors, strain_jacobian, strains
-from .hermite import DERIVATIVES
+from .hermite import DERIVATIVES, KINDS
 
 __all__ = ["ElementKernel"]
 
 # elements per chunk: keeps the (chunk, quadrature, 15, 15) temporaries (4 MB at 128) near the
 # caches; measured on 2026-12-15, 31 x 31 assembly: 0.067 s at 128, 0.085 at 256, 0.10 at 512
 CHUNK = 128
-#: dof kinds per node of the Hermite element (value, two slopes, twist)
-KINDS = 4
 # element sizes that differ by less than this (relative) count as equal, so that a uniform grid
 # built with linspace, whose sizes differ in the last bit, takes the pre-scaled tables
 SIZE_RTOL = 1e-12
@@ -342,7 +340,7 @@ class ElementKernel:
         """Add the chunk's element matrices, from point Hessians H, to the CSR data."""
         plan = self._plans.get(index)
         if plan is None:
-            plan = self._plans[index] = self.pattern.element_plan(chunk, KINDS)
+            plan = self._plans[index] = self.pattern.element_plan(chunk, len(KINDS))
         self.pattern.add_elements(data, plan, self._element_matrices(H, chunk, index))
 
     def _point_terms(self, dofs, chunk, index, kind):
