@@ -13,15 +13,31 @@ So, unless the user says otherwise:
 - OpenBLAS is limited to ``COSSERAT_OPENBLAS_THREADS`` threads (default 1) through
   threadpoolctl; ``COSSERAT_OPENBLAS_THREADS=keep`` leaves it alone. This is a process-wide
   setting: other numpy code in the same process then runs its BLAS on one thread too.
+
+The element kernels use the cores themselves instead, one chunk of elements per thread
+(:func:`ordered_map`): numpy releases the GIL inside its loops and products, and a chunk is a few
+dozen calls of 0.3 ms and more, so two threads run it 1.4 to 1.9 times as fast as one (measured
+on 2 cores, 2026-12-16, 31 x 31 tangent). ``COSSERAT_THREADS`` sets their number (default: the
+CPUs this process may use, at most 8); :func:`kernel_threads` changes it at run time. The results do not
+depend on it: the chunks' sums are combined by the calling thread in chunk order, so every
+floating-point sum is taken in the same order as on one thread (bit-identical results).
 """
 
 from __future__ import annotations
 
 import os
+import threading
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 
-__all__ = ["configure_threads", "openblas_threads"]
+__all__ = ["configure_threads", "kernel_threads", "openblas_threads", "ordered_map", "thread_count"]
 
-_state = {"openblas": None}
+_state = {"openblas": None, "threads": None, "pool": None, "pool_key": None}
+#: the default kernel thread count is the CPU count up to this: each thread keeps about 30 MB of
+#: reused arrays, and beyond a few threads the Python parts of a chunk (which hold the GIL) decide
+MAX_DEFAULT_THREADS = 8
+_pool_lock = threading.Lock()
 
 
 def configure_threads():
@@ -50,3 +66,98 @@ def configure_threads():
 def openblas_threads():
     """The OpenBLAS thread count this module set, or None."""
     return _state["openblas"]
+
+
+def _default_threads():
+    value = os.environ.get("COSSERAT_THREADS", "").strip()
+    if value:
+        try:
+            return max(1, int(value))
+        except ValueError:
+            raise ValueError(
+                f"COSSERAT_THREADS must be a positive integer (the element kernels' thread count), got {value!r}"
+            ) from None
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cpus = os.cpu_count() or 1
+    return max(1, min(cpus, MAX_DEFAULT_THREADS))
+
+
+def thread_count():
+    """The number of threads the element kernels use (see the module docstring)."""
+    if _state["threads"] is None:
+        _state["threads"] = _default_threads()
+    return _state["threads"]
+
+
+@contextmanager
+def kernel_threads(count):
+    """Run the element kernels on ``count`` threads inside the ``with`` block (count >= 1);
+    the previous setting is restored after it."""
+    count = int(count)
+    if count < 1:
+        raise ValueError(f"the kernel thread count must be at least 1, got {count}")
+    previous = thread_count()
+    _state["threads"] = count
+    try:
+        yield count
+    finally:
+        _state["threads"] = previous
+
+
+def _pool(workers):
+    """The shared pool of ``workers`` threads (made again after a fork, whose child process
+    inherits the pool object but not its threads)."""
+    key = (os.getpid(), workers)
+    with _pool_lock:
+        if _state["pool_key"] != key:
+            old = _state["pool"]
+            if old is not None and _state["pool_key"][0] == key[0]:
+                old.shutdown(wait=False)
+            _state["pool"] = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="cosserat-kernel")
+            _state["pool_key"] = key
+        return _state["pool"]
+
+
+def ordered_map(fn, items):
+    """fn(item) for every item, yielded in the items' order, computed on :func:`thread_count`
+    threads with at most two items per thread in flight (so that the results waiting to be
+    consumed stay few). On one thread, or from inside a pool thread, it is the plain map.
+    An exception raised by fn is raised here, and the items not yet started are cancelled.
+    numpy's floating-point error handling (np.errstate) is the caller's in the pool threads too."""
+    import numpy as np
+
+    items = list(items)
+    workers = thread_count()
+    if workers <= 1 or len(items) <= 1 or threading.current_thread().name.startswith("cosserat-kernel"):
+        for item in items:
+            yield fn(item)
+        return
+    pool = _pool(workers)
+    errors = np.geterr()
+    plain = fn
+
+    def fn(item):
+        with np.errstate(**errors):
+            return plain(item)
+
+    pending = deque()
+    queued = iter(items)
+    try:
+        for item in queued:
+            pending.append(pool.submit(fn, item))
+            if len(pending) >= 2 * workers:
+                break
+        while pending:
+            result = pending.popleft().result()
+            item = next(queued, _END)
+            if item is not _END:
+                pending.append(pool.submit(fn, item))
+            yield result
+    finally:
+        for future in pending:
+            future.cancel()
+
+
+_END = object()

@@ -170,3 +170,66 @@ def test_fd_quadrature_tensor_matrix_is_the_operator_product(rng):
     D = A + A.transpose(0, 2, 1)
     reference = P.T @ sp.block_diag(list(D), format="csr") @ P
     assert abs(shell.quadrature_tensor_matrix(D) - reference).max() <= 1e-13 * abs(reference).max()
+
+
+@pytest.mark.parametrize("kind", [None, "exact", "projected"])
+def test_assembly_is_bit_identical_on_any_thread_count(kind, rng):
+    """The chunks run on several threads (cosserat_fem.threads); their sums are combined in
+    chunk order, so one, two and three threads give the same bits. 17 x 13 nodes: 192 elements,
+    two chunks, the second one partial."""
+    from cosserat_fem.threads import kernel_threads
+
+    shell = Shell(rectangle((0.0, 1.0), (0.0, 0.7), nodes=(17, 13)), MATERIAL, rest=cylinder_patch)
+    assert len(shell.kernel.chunks) == 2
+    x = shell.rest_dofs + 0.05 * rng.normal(size=shell.dof_count) * shell.dof_scale
+    results = []
+    for threads in (1, 2, 3):
+        with kernel_threads(threads):
+            E, g, K = shell.assemble(x, kind=kind)
+            results.append((E, g, None if K is None else K.data.copy(), shell.energy(x), shell.area(x)))
+    E1, g1, K1, W1, A1 = results[0]
+    assert E1 == pytest.approx(W1, rel=1e-12) and E1 > 0.0
+    for E, g, K, W, A in results[1:]:
+        assert E == E1 and W == W1 and A == A1
+        assert np.array_equal(g, g1)
+        assert (K is None and K1 is None) or np.array_equal(K, K1)
+
+
+def test_kernel_threads_refuses_a_bad_count_and_reports_worker_errors():
+    from cosserat_fem.threads import kernel_threads, ordered_map, thread_count
+
+    with pytest.raises(ValueError, match="at least 1"):
+        with kernel_threads(0):
+            pass
+    before = thread_count()
+
+    def fail_on_three(i):
+        if i == 3:
+            raise ArithmeticError("item 3")
+        return i * i
+
+    with kernel_threads(2):
+        assert list(ordered_map(lambda i: i * i, range(9))) == [i * i for i in range(9)]
+        with pytest.raises(ArithmeticError, match="item 3"):
+            list(ordered_map(fail_on_three, range(9)))
+    assert thread_count() == before
+
+
+def test_kernel_threads_follow_the_callers_floating_point_error_state():
+    """np.errstate is per thread: the pool threads take the caller's, so that a diverging step
+    run under errstate(all="ignore") stays quiet and one under "raise" raises."""
+    from cosserat_fem.threads import kernel_threads, ordered_map
+
+    def overflow(i):
+        return np.exp(np.array([1000.0 + i]))[0]
+
+    with kernel_threads(2):
+        with np.errstate(over="raise"):
+            with pytest.raises(FloatingPointError):
+                list(ordered_map(overflow, range(4)))
+        with np.errstate(over="ignore"):
+            import warnings
+
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                assert all(np.isinf(v) for v in ordered_map(overflow, range(4)))

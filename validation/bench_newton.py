@@ -6,6 +6,10 @@ and the speed ratio of this Hessian assembly against scikit-fem's own ``Bilinear
 of a linear biharmonic + membrane operator on the same vector basis (ElementVector of the
 element-local BFS element), measured in the same run. Peak memory (max RSS) is printed at the end.
 
+The element kernels run on the kernel threads (``COSSERAT_THREADS``, default all CPUs of the
+process; scikit-fem's assembly runs on one). The Hessian is timed on those threads and on one
+thread in the same rounds, and both ratios are printed.
+
     python validation/bench_newton.py            # 31, 61, 101 (and 201 without the skfem run)
     python validation/bench_newton.py --quick    # 31 only
 """
@@ -49,6 +53,9 @@ def skfem_bilinear_form(grid):
 
 def bench(n, compare, rounds):
     import cosserat_fem as cf
+    from cosserat_fem.threads import kernel_threads, thread_count
+
+    threads = thread_count()
 
     mesh = cf.rectangle((0.0, 1.0), (0.0, 1.0), nodes=(n, n))
     shell = cf.Shell(mesh, cf.Material(1.0, 1e-3, 1e-4))
@@ -64,13 +71,19 @@ def bench(n, compare, rounds):
     # The machine's speed drifts by tens of per cent over seconds (a shared VM), so the two
     # assemblies being compared are timed in alternation, each round taking both, and the
     # best time of each is kept: their ratio is then not a ratio of two different phases.
-    t_grad = t_both = t_skfem = np.inf
+    t_grad = t_both = t_skfem = t_grad1 = t_both1 = np.inf
     for _ in range(rounds):
         t_grad = min(t_grad, timed(lambda: shell.assemble(x, kind=None))[0])
         t, (E, g, K) = timed(lambda: shell.assemble(x, kind="exact"))
         t_both = min(t_both, t)
+        if threads > 1:
+            with kernel_threads(1):
+                t_grad1 = min(t_grad1, timed(lambda: shell.assemble(x, kind=None))[0])
+                t_both1 = min(t_both1, timed(lambda: shell.assemble(x, kind="exact"))[0])
         if skfem_assemble is not None:
             t_skfem = min(t_skfem, timed(skfem_assemble)[0])
+    if threads == 1:
+        t_grad1, t_both1 = t_grad, t_both
     R = g.copy()
     R[problem.fixed] = 0.0
     problem.reduced_solve(K, -R)  # first call: symbolic analysis (done once per pattern)
@@ -86,11 +99,12 @@ def bench(n, compare, rounds):
     row = {
         "nodes": f"{n} x {n}", "dofs": shell.dof_count, "energy+gradient s": t_grad,
         "hessian s": t_both - t_grad, "solve s": t_solve, "newton iteration s": t_iter,
-        "backend": problem.linear_solver.backend,
+        "hessian s 1 thread": t_both1 - t_grad1, "backend": problem.linear_solver.backend,
     }
     if compare:
         row["skfem BilinearForm s"] = t_skfem
         row["speed-up"] = t_skfem / (t_both - t_grad)
+        row["speed-up 1 thread"] = t_skfem / (t_both1 - t_grad1)
     return row
 
 
@@ -105,8 +119,11 @@ def main(argv=None):
         sizes = [(args.nodes, args.nodes <= 101)]
     if args.no_compare:
         sizes = [(n, False) for n, _ in sizes]
+    from cosserat_fem.threads import thread_count
+
+    print(f"kernel threads: {thread_count()} (COSSERAT_THREADS); scikit-fem: 1")
     cols = ["nodes", "dofs", "energy+gradient s", "hessian s", "solve s", "newton iteration s",
-            "skfem BilinearForm s", "speed-up", "backend"]
+            "skfem BilinearForm s", "speed-up", "hessian s 1 thread", "speed-up 1 thread", "backend"]
     print(" | ".join(cols))
     for n, compare in sizes:
         row = bench(n, compare, rounds=9 if n <= 31 else 5 if n <= 61 else 3)

@@ -148,13 +148,16 @@ class BlockPattern:
         positions = runs[..., None, :, None] * self.block + column[None, None, None, None]
         return ScatterPlan(positions)
 
-    def add_elements(self, data, plan, values):
-        """data += the element matrices ``values`` (any shape of plan.offsets.size entries, in
-        the layout the plan was made for)."""
+    def element_sums(self, plan, values):
+        """The element matrices ``values`` (any shape of plan.offsets.size entries, in the
+        layout the plan was made for) summed into the slice data[plan.start : plan.stop] of the
+        flat CSR data: an array of that slice's length, to be added by :meth:`add_sums`."""
+        return np.bincount(plan.offsets, weights=values.reshape(-1), minlength=plan.stop - plan.start)
+
+    def add_sums(self, data, plan, sums):
+        """data += sums from :meth:`element_sums` (the flat CSR slice of the plan)."""
         flat = data.reshape(-1)
-        flat[plan.start : plan.stop] += np.bincount(
-            plan.offsets, weights=values.reshape(-1), minlength=plan.stop - plan.start
-        )
+        flat[plan.start : plan.stop] += sums
 
     def to_csr(self, data):
         """The assembled matrix as a CSR matrix with sorted indices (shares ``data``)."""

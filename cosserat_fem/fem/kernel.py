@@ -11,14 +11,23 @@ factorisation of the quadrature sum (:meth:`ElementKernel._element_matrices`), a
 the CSR data along a precomputed plan (:meth:`~cosserat_fem.fem.assembly.BlockPattern.element_plan`).
 Measured on 2026-12-16 against the pair-table product and node-block scatter it replaces (31 x 31
 nodes, in one process, alternating): 225 ms -> 170 ms per tangent.
+
+The chunks run on the kernel threads (:func:`cosserat_fem.threads.ordered_map`), each with its
+own :class:`_Workspace`; a chunk returns its energy, element vectors and the sums of its element
+matrices on its slice of the CSR data, and the calling thread adds them in chunk order, so the
+results do not depend on the thread count. Measured on 2026-12-16 (2 cores, bench_newton.py):
+the Hessian on 2 threads 0.079 s against 0.150 s on one (31 x 31), 0.95 against 1.77 s (101 x 101).
 """
 
 from __future__ import annotations
+
+import threading
 
 import numpy as np
 
 from ..errors import MeshError
 from ..strain import Frame, curvature, metric, second_variation_factors, strain_jacobian, strains
+from ..threads import ordered_map
 from .hermite import DERIVATIVES, KINDS
 
 __all__ = ["ElementKernel"]
@@ -53,7 +62,8 @@ class _Workspace:
     product (their zero pattern and constant parts are fixed, so only the varying parts are
     written again) and the outputs of the products, which live only until the chunk is added.
     Fresh temporaries of this size cost page faults on every chunk: measured on 2026-12-16,
-    1.3 us per 4 kB page, about 5 ms per chunk of 128 elements. Not shared between threads.
+    1.3 us per 4 kB page, about 5 ms per chunk of 128 elements. Not shared between threads:
+    each thread of an assembly has its own (:attr:`ElementKernel.workspace`).
     """
 
     def __init__(self):
@@ -182,7 +192,7 @@ class ElementKernel:
                 by_bytes[key] = _product_tables(Ts)
             self._product_tables[i] = by_bytes[key]
         self._plans = {}  # chunk index -> ScatterPlan of its element matrices, made when needed
-        self._workspace = _Workspace()
+        self._local = threading.local()  # per-thread state: the workspace
         # rest state at the quadrature points
         q0 = self.derivative_vectors(shell.rest_dofs, slice(0, ne))  # (ne*nq, 5, 3)
         G0 = metric(q0[:, 0], q0[:, 1])
@@ -203,6 +213,15 @@ class ElementKernel:
         # rest area element times quadrature weight and parametric Jacobian, (ne*nq,)
         self.dA0 = (np.sqrt(det).reshape(ne, self.nq) * (hx * hy)[:, None] * weights[None, :]).ravel()
         self.rest_area = self.dA0.sum()
+
+    @property
+    def workspace(self):
+        """The calling thread's :class:`_Workspace` (chunks run on several threads, see
+        :func:`cosserat_fem.threads.ordered_map`)."""
+        ws = getattr(self._local, "workspace", None)
+        if ws is None:
+            ws = self._local.workspace = _Workspace()
+        return ws
 
     # ----------------------------------------------------------------------------------------
     def local_coefficients(self, dofs, elements):
@@ -226,35 +245,33 @@ class ElementKernel:
     def _rows(self, chunk):
         return slice(chunk.start * self.nq, chunk.stop * self.nq)
 
+    def _chunk_map(self, fn):
+        """fn(index, chunk) for every chunk, in chunk order, on the kernel threads."""
+        return ordered_map(lambda i: fn(i, self.chunks[i]), range(len(self.chunks)))
+
     def energy(self, dofs):
-        total = 0.0
-        for i, chunk in enumerate(self.chunks):
+        def chunk_energy(i, chunk):
             rows = self._rows(chunk)
             q = self.derivative_vectors(dofs, chunk, i)
             s = strains(q, self.G0[rows], self.B0[rows])
             W = np.einsum("ni,nij,nj->n", s, self.Q[rows], s)
-            total += W @ self.dA0[rows]
-        return float(total)
+            return W @ self.dA0[rows]
+
+        return float(sum(self._chunk_map(chunk_energy)))
 
     def area(self, dofs):
-        total = 0.0
-        for i, chunk in enumerate(self.chunks):
-            rows = self._rows(chunk)
-            q = self.derivative_vectors(dofs, chunk, i)
-            a = np.linalg.norm(np.cross(q[:, 0], q[:, 1]), axis=1)
-            det0 = self.G0[rows, 0] * self.G0[rows, 2] - self.G0[rows, 1] ** 2
-            total += (a / np.sqrt(det0)) @ self.dA0[rows]
-        return float(total)
+        return float(self.area_ratios(dofs) @ self.dA0)
 
     def area_ratios(self, dofs):
         """Local area ratio dA / dA0 at every quadrature point, (ne*nq,)."""
-        out = []
-        for i, chunk in enumerate(self.chunks):
+
+        def chunk_ratios(i, chunk):
             rows = self._rows(chunk)
             q = self.derivative_vectors(dofs, chunk, i)
             det0 = self.G0[rows, 0] * self.G0[rows, 2] - self.G0[rows, 1] ** 2
-            out.append(np.linalg.norm(np.cross(q[:, 0], q[:, 1]), axis=1) / np.sqrt(det0))
-        return np.concatenate(out)
+            return np.linalg.norm(np.cross(q[:, 0], q[:, 1]), axis=1) / np.sqrt(det0)
+
+        return np.concatenate(list(self._chunk_map(chunk_ratios)))
 
     def weighted_mass(self, density):
         """Sparse matrix of integral rho N_k N_l dA0 (times the 3 x 3 identity) for a density
@@ -328,7 +345,7 @@ class ElementKernel:
             )
             tables = self._product_tables.setdefault(None, _product_tables(self.T))
         Tq, Tt = tables
-        ws = self._workspace
+        ws = self.workspace
         A = np.matmul(H.reshape(n, nq, 45, 5), Tq, out=ws.array("A", (n, nq, 45, 16)))  # e, q, (x, a, b), l
         K = np.matmul(Tt, A.reshape(n, 5 * nq, 144), out=ws.array("K", (n, 16, 144))).reshape(n, 16, 3, 3, 16)
         if index not in self._scaled:
@@ -336,12 +353,14 @@ class ElementKernel:
             K *= sc[:, :, None, None, None] * sc[:, None, None, None, :]
         return K
 
-    def _add_tangent(self, data, H, chunk, index):
-        """Add the chunk's element matrices, from point Hessians H, to the CSR data."""
+    def _tangent_sums(self, H, chunk, index):
+        """The chunk's element matrices, from point Hessians H, summed into the slice of the
+        CSR data that they touch: (plan, sums), see
+        :meth:`~cosserat_fem.fem.assembly.BlockPattern.element_sums`."""
         plan = self._plans.get(index)
         if plan is None:
             plan = self._plans[index] = self.pattern.element_plan(chunk, len(KINDS))
-        self.pattern.add_elements(data, plan, self._element_matrices(H, chunk, index))
+        return plan, self.pattern.element_sums(plan, self._element_matrices(H, chunk, index))
 
     def _point_terms(self, dofs, chunk, index, kind):
         """Energy, weighted variable gradients (n*nq, 5, 3) and, unless kind is None, weighted
@@ -358,13 +377,11 @@ class ElementKernel:
         gq = np.einsum("nm,nmv->nv", sigma, ds).reshape(-1, 5, 3)
         if kind is None:
             return energy, gq, None
-        if kind not in ("exact", "gauss-newton", "projected"):
-            raise ValueError(f"kind must be 'exact', 'gauss-newton' or 'projected', got {kind!r}")
         Q2 *= dA0[:, None, None]
         if kind == "gauss-newton":
-            H = _point_hessians(ds, Q2, workspace=self._workspace)
+            H = _point_hessians(ds, Q2, workspace=self.workspace)
         else:
-            H = _point_hessians(ds, Q2, q, sigma, frame=frame, workspace=self._workspace)
+            H = _point_hessians(ds, Q2, q, sigma, frame=frame, workspace=self.workspace)
         if kind == "projected":  # project in the variables' order, where H is symmetric
             lam, V = np.linalg.eigh(H[:, :, _VARIABLE_COLUMNS])
             H = np.einsum("nij,nj,nkj->nik", V, np.maximum(lam, 0.0), V)[:, :, _COMPONENT_COLUMNS]
@@ -379,15 +396,26 @@ class ElementKernel:
         return self.assemble(dofs, kind=kind)[2]
 
     def assemble(self, dofs, kind="exact"):
-        """(E, dE/ddofs, tangent CSR or None when kind is None) in one pass over the elements."""
+        """(E, dE/ddofs, tangent CSR or None when kind is None) in one pass over the elements.
+
+        The chunks run on the kernel threads (:mod:`cosserat_fem.threads`); each returns its
+        energy, element vectors and the sums of its element matrices, and they are added here in
+        chunk order, so the result is the same on any number of threads, to the last bit."""
+        if kind not in (None, "exact", "gauss-newton", "projected"):
+            raise ValueError(f"kind must be 'exact', 'gauss-newton' or 'projected', got {kind!r}")
+
+        def chunk_terms(i, chunk):
+            e, gq, H = self._point_terms(dofs, chunk, i, kind)
+            vector = self._to_element_vector(gq, chunk, i)
+            return e, vector, (None if H is None else self._tangent_sums(H, chunk, i))
+
         energy = 0.0
         parts = []
         data = None if kind is None else self.pattern.zeros()
-        for i, chunk in enumerate(self.chunks):
-            e, gq, H = self._point_terms(dofs, chunk, i, kind)
+        for e, vector, sums in self._chunk_map(chunk_terms):
             energy += e
-            parts.append(self._to_element_vector(gq, chunk, i))
-            if H is not None:
-                self._add_tangent(data, H, chunk, i)
+            parts.append(vector)
+            if sums is not None:
+                self.pattern.add_sums(data, *sums)
         g = self.pattern.scatter_vector(np.concatenate(parts), self.element_dofs, self.shell.dof_count)
         return float(energy), g, (None if data is None else self.pattern.to_csr(data))
