@@ -28,14 +28,15 @@ from __future__ import annotations
 import os
 import threading
 from collections import deque
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
 
 __all__ = ["configure_threads", "kernel_threads", "openblas_threads", "ordered_map", "thread_count"]
 
-_state = {"openblas": None, "threads": None, "pool": None, "pool_key": None}
+_state = {"openblas": None, "threads": None}
 #: the default kernel thread count is the CPU count up to this: each thread keeps about 30 MB of
-#: reused arrays, and beyond a few threads the Python parts of a chunk (which hold the GIL) decide
+#: reused arrays per shell it assembled (60 MB where it also ran a shorter last chunk), and beyond
+#: a few threads the Python parts of a chunk (which hold the GIL) decide
 MAX_DEFAULT_THREADS = 8
 _pool_lock = threading.Lock()
 
@@ -72,11 +73,14 @@ def _default_threads():
     value = os.environ.get("COSSERAT_THREADS", "").strip()
     if value:
         try:
-            return max(1, int(value))
+            count = int(value)
         except ValueError:
+            count = 0
+        if count < 1:
             raise ValueError(
                 f"COSSERAT_THREADS must be a positive integer (the element kernels' thread count), got {value!r}"
-            ) from None
+            )
+        return count
     try:
         cpus = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
@@ -93,8 +97,9 @@ def thread_count():
 
 @contextmanager
 def kernel_threads(count):
-    """Run the element kernels on ``count`` threads inside the ``with`` block (count >= 1);
-    the previous setting is restored after it."""
+    """Run the element kernels on ``count`` threads (count >= 1) until the ``with`` block ends,
+    when the previous setting is restored. The setting is process-wide: assemblies that other
+    threads run meanwhile use it too (each keeps the count it started with)."""
     count = int(count)
     if count < 1:
         raise ValueError(f"the kernel thread count must be at least 1, got {count}")
@@ -106,54 +111,84 @@ def kernel_threads(count):
         _state["threads"] = previous
 
 
+_pools = {}  # thread count -> ThreadPoolExecutor of this process; never shut down while alive
+_in_pool = threading.local()
+
+
+def _mark_pool_thread():
+    _in_pool.flag = True
+
+
+def _after_fork_in_child():
+    # the child inherits the pool objects and the lock, but not the threads: start afresh
+    global _pool_lock
+    _pool_lock = threading.Lock()
+    _pools.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
 def _pool(workers):
-    """The shared pool of ``workers`` threads (made again after a fork, whose child process
-    inherits the pool object but not its threads)."""
-    key = (os.getpid(), workers)
+    """The pool of ``workers`` threads, made on first use. Pools are kept (one per thread count
+    used), so that changing the count never stops a pool another thread is submitting to."""
     with _pool_lock:
-        if _state["pool_key"] != key:
-            old = _state["pool"]
-            if old is not None and _state["pool_key"][0] == key[0]:
-                old.shutdown(wait=False)
-            _state["pool"] = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="cosserat-kernel")
-            _state["pool_key"] = key
-        return _state["pool"]
+        pool = _pools.get(workers)
+        if pool is None:
+            pool = _pools[workers] = ThreadPoolExecutor(
+                max_workers=workers, thread_name_prefix="cosserat-kernel", initializer=_mark_pool_thread
+            )
+        return pool
 
 
 def ordered_map(fn, items):
-    """fn(item) for every item, yielded in the items' order, computed on :func:`thread_count`
-    threads with at most two items per thread in flight (so that the results waiting to be
-    consumed stay few). On one thread, or from inside a pool thread, it is the plain map.
-    An exception raised by fn is raised here, and the items not yet started are cancelled.
-    numpy's floating-point error handling (np.errstate) is the caller's in the pool threads too."""
+    """An iterator over fn(item) for every item, in the items' order, computed on
+    :func:`thread_count` threads (read at this call), with at most 2 items per thread queued or
+    running ahead of the one being read, so that the results waiting to be consumed stay few. On
+    one thread, from inside a pool thread, or while the interpreter shuts its pools down, it is
+    the plain map in the calling thread. An exception raised by fn is raised here, and the items
+    not yet started are cancelled. numpy's floating-point error handling (np.errstate: the modes
+    and the np.seterrcall callback) is the caller's in the pool threads too."""
     import numpy as np
 
     items = list(items)
     workers = thread_count()
-    if workers <= 1 or len(items) <= 1 or threading.current_thread().name.startswith("cosserat-kernel"):
-        for item in items:
-            yield fn(item)
-        return
-    pool = _pool(workers)
-    errors = np.geterr()
-    plain = fn
+    if workers <= 1 or len(items) <= 1 or getattr(_in_pool, "flag", False):
+        return map(fn, items)
+    return _threaded(fn, items, _pool(workers), workers, np.geterr(), np.geterrcall())
 
-    def fn(item):
-        with np.errstate(**errors):
-            return plain(item)
+
+def _threaded(fn, items, pool, workers, errors, errcall):
+    import numpy as np
+
+    def guarded(item):
+        with np.errstate(call=errcall, **errors):
+            return fn(item)
+
+    def submit(item):
+        try:
+            return pool.submit(guarded, item)
+        except RuntimeError:  # the interpreter is shutting its pools down: compute it here
+            done = Future()
+            try:
+                done.set_result(guarded(item))
+            except BaseException as exc:
+                done.set_exception(exc)
+            return done
 
     pending = deque()
     queued = iter(items)
     try:
         for item in queued:
-            pending.append(pool.submit(fn, item))
+            pending.append(submit(item))
             if len(pending) >= 2 * workers:
                 break
         while pending:
             result = pending.popleft().result()
             item = next(queued, _END)
             if item is not _END:
-                pending.append(pool.submit(fn, item))
+                pending.append(submit(item))
             yield result
     finally:
         for future in pending:

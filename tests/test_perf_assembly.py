@@ -233,3 +233,49 @@ def test_kernel_threads_follow_the_callers_floating_point_error_state():
             with warnings.catch_warnings():
                 warnings.simplefilter("error")
                 assert all(np.isinf(v) for v in ordered_map(overflow, range(4)))
+        calls = []
+        with np.errstate(over="call", call=lambda kind, flag: calls.append(kind)):
+            assert all(np.isinf(v) for v in ordered_map(overflow, range(4)))
+        assert calls == ["overflow"] * 4
+
+
+def test_shells_pickle_and_copy_with_their_kernel_state(rng):
+    """The kernel's per-thread workspaces are left out of a pickle or a deep copy (threading.local
+    cannot be pickled), so a shell can be sent to another process and gives the same numbers."""
+    import copy
+    import pickle
+
+    shell = Shell(rectangle((0.0, 1.0), (0.0, 0.7), nodes=(6, 5)), MATERIAL, rest=cylinder_patch)
+    x = shell.rest_dofs + 0.05 * rng.normal(size=shell.dof_count) * shell.dof_scale
+    E, g, K = shell.assemble(x)
+    for other in (pickle.loads(pickle.dumps(shell)), copy.deepcopy(shell)):
+        E1, g1, K1 = other.assemble(x)
+        assert E1 == E and np.array_equal(g1, g) and np.array_equal(K1.data, K.data)
+
+
+def test_kernel_threads_can_change_while_another_thread_assembles(rng):
+    """The thread count is process-wide; a pool is never shut down while it may be in use, so an
+    assembly running in another thread is not broken when the count changes under it."""
+    import threading
+
+    from cosserat_fem.threads import kernel_threads
+
+    shell = Shell(rectangle((0.0, 1.0), (0.0, 0.7), nodes=(17, 13)), MATERIAL)
+    x = shell.rest_dofs + 0.02 * rng.normal(size=shell.dof_count) * shell.dof_scale
+    E0 = shell.energy(x)
+    errors, energies = [], []
+
+    def loop():
+        try:
+            for _ in range(6):
+                energies.append(shell.assemble(x, kind=None)[0])
+        except Exception as exc:  # recorded and asserted below
+            errors.append(exc)
+
+    worker = threading.Thread(target=loop)
+    worker.start()
+    for count in (3, 2, 3, 1, 2):
+        with kernel_threads(count):
+            shell.energy(x)
+    worker.join()
+    assert not errors and len(energies) == 6 and all(e == pytest.approx(E0, rel=1e-12) for e in energies)

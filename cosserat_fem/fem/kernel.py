@@ -214,6 +214,15 @@ class ElementKernel:
         self.dA0 = (np.sqrt(det).reshape(ne, self.nq) * (hx * hy)[:, None] * weights[None, :]).ravel()
         self.rest_area = self.dA0.sum()
 
+    def __getstate__(self):  # pickling and copying: the per-thread state stays behind
+        state = self.__dict__.copy()
+        del state["_local"]
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._local = threading.local()
+
     @property
     def workspace(self):
         """The calling thread's :class:`_Workspace` (chunks run on several threads, see
