@@ -13,6 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SECTIONS = {
     "Benchmarks: Kirchhoff plates and the roll-up",
     "FD against FEM on the paper's scenarios",
+    "FD against FEM where the bending length is resolved",
     "The border artefact: 4-fold symmetry of the square tablecloth",
     "Mesh invariance of eta, xi, phi",
     "Mainardi-Codazzi residual over time",

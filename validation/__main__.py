@@ -15,7 +15,7 @@ from pathlib import Path
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-from . import benchmarks, geometry_checks, renders, shapes  # noqa: E402
+from . import benchmarks, geometry_checks, renders, resolved, shapes  # noqa: E402
 from .runs import Runner  # noqa: E402
 
 #: grids and times; the paper's grids are 31 (tablecloths), 30 (handkerchief), 15/20 (flag), 20
@@ -31,10 +31,14 @@ CONFIG = {
             ("handkerchief", (9, 16), 1.0),
         ],
         "static": [("square-tablecloth", (16, 31))],
+        "resolved": [("square-tablecloth", (11, 16), 1.0)],
         "symmetry": (16, 1.0, (16, 31)),
         "invariance": [("flag", (8, 15, 20), 2.0)],
         "codazzi": ("flag", (8, 15), 2.0),
         "phi": [("folds", 20, 4.0), ("creases", 20, 4.0)],
+        # FEM and the paper's scheme only: the one-sided folds and creases would take another
+        # minute of the test suite (dt 0.01 to t = 4), for renders the full mode makes
+        "render_panels": ("fem", "fd:paper"),
         "renders": [
             ("flag", 15, 2.0, None),
             ("tablecloth", 16, 1.0, None),
@@ -57,6 +61,7 @@ CONFIG = {
             ("creases", (20, 39), 2.0),
         ],
         "static": [("square-tablecloth", (16, 31, 61))],
+        "resolved": [("square-tablecloth", (16, 31, 61), 1.0)],
         "symmetry": (31, 1.0, (16, 31, 61)),
         "invariance": [("flag", (15, 20, 40), 2.0), ("handkerchief", (16, 30, 60), 1.0)],
         "codazzi": ("flag", (15, 30), 2.0),
@@ -82,7 +87,7 @@ def main(argv=None):
         "--only",
         default="",
         help="comma-separated section labels to (re)run, merged into the results.json of a previous run "
-        "(labels: benchmarks, fd vs fem, symmetry, invariance, codazzi, phi, renders)",
+        "(labels: benchmarks, fd vs fem, resolved, symmetry, invariance, codazzi, phi, renders)",
     )
     parser.add_argument(
         "--report-only",
@@ -103,11 +108,12 @@ def main(argv=None):
     steps = [
         ("benchmarks", lambda: benchmarks.run(args.quick)),
         ("fd vs fem", lambda: shapes.fd_vs_fem(runner, cfg["dynamic"], cfg["static"])),
+        ("resolved", lambda: resolved.resolved(runner, cfg["dynamic"], cfg["resolved"])),
         ("symmetry", lambda: shapes.symmetry(runner, *cfg["symmetry"])),
         ("invariance", lambda: shapes.invariance(runner, cfg["invariance"])),
         ("codazzi", lambda: geometry_checks.codazzi(runner, *cfg["codazzi"], every=None, out_dir=out)),
         ("phi", lambda: geometry_checks.phi_effect(runner, cfg["phi"])),
-        ("renders", lambda: renders.renders(runner, cfg["renders"], out)),
+        ("renders", lambda: renders.renders(runner, cfg["renders"], out, cfg.get("render_panels", renders.PANELS))),
     ]
     sections = []
     if only:
@@ -240,7 +246,8 @@ NOTES = [
         "Measured by hand on the square tablecloth at t = 1 (dt = 0.1): the largest interior FD-FEM "
         "difference sits at the first free node beside the table edge (31 x 31: z = -0.185 FEM, -0.285 FD "
         "conservative, sag 0.42), in the bending boundary layer where the cloth leaves the support, whose "
-        "width (bending constant 0.01 against the membrane's 0.8) the 16 to 61 grids do not resolve; on "
+        "width, the bending length sqrt(xi / eta) = 0.17, is 1/24 to 1/6 of the spacing of the 16 to 61 "
+        "grids (table in the section on resolved bending lengths); on "
         "the round table the set of held nodes (a staircase disk) also changes irregularly from grid to "
         "grid. The comparison is pre-asymptotic there, not a measured divergence of the schemes.",
     ),
@@ -263,6 +270,18 @@ NOTES = [
         "int|H| ratio",
         "With phi != 0 the integral of |H| did not rise over the run with phi = 0 for this discretisation "
         "and time: the paper's claim is not supported by this measurement.",
+    ),
+    (
+        "xi=",
+        "With xi raised so that the bending length equals the second-coarsest grid's spacing, the FD-FEM "
+        "distance still did not shrink at the bound's rate. The coarsest grid is under-resolved (l_b = h / 2 "
+        "there) and the fit includes it, so the grids may still be pre-asymptotic; not verified separately.",
+    ),
+    (
+        "static symmetric",
+        "The symmetric equilibria are one branch on every grid, so a distance that does not shrink is not a "
+        "change of fold pattern; the table edge's bending boundary layer (l_b / h = 0.04 to 0.17) is "
+        "unresolved, as for the dynamic runs (a hypothesis, not verified separately).",
     ),
     (
         "static fd:conservative: interior rate",

@@ -36,21 +36,24 @@ def side_by_side(runs, path, *, camera=None, title=""):
     return path
 
 
-def renders(runner, cases, out_dir):
+def renders(runner, cases, out_dir, panels=PANELS):
+    """One side-by-side PNG per case (name, n, t_end, static grids or None); panels: the
+    discretisations shown for the dynamic cases."""
     sec = Section("Renders: FEM and FD side by side")
     sec.add(
         "Shaded by the mean curvature H on a common colour scale per row (blue < 0 < red); "
         "states of the FD-against-FEM comparison at the scenario's paper grid.",
         "",
     )
-    sec.add("| scenario | render (FEM, FD paper borders, FD one-sided) |", "|---|---|")
+    names = {"fem": "FEM", "fd:paper": "FD paper borders", "fd:one-sided": "FD one-sided", "fd:conservative": "FD conservative"}
+    sec.add(f"| scenario | render ({', '.join(names.get(p, p) for p in panels)}) |", "|---|---|")
     for name, n, t_end, static in cases:
         if static:
             runs = {
                 d: runner.static_drape(name, [g for g in static if g <= n], d)[n] for d in ("fem", "fd:conservative")
             }
         else:
-            runs = {d: runner.dynamic(name, n, d, t_end) for d in PANELS}
+            runs = {d: runner.dynamic(name, n, d, t_end) for d in panels}
         cam = load_scenario(name).render.get("camera")
         fname = f"render-{name}{'-static' if static else ''}.png"
         try:

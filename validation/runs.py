@@ -35,14 +35,17 @@ class Run:
 
     def describe(self):
         name, n, disc, phi, t_end = self.key[:5]
-        return f"{name} {n}x{n} {disc}{'' if phi is None else f' phi={phi}'} to t={t_end}"
+        xi = self.key[6] if len(self.key) > 6 else None
+        return f"{name} {n}x{n} {disc}{'' if phi is None else f' phi={phi}'}{'' if xi is None else f' xi={xi:g}'} to t={t_end}"
 
 
-def scenario_with(name, phi=None):
+def scenario_with(name, phi=None, xi=None):
+    """The built-in scenario, with the coupling constant phi and/or the bending constant xi
+    replaced when given (the scenario's simplified material otherwise)."""
     sc = load_scenario(name)
-    if phi is not None:
+    if phi is not None or xi is not None:
         m = sc.raw["material"]
-        sc.material = cf.Material(m["eta"], m["xi"], phi)
+        sc.material = cf.Material(m["eta"], m["xi"] if xi is None else xi, m.get("phi", 0.0) if phi is None else phi)
     return sc
 
 
@@ -52,12 +55,12 @@ class Runner:
         self.cache = {}
         self.log = log
 
-    def dynamic(self, name, n, disc, t_end, *, every=None, phi=None):
-        key = (name, n, disc, phi, t_end, every)
+    def dynamic(self, name, n, disc, t_end, *, every=None, phi=None, xi=None):
+        key = (name, n, disc, phi, t_end, every) + (() if xi is None else (xi,))
         if key in self.cache:
             return self.cache[key]
         run = Run(key)
-        sc = scenario_with(name, phi)
+        sc = scenario_with(name, phi, xi)
         integrator = integrator_for(disc)
         dt = self.dt_semi if integrator == "semi-implicit" else self.dt_newmark
         with Timer() as clock:

@@ -40,6 +40,9 @@ from .common import Section, SplineSurface, bound, failed, fitted_rate, node_par
 
 BORDERS = ("a1_min", "a1_max", "a2_min", "a2_max")
 VARIANTS = ("fd:paper", "fd:one-sided", "fd:conservative")
+#: the columns of the rows that :func:`_compare_family` makes
+DISTANCE_COLUMNS = ["scenario", "state", "variant", "nodes", "interior", "interior rms", "bulk", *BORDERS,
+                    "interior to finest FEM"]
 
 
 def _displacement(shell, state, points):
@@ -88,15 +91,16 @@ def fd_vs_fem(runner, cases, statics):
         fem = runner.static_drape(name, grids, "fem")
         cons = runner.static_drape(name, grids, "fd:conservative")
         _compare_family(sec, rows, name, grids, fem, {"fd:conservative": cons}, "static")
+        if name == "square-tablecloth":  # D4-symmetric: its symmetric branch exists on every grid
+            fem_sym = symmetric_drapes(runner, name, grids, "fem")
+            cons_sym = symmetric_drapes(runner, name, grids, "fd:conservative")
+            _compare_family(sec, rows, name, grids, fem_sym, {"fd:conservative": cons_sym}, "static symmetric")
     sec.add(
         "Relative distances (divided by the largest FEM displacement); the last column is the "
         "interior distance of the FD shape to the FEM shape of the finest grid of the row's family:",
         "",
     )
-    sec.table(
-        ["scenario", "state", "variant", "nodes", "interior", "interior rms", "bulk", *BORDERS, "interior to finest FEM"],
-        rows,
-    )
+    sec.table(DISTANCE_COLUMNS, rows)
     return sec
 
 
@@ -235,6 +239,32 @@ def symmetric_equilibrium(run, tolerance=1e-10, iterations=40):
     raise RuntimeError(f"plain Newton from the symmetrised state did not converge in {iterations} iterations")
 
 
+def symmetric_drapes(runner, name, grids, disc):
+    """The symmetric equilibria (:func:`symmetric_equilibrium`) of the static drapes of
+    :meth:`Runner.static_drape` on each grid, as {n: Run} (cached in the runner): the one branch
+    of rest states that exists on every grid, for comparing the discretisations on it."""
+    from cosserat_fem import State
+
+    from .runs import Run
+
+    out = {}
+    for n, run in runner.static_drape(name, grids, disc).items():
+        key = (name, n, disc, "static-symmetric", None, None)
+        if key not in runner.cache:
+            sym = Run(key)
+            sym.shell, sym.problem = run.shell, run.problem
+            if run.error:
+                sym.error = f"no continuation state: {run.error}"
+            else:
+                try:
+                    sym.states.append(State.of(run.shell, symmetric_equilibrium(run)))
+                except Exception as exc:  # reported as FAIL
+                    sym.error = f"{type(exc).__name__}: {exc}"[:400]
+            runner.cache[key] = sym
+        out[n] = runner.cache[key]
+    return out
+
+
 def symmetry(runner, grid, t_end, static_grids):
     sec = Section("The border artefact: 4-fold symmetry of the square tablecloth")
     sec.add(
@@ -273,11 +303,11 @@ def symmetry(runner, grid, t_end, static_grids):
     for disc, run in statics:
         if run.error:
             continue
-        try:
-            xs = symmetric_equilibrium(run)
-        except Exception as exc:  # reported as FAIL
-            sec.checks.append(failed(f"D4 deviation {disc} static (symmetric equilibrium)", "< 1e-06", str(exc)))
+        sym = symmetric_drapes(runner, "square-tablecloth", static_grids, disc)[static_grids[-1]]
+        if sym.error:
+            sec.checks.append(failed(f"D4 deviation {disc} static (symmetric equilibrium)", "< 1e-06", sym.error))
             continue
+        xs = sym.final.dofs
         dev = _d4_of(run.shell, xs)[0]
         n = run.shell.grid.shape[0]
         rows.append([f"{disc} static {n}x{n} (symmetric equilibrium)", dev, "plain Newton from the D4 average"])

@@ -1,0 +1,68 @@
+"""FD against FEM where the bending length is resolved by the grids.
+
+The bending length of the simplified model, l_b = sqrt(xi / eta) [L], is the width over which a
+change of curvature of 1 / l_b costs as much bending energy as a unit change of the metric costs
+stretching energy (W = eta (dG)^2 + xi (dB)^2, MODEL.md eq. 29-30; the largest eta and the
+smallest xi of the triples are taken). Folds, creases and the boundary layers along supports are
+about this wide, or wider by 1 / sqrt(strain) under a membrane strain. Where l_b is much smaller
+than the grid spacing h these features are one element or one node wide on every grid, so two
+discretisations draw them differently and their shapes need not approach each other; the
+comparison of the two schemes' limits is then not what is measured. The first table gives
+l_b / h for the scenarios and grids of the FD-against-FEM section.
+
+The square tablecloth is then compared again with xi raised so that l_b equals the spacing of
+the family's second-coarsest grid, xi = eta_max h^2 (the coarsest grid stays under-resolved),
+everything else as the scenario (the same time, the same variants, the same distances and
+tolerances as the FD-against-FEM section). This is not the paper's material: it tests the claim
+"FEM and FD converge to the same shapes where FD is well defined" where the grids can show it,
+and the paper's border artefact (Figure 7), whose band should then stay apart while the interior
+converges.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .common import Section
+from .runs import scenario_with
+from .shapes import DISTANCE_COLUMNS, VARIANTS, _compare_family
+
+
+def bending_length(name):
+    """sqrt(min xi / max eta) of a built-in scenario [L], and its side lengths."""
+    sc = scenario_with(name)
+    return float(np.sqrt(np.min(sc.material.xi) / np.max(sc.material.eta))), tuple(sc.size)
+
+
+def resolving_xi(name, grids):
+    """xi = eta_max h^2 with h the spacing of the second-coarsest of the grids (N x N nodes
+    over the scenario's larger side), rounded to 3 significant digits."""
+    sc = scenario_with(name)
+    n = sorted(grids)[1] if len(grids) > 1 else grids[0]
+    h = max(sc.size) / (n - 1)
+    return float(f"{np.max(sc.material.eta) * h * h:.3g}")
+
+
+def resolved(runner, families, cases):
+    """families: the (name, grids, t_end) of the FD-against-FEM section (for the table of
+    l_b / h); cases: the (name, grids, t_end) compared again with the resolving xi."""
+    sec = Section("FD against FEM where the bending length is resolved")
+    sec.add(__doc__.strip(), "")
+    rows = []
+    for name, grids, _ in families:
+        lb, size = bending_length(name)
+        hs = [max(size) / (n - 1) for n in grids]
+        rows.append([name, lb, ", ".join(f"{h:.3g}" for h in hs), ", ".join(f"{lb / h:.2g}" for h in hs)])
+    sec.table(["scenario", "l_b = sqrt(xi / eta)", "h on the grids compared", "l_b / h"], rows)
+    rows = []
+    for name, grids, t_end in cases:
+        xi = resolving_xi(name, grids)
+        material = scenario_with(name).material
+        lb = float(np.sqrt(xi / np.max(material.eta)))
+        sec.add(f"{name}: xi = {xi:g} (the scenario's {np.min(material.xi):g}), l_b = {lb:.3g}.", "")
+        fem = {n: runner.dynamic(name, n, "fem", t_end, xi=xi) for n in grids}
+        variants = {v: {n: runner.dynamic(name, n, v, t_end, xi=xi) for n in grids} for v in VARIANTS}
+        _compare_family(sec, rows, name, grids, fem, variants, f"t={t_end} xi={xi:g}")
+    sec.add("Relative distances, as in the FD-against-FEM section:", "")
+    sec.table(DISTANCE_COLUMNS, rows)
+    return sec
