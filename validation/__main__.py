@@ -140,11 +140,13 @@ def main(argv=None):
         sections.append(sec)
     seconds = time.perf_counter() - start
     if only:
-        sections, seconds = _merge(out / "results.json", sections, seconds)
+        sections, seconds, reruns = _merge(out / "results.json", sections, seconds)
+    else:
+        reruns = []
     checks = [c for s in sections for c in s.checks]
     failures = [c for c in checks if not c.passed]
-    _save(out / "results.json", sections, mode=mode, seconds=seconds, cfg=cfg)
-    write_report(out / "README.md", sections, mode=mode, seconds=seconds, cfg=cfg)
+    _save(out / "results.json", sections, mode=mode, seconds=seconds, cfg=cfg, reruns=reruns)
+    write_report(out / "README.md", sections, mode=mode, seconds=seconds, cfg=cfg, reruns=reruns)
     print(
         f"{len(checks) - len(failures)} passed, {len(failures)} failed, {seconds:.0f} s ({mode} mode); "
         f"report: {out / 'README.md'}"
@@ -165,8 +167,23 @@ def _save(path, sections, **meta):
     path.write_text(json.dumps(data, indent=1, default=float))
 
 
+#: the sections' titles in the order of the steps (a section rerun with --only that the previous
+#: report lacked is put in its place)
+SECTION_ORDER = (
+    "Benchmarks: Kirchhoff plates and the roll-up",
+    "FD against FEM on the paper's scenarios",
+    "FD against FEM where the bending length is resolved",
+    "The border artefact: 4-fold symmetry of the square tablecloth",
+    "Mesh invariance of eta, xi, phi",
+    "Mainardi-Codazzi residual over time",
+    "The effect of phi: folds and creases",
+    "Renders: FEM and FD side by side",
+)
+
+
 def _merge(path, fresh, seconds):
-    """Sections of a previous run with the fresh ones in their place (same title)."""
+    """Sections of a previous run with the fresh ones in their place (same title), the previous
+    run's seconds, and its list of reruns with this one added (titles, date, seconds)."""
     import json
 
     from .common import Check, Section
@@ -175,7 +192,8 @@ def _merge(path, fresh, seconds):
     old = [Section(s["title"], s["text"], [Check(**c) for c in s["checks"]]) for s in data["sections"]]
     by_title = {s.title: s for s in fresh}
     merged = [by_title.pop(s.title, s) for s in old] + list(by_title.values())
-    return merged, data["meta"]["seconds"]
+    rerun = {"sections": [s.title for s in fresh], "date": time.strftime("%Y-%m-%d"), "seconds": round(seconds)}
+    return merged, data["meta"]["seconds"], data["meta"].get("reruns", []) + [rerun]
 
 
 def _rewrite(out):
@@ -313,7 +331,15 @@ LIMITS = {
 }
 
 
-def write_report(path, sections, *, mode, seconds, cfg):
+def _rerun_line(rerun):
+    took = "" if rerun.get("seconds") is None else f" in {rerun['seconds']} s"
+    sections = ", ".join(rerun["sections"])
+    return f"- Rerun with `--only` on {rerun['date']}{took}: {sections}."
+
+
+def write_report(path, sections, *, mode, seconds, cfg, reruns=()):
+    rank = {t: i for i, t in enumerate(SECTION_ORDER)}
+    sections = sorted(sections, key=lambda s: rank.get(s.title, len(rank)))
     checks = [c for s in sections for c in s.checks]
     failures = [c for c in checks if not c.passed]
     lines = [
@@ -325,6 +351,8 @@ def write_report(path, sections, *, mode, seconds, cfg):
         f"{cfg['dt_semi']}. FEM and FD conservative use Newmark; FD paper and one-sided use the paper's "
         "semi-implicit step (eq. 34).",
         "",
+        *[_rerun_line(r) for r in reruns],
+        *([""] if reruns else []),
         f"**{len(checks) - len(failures)} of {len(checks)} checks pass; {len(failures)} fail.** A FAIL is a "
         "measured result, reported as it is; tolerances come from the discretisation orders and the "
         "solver tolerances (each section says which), not from the measured numbers.",
