@@ -79,3 +79,19 @@ def test_a_matrix_without_stored_diagonal_entries_is_solved(backend, rng):
     assert np.allclose(A @ x, b, atol=1e-10)
     if solver.reports_inertia:
         assert solver.negative == int((np.linalg.eigvalsh(A) < 0).sum())
+
+
+def test_symmetric_infinity_norm_from_the_upper_triangle(rng):
+    """The norm used by the backward-error check, computed from the stored upper triangle, equals
+    the dense infinity norm of the full symmetric matrix (explicit zero diagonals included)."""
+    import scipy.sparse as sp
+
+    from cosserat_fem.linalg import _sym_inf_norm, _with_diagonal
+
+    A = sp.random(40, 40, density=0.15, random_state=3, format="csr")
+    A = A + A.T - sp.diags(rng.normal(size=40))
+    A = A.tolil()
+    A[7, 7] = 0.0  # a row whose diagonal is missing from the pattern
+    U = _with_diagonal(sp.triu(A.tocsr(), format="csr"))
+    assert np.array_equal(U.data[U.indptr[:-1]], A.toarray().diagonal())
+    assert _sym_inf_norm(U) == pytest.approx(np.abs(A.toarray()).sum(axis=1).max(), rel=1e-14)
