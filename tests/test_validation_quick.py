@@ -9,17 +9,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+from validation.common import SECTION_ORDER
+
 ROOT = Path(__file__).resolve().parents[1]
-SECTIONS = {
-    "Benchmarks: Kirchhoff plates and the roll-up",
-    "FD against FEM on the paper's scenarios",
-    "FD against FEM where the bending length is resolved",
-    "The border artefact: 4-fold symmetry of the square tablecloth",
-    "Mesh invariance of eta, xi, phi",
-    "Mainardi-Codazzi residual over time",
-    "The effect of phi: folds and creases",
-    "Renders: FEM and FD side by side",
-}
+SECTIONS = set(SECTION_ORDER)  # every step's section, once
 
 
 def test_quick_validation_runs_and_shows_the_claims(tmp_path):

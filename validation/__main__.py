@@ -16,6 +16,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 from . import benchmarks, geometry_checks, renders, resolved, shapes  # noqa: E402
+from .common import SECTION_ORDER  # noqa: E402
 from .runs import Runner  # noqa: E402
 
 #: grids and times; the paper's grids are 31 (tablecloths), 30 (handkerchief), 15/20 (flag), 20
@@ -165,20 +166,6 @@ def _save(path, sections, **meta):
         ],
     }
     path.write_text(json.dumps(data, indent=1, default=float))
-
-
-#: the sections' titles in the order of the steps (a section rerun with --only that the previous
-#: report lacked is put in its place)
-SECTION_ORDER = (
-    "Benchmarks: Kirchhoff plates and the roll-up",
-    "FD against FEM on the paper's scenarios",
-    "FD against FEM where the bending length is resolved",
-    "The border artefact: 4-fold symmetry of the square tablecloth",
-    "Mesh invariance of eta, xi, phi",
-    "Mainardi-Codazzi residual over time",
-    "The effect of phi: folds and creases",
-    "Renders: FEM and FD side by side",
-)
 
 
 def _merge(path, fresh, seconds):

@@ -18,7 +18,22 @@ __all__ = [
     "fitted_rate",
     "discretizations",
     "integrator_for",
+    "SECTION_ORDER",
 ]
+
+#: the sections' titles in the order of the steps (the report lists them so, also after
+#: reruns of single sections with --only)
+SECTION_ORDER = (
+    "Benchmarks: Kirchhoff plates and the roll-up",
+    "FD against FEM on the paper's scenarios",
+    "FD against FEM where the bending length is resolved",
+    "The border artefact: 4-fold symmetry of the square tablecloth",
+    "Mesh invariance of eta, xi, phi",
+    "Mainardi-Codazzi residual over time",
+    "The effect of phi: folds and creases",
+    "Renders: FEM and FD side by side",
+)
+
 
 #: the discretisations compared everywhere, with the time integrator each one uses
 DISCRETIZATIONS = ("fem", "fd:paper", "fd:one-sided", "fd:conservative")

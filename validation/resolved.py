@@ -28,19 +28,17 @@ from .runs import scenario_with
 from .shapes import DISTANCE_COLUMNS, VARIANTS, _compare_family
 
 
-def bending_length(name):
-    """sqrt(min xi / max eta) of a built-in scenario [L], and its side lengths."""
-    sc = scenario_with(name)
-    return float(np.sqrt(np.min(sc.material.xi) / np.max(sc.material.eta))), tuple(sc.size)
+def bending_length(material):
+    """sqrt(min xi / max eta) of a simplified material [L]."""
+    return float(np.sqrt(np.min(material.xi) / np.max(material.eta)))
 
 
-def resolving_xi(name, grids):
+def resolving_xi(scenario, grids):
     """xi = eta_max h^2 with h the spacing of the second-coarsest of the grids (N x N nodes
     over the scenario's larger side), rounded to 3 significant digits."""
-    sc = scenario_with(name)
     n = sorted(grids)[1] if len(grids) > 1 else grids[0]
-    h = max(sc.size) / (n - 1)
-    return float(f"{np.max(sc.material.eta) * h * h:.3g}")
+    h = max(scenario.size) / (n - 1)
+    return float(f"{np.max(scenario.material.eta) * h * h:.3g}")
 
 
 def resolved(runner, families, cases):
@@ -50,16 +48,17 @@ def resolved(runner, families, cases):
     sec.add(__doc__.strip(), "")
     rows = []
     for name, grids, _ in families:
-        lb, size = bending_length(name)
-        hs = [max(size) / (n - 1) for n in grids]
+        sc = scenario_with(name)
+        lb = bending_length(sc.material)
+        hs = [max(sc.size) / (n - 1) for n in grids]
         rows.append([name, lb, ", ".join(f"{h:.3g}" for h in hs), ", ".join(f"{lb / h:.2g}" for h in hs)])
     sec.table(["scenario", "l_b = sqrt(xi / eta)", "h on the grids compared", "l_b / h"], rows)
     rows = []
     for name, grids, t_end in cases:
-        xi = resolving_xi(name, grids)
-        material = scenario_with(name).material
-        lb = float(np.sqrt(xi / np.max(material.eta)))
-        sec.add(f"{name}: xi = {xi:g} (the scenario's {np.min(material.xi):g}), l_b = {lb:.3g}.", "")
+        sc = scenario_with(name)
+        xi = resolving_xi(sc, grids)
+        lb = bending_length(scenario_with(name, xi=xi).material)
+        sec.add(f"{name}: xi = {xi:g} (the scenario's {np.min(sc.material.xi):g}), l_b = {lb:.3g}.", "")
         fem = {n: runner.dynamic(name, n, "fem", t_end, xi=xi) for n in grids}
         variants = {v: {n: runner.dynamic(name, n, v, t_end, xi=xi) for n in grids} for v in VARIANTS}
         _compare_family(sec, rows, name, grids, fem, variants, f"t={t_end} xi={xi:g}")
