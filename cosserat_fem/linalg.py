@@ -79,6 +79,14 @@ class _NotPositiveDefinite(Exception):
     """PARDISO's Cholesky met a pivot <= 0."""
 
 
+class _PardisoError(Exception):
+    """PARDISO's error code (``value``), as pypardiso's PyPardisoError carries it."""
+
+    def __init__(self, value):
+        super().__init__(f"PARDISO error {value}")
+        self.value = value
+
+
 class _PardisoFactor:
     """One PARDISO instance: mtype 2 (Cholesky, positive definite) or -2 (Bunch-Kaufman LDL^T,
     symmetric indefinite, reports the inertia); upper triangle; the analysis is reused while the
@@ -122,10 +130,14 @@ class _PardisoFactor:
             s.set_phase(11)
             s._call_pardiso(U, np.zeros((U.shape[0], 1)))
             self._pattern = pattern_of(U)
+            # PARDISO's one-based indices, made once per pattern (pypardiso converts them on
+            # every call: 1.5 ms per call at 31 x 31 nodes, two or more calls per solve)
+            self._ia = U.indptr.astype(np.int32) + 1
+            self._ja = U.indices.astype(np.int32) + 1
         s.set_phase(22)
         self._U = None
         try:
-            s._call_pardiso(U, np.zeros((U.shape[0], 1)))
+            self._call(U, np.zeros((U.shape[0], 1)))
         except Exception as exc:  # pypardiso's PyPardisoError: a zero pivot, out of memory...
             if self.mtype == 2 and getattr(exc, "value", None) == -4:
                 raise _NotPositiveDefinite() from None
@@ -140,9 +152,37 @@ class _PardisoFactor:
 
     def solve(self, b):
         """Forward and back substitution with the last factorisation (no refactorisation)."""
+        self._solver.set_phase(33)
+        return self._call(self._U, np.asfortranarray(b.reshape(-1, 1))).ravel()
+
+    def _call(self, U, b):
+        """pypardiso's call of PARDISO (``PyPardisoSolver._call_pardiso``) with the one-based
+        indices of the analysed pattern; b: (n, 1), Fortran order. Returns x like b."""
         s = self._solver
-        s.set_phase(33)
-        return s._call_pardiso(self._U, np.asfortranarray(b.reshape(-1, 1))).ravel()
+        x = np.zeros_like(b)
+        error = ctypes.c_int32(0)
+        int_p, double_p = ctypes.POINTER(ctypes.c_int32), ctypes.POINTER(ctypes.c_double)
+        s._mkl_pardiso(
+            s.pt.ctypes.data_as(ctypes.POINTER(s._pt_type[0])),
+            ctypes.byref(ctypes.c_int32(1)),  # maxfct
+            ctypes.byref(ctypes.c_int32(1)),  # mnum
+            ctypes.byref(ctypes.c_int32(s.mtype)),
+            ctypes.byref(ctypes.c_int32(s.phase)),
+            ctypes.byref(ctypes.c_int32(U.shape[0])),
+            U.data.ctypes.data_as(double_p),
+            self._ia.ctypes.data_as(int_p),
+            self._ja.ctypes.data_as(int_p),
+            s.perm.ctypes.data_as(int_p),
+            ctypes.byref(ctypes.c_int32(b.shape[1])),  # right-hand sides
+            s.iparm.ctypes.data_as(int_p),
+            ctypes.byref(ctypes.c_int32(s.msglvl)),
+            b.ctypes.data_as(double_p),
+            x.ctypes.data_as(double_p),
+            ctypes.byref(error),
+        )
+        if error.value != 0:
+            raise _PardisoError(error.value)
+        return x
 
     def release(self):
         if self._pattern is not None:
@@ -240,7 +280,9 @@ class LinearSolver:
 
     backend: "auto", "pardiso" or "superlu". tolerance: largest accepted backward error.
     After each solve, ``negative`` holds the number of negative eigenvalues when the backend
-    reports the inertia (PARDISO), else None.
+    reports the inertia (PARDISO), else None, and ``backward_error`` the normwise backward error
+    |r| / (|A| |x| + |b|) (infinity norms) of the solution, or its upper bound |r| / |b| when
+    that already meets the tolerance.
     """
 
     def __init__(self, backend="auto", *, tolerance=1e-9):
@@ -272,7 +314,7 @@ class LinearSolver:
         U = _with_diagonal(U)
         self._impl.factor(U)
         self._diag = U.data[U.indptr[:-1]]  # each row's first entry (see _with_diagonal)
-        self._U, self._norm = U, _sym_inf_norm(U)
+        self._U, self._norm = U, None  # |A|_inf, computed when the backward error needs it
         self.negative = self._impl.negative
         return self._substitute(b)
 
@@ -286,15 +328,24 @@ class LinearSolver:
         return self._substitute(b)
 
     def _substitute(self, b):
-        U, diag, norm_a = self._U, self._diag, self._norm
+        U, diag = self._U, self._diag
 
         def matvec(v):
             return U @ v + U.T @ v - diag * v
 
         x = self._impl.solve(b)
+        b_norm = np.linalg.norm(b, np.inf)
         for _ in range(3):
             r = b - matvec(x)
-            eta = np.linalg.norm(r, np.inf) / (norm_a * np.linalg.norm(x, np.inf) + np.linalg.norm(b, np.inf) + 1e-300)
+            r_norm = np.linalg.norm(r, np.inf)
+            # the normwise backward error |r| / (|A| |x| + |b|) is at most |r| / |b|: when that
+            # bound passes, the norm of A (8 ms at 31 x 31 nodes) is not needed, and the bound
+            # is what is recorded
+            eta = r_norm / (b_norm + 1e-300)
+            if eta > self.tolerance and np.isfinite(eta):
+                if self._norm is None:
+                    self._norm = _sym_inf_norm(U)
+                eta = r_norm / (self._norm * np.linalg.norm(x, np.inf) + b_norm + 1e-300)
             if not np.isfinite(eta):
                 break
             if eta <= self.tolerance:
@@ -354,16 +405,37 @@ def _sym_inf_norm(U):
 
 
 def pattern_of(A):
-    """A copy of the CSR pattern of A (shape, nnz, indptr, indices), to compare with later."""
-    return SimpleNamespace(shape=A.shape, nnz=A.nnz, indptr=A.indptr.copy(), indices=A.indices.copy())
+    """A copy of the CSR pattern of A (shape, nnz, indptr, indices), to compare with later,
+    and the arrays it was copied from (``source``): a matrix built on those same index arrays
+    has this pattern without a comparison (the assembled matrices share their pattern's
+    arrays, which nothing writes to; comparing them costs 1.5 ms at 31 x 31 nodes)."""
+    return SimpleNamespace(
+        shape=A.shape, nnz=A.nnz, indptr=A.indptr.copy(), indices=A.indices.copy(), source=(A.indptr, A.indices)
+    )
+
+
+def _aliases(a, b):
+    """Whether two arrays are views of the same memory with the same layout (SciPy's sparse
+    constructors wrap the index arrays they are given in new views)."""
+    return a is b or (
+        a.shape == b.shape
+        and a.dtype == b.dtype
+        and a.strides == b.strides
+        and a.__array_interface__["data"][0] == b.__array_interface__["data"][0]
+    )
 
 
 def same_pattern(A, B):
     """Whether two CSR matrices (or :func:`pattern_of` records) have the same pattern."""
-    return A.shape == B.shape and (
-        A.indices is B.indices
-        or (A.nnz == B.nnz and np.array_equal(A.indptr, B.indptr) and np.array_equal(A.indices, B.indices))
-    )
+    if A.shape != B.shape:
+        return False
+    if _aliases(A.indices, B.indices) and _aliases(A.indptr, B.indptr):
+        return True
+    for P, M in ((A, B), (B, A)):
+        source = getattr(P, "source", None)
+        if source is not None and _aliases(source[0], M.indptr) and _aliases(source[1], M.indices):
+            return True
+    return A.nnz == B.nnz and np.array_equal(A.indptr, B.indptr) and np.array_equal(A.indices, B.indices)
 
 
 def combine(terms):

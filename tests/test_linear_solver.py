@@ -95,3 +95,38 @@ def test_symmetric_infinity_norm_from_the_upper_triangle(rng):
     U = _with_diagonal(sp.triu(A.tocsr(), format="csr"))
     assert np.array_equal(U.data[U.indptr[:-1]], A.toarray().diagonal())
     assert _sym_inf_norm(U) == pytest.approx(np.abs(A.toarray()).sum(axis=1).max(), rel=1e-14)
+
+
+@pytest.mark.parametrize("backend", available_backends())
+def test_recorded_backward_error_bounds_the_exact_one(backend, rng):
+    """The backward error is recorded as |r| / |b| when that bound already meets the tolerance
+    (the norm of A is then not computed), else exactly; either way it is at least the exact
+    normwise backward error |r| / (|A| |x| + |b|) of the returned solution."""
+    A, _ = symmetric(90, 3.0, seed=7)
+    solver = LinearSolver(backend)
+    b = rng.normal(size=90)
+    x = solver.solve(sp.triu(A, format="csr"), b)
+    r = np.abs(A @ x - b).max()
+    exact = r / (np.abs(A).sum(axis=1).max() * np.abs(x).max() + np.abs(b).max())
+    assert exact <= solver.backward_error * (1 + 1e-12) + 1e-300
+    assert solver.backward_error <= solver.tolerance
+    x = solver.resolve(b)  # the same check on a reused factorisation
+    assert np.abs(A @ x - b).max() <= solver.backward_error * np.abs(b).max() * (1 + 1e-12)
+
+
+def test_same_pattern_knows_views_of_the_same_index_arrays():
+    """Matrices built on the same index arrays (SciPy wraps them in new views) have the same
+    pattern without a comparison; a copied pattern compares equal by value; a changed one not."""
+    from cosserat_fem.linalg import pattern_of, same_pattern
+
+    A = sp.random(30, 30, density=0.2, random_state=1, format="csr")
+    A.sort_indices()
+    B = sp.csr_matrix((2.0 * A.data, A.indices, A.indptr), shape=A.shape)
+    assert same_pattern(A, B) and same_pattern(pattern_of(A), B) and same_pattern(B, pattern_of(A))
+    C = sp.csr_matrix((A.data.copy(), A.indices.copy(), A.indptr.copy()), shape=A.shape)
+    assert same_pattern(pattern_of(A), C)
+    D = A.copy().tolil()
+    D[0, 0] = D[0, 0] + 1.0 if A[0, 0] == 0 else 0.0
+    D = D.tocsr()
+    D.eliminate_zeros()
+    assert not same_pattern(pattern_of(A), D)

@@ -176,7 +176,7 @@ def test_fd_quadrature_tensor_matrix_is_the_operator_product(rng):
 def test_assembly_is_bit_identical_on_any_thread_count(kind, rng):
     """The chunks run on several threads (cosserat_fem.threads); their sums are combined in
     chunk order, so one, two and three threads give the same bits. 17 x 13 nodes: 192 elements,
-    two chunks, the second one partial."""
+    two chunks of 96."""
     from cosserat_fem.threads import kernel_threads
 
     shell = Shell(rectangle((0.0, 1.0), (0.0, 0.7), nodes=(17, 13)), MATERIAL, rest=cylinder_patch)

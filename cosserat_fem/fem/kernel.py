@@ -32,9 +32,21 @@ from .hermite import DERIVATIVES, KINDS
 
 __all__ = ["ElementKernel"]
 
-# elements per chunk: keeps the (chunk, quadrature, 15, 15) temporaries (4 MB at 128) near the
-# caches; measured on 2026-12-15, 31 x 31 assembly: 0.067 s at 128, 0.085 at 256, 0.10 at 512
+# elements per chunk, at most: keeps the (chunk, quadrature, 15, 15) temporaries (4 MB at 128)
+# near the caches; measured on 2026-12-15, 31 x 31 assembly: 0.067 s at 128, 0.085 at 256, 0.10 at 512
 CHUNK = 128
+
+
+def _chunks(count):
+    """Slices of ``count`` elements into chunks of at most CHUNK, as equal as they can be and an
+    even number of them when there are several, so that two kernel threads get the same work (a
+    31 x 31 grid: 8 chunks of 112 or 113 elements, not 7 of 128 and one of 4, which left one
+    thread a chunk behind). The split depends on the element count only, never on the thread
+    count, so the sums are added in the same order on any number of threads."""
+    n = -(-count // CHUNK)
+    n += n % 2 if n > 1 else 0
+    bounds = (np.arange(n + 1) * count) // n
+    return [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
 # element sizes that differ by less than this (relative) count as equal, so that a uniform grid
 # built with linspace, whose sizes differ in the last bit, takes the pre-scaled tables
 SIZE_RTOL = 1e-12
@@ -175,7 +187,7 @@ class ElementKernel:
         self.inv_h = np.stack([1.0 / (hx**p * hy**q) for p, q in DERIVATIVES], axis=1)  # (nel, 5)
         self.nq = weights.size
         ne = self.elements.shape[0]
-        self.chunks = [slice(i, min(i + CHUNK, ne)) for i in range(0, ne, CHUNK)]
+        self.chunks = _chunks(ne)
         # Where every element of a chunk has the same size (always, on a uniform grid) the
         # physical scalings are folded into the tables once: T_s[x, k, q] = T[x, k, q] / h_x * c_k
         self._scaled = {}
