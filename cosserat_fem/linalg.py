@@ -138,7 +138,7 @@ class _PardisoFactor:
         self._U = None
         try:
             self._call(U, np.zeros((U.shape[0], 1)))
-        except Exception as exc:  # pypardiso's PyPardisoError: a zero pivot, out of memory...
+        except Exception as exc:  # _PardisoError: a zero pivot (-4), out of memory...
             if self.mtype == 2 and getattr(exc, "value", None) == -4:
                 raise _NotPositiveDefinite() from None
             self._stale = True

@@ -33,6 +33,7 @@ CONFIG = {
         ],
         "static": [("square-tablecloth", (16, 31))],
         "resolved": [("square-tablecloth", (11, 16), 1.0)],
+        "pole": [("flag-pole", (8, 15), 2.0)],
         "symmetry": (16, 1.0, (16, 31)),
         "invariance": [("flag", (8, 15, 20), 2.0)],
         "codazzi": ("flag", (8, 15), 2.0),
@@ -62,7 +63,12 @@ CONFIG = {
             ("creases", (20, 39), 2.0),
         ],
         "static": [("square-tablecloth", (16, 31, 61))],
-        "resolved": [("square-tablecloth", (16, 31, 61), 1.0)],
+        "resolved": [
+            ("square-tablecloth", (16, 31, 61), 1.0),
+            ("tablecloth", (16, 31, 61), 1.0),
+            ("flag", (15, 20, 30, 40), 2.0),
+        ],
+        "pole": [("flag-pole", (15, 20, 30, 40), 2.0)],
         "symmetry": (31, 1.0, (16, 31, 61)),
         "invariance": [("flag", (15, 20, 40), 2.0), ("handkerchief", (16, 30, 60), 1.0)],
         "codazzi": ("flag", (15, 30), 2.0),
@@ -88,7 +94,7 @@ def main(argv=None):
         "--only",
         default="",
         help="comma-separated section labels to (re)run, merged into the results.json of a previous run "
-        "(labels: benchmarks, fd vs fem, resolved, symmetry, invariance, codazzi, phi, renders)",
+        "(labels: benchmarks, fd vs fem, resolved, pole, symmetry, invariance, codazzi, phi, renders)",
     )
     parser.add_argument(
         "--report-only",
@@ -110,6 +116,7 @@ def main(argv=None):
         ("benchmarks", lambda: benchmarks.run(args.quick)),
         ("fd vs fem", lambda: shapes.fd_vs_fem(runner, cfg["dynamic"], cfg["static"])),
         ("resolved", lambda: resolved.resolved(runner, cfg["dynamic"], cfg["resolved"])),
+        ("pole", lambda: resolved.pole(runner, cfg["pole"])),
         ("symmetry", lambda: shapes.symmetry(runner, *cfg["symmetry"])),
         ("invariance", lambda: shapes.invariance(runner, cfg["invariance"])),
         ("codazzi", lambda: geometry_checks.codazzi(runner, *cfg["codazzi"], every=None, out_dir=out)),
@@ -200,15 +207,29 @@ def _rewrite(out):
 #: verified.
 NOTES = [
     (
-        "fd-fem flag",
+        "fd-fem flag t=",
         "The flag hangs from two point pins. A point constraint on a membrane has no "
         "continuum limit (a point has zero capacity: the displacement near a point support grows like "
         "log(1/h)), so near the pins each discretisation converges only logarithmically, each with its own "
         "constant, and the FD-FEM distance need not shrink at a power rate on these grids. This is a "
-        "hypothesis consistent with the largest distances lying along the pole edge a2_min between the pins; "
-        "it was not verified separately here.",
+        "hypothesis consistent with the largest distances lying along the pole edge a2_min between the pins. "
+        "Tested in the section on the flag held along its pole: with the two pins replaced by a pinned edge, "
+        "everything else equal, the FD-FEM distances shrink at fitted rates 0.78 to 0.94 for all three "
+        "variants (measured 2026-12-16), while raising xi changed nothing.",
     ),
-    ("finest fem flag", "See the note on the flag above (point pins)."),
+    ("finest fem flag t=", "See the note on the flag above (point pins)."),
+    (
+        "flag t=2.0 xi=",
+        "Raising xi until the bending length is resolved left the flag's FD-FEM distances as they were with "
+        "the paper's xi (compare the two tables): the unresolved bending length is not what keeps the flag's "
+        "shapes apart. The section on the flag held along its pole tests the point pins instead.",
+    ),
+    (
+        "flag-pole",
+        "The flag held along its pole has no point support, so the point-pin argument does not apply; "
+        "its bending length is below the grid spacing (l_b / h = 0.08 to 0.23, as for the flag), and the "
+        "layer along the pole is excluded from the interior by the 15 % band only.",
+    ),
     (
         "handkerchief",
         "The handkerchief is held at its centre: one node on some grids, the four or "
@@ -219,7 +240,12 @@ NOTES = [
         "K stays",
         "The paper gives no number for 'the Gaussian curvature stays'; the criterion used "
         "(int |K| changes less than int |H|) is the weakest reading. Where it fails, the measurement does "
-        "not support the claim for that discretisation and time.",
+        "not support the claim for that discretisation and time. The other reading, that the folds are "
+        "bendings without stretching (K stays at its rest value 0 while H grows), does not hold on this grid "
+        "either: measured by hand on 2026-12-16 (20 x 20, t = 8, with the scenario's phi), int |K| / int H^2 "
+        "is 0.35 (folds) and 0.33 (creases) for FEM and 0.68 and 0.86 for FD conservative, where a "
+        "developable fold has 0 and a sphere 1; the bending length is 1/24 of the spacing, so the folds are "
+        "one element wide and not developable at this resolution.",
     ),
     (
         "codazzi",

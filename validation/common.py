@@ -27,6 +27,7 @@ SECTION_ORDER = (
     "Benchmarks: Kirchhoff plates and the roll-up",
     "FD against FEM on the paper's scenarios",
     "FD against FEM where the bending length is resolved",
+    "FD against FEM on a flag held along its pole",
     "The border artefact: 4-fold symmetry of the square tablecloth",
     "Mesh invariance of eta, xi, phi",
     "Mainardi-Codazzi residual over time",

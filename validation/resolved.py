@@ -10,13 +10,14 @@ discretisations draw them differently and their shapes need not approach each ot
 comparison of the two schemes' limits is then not what is measured. The first table gives
 l_b / h for the scenarios and grids of the FD-against-FEM section.
 
-The square tablecloth is then compared again with xi raised so that l_b equals the spacing of
-the family's second-coarsest grid, xi = eta_max h^2 (the coarsest grid stays under-resolved),
-everything else as the scenario (the same time, the same variants, the same distances and
-tolerances as the FD-against-FEM section). This is not the paper's material: it tests the claim
-"FEM and FD converge to the same shapes where FD is well defined" where the grids can show it,
-and the paper's border artefact (Figure 7), whose band should then stay apart while the interior
-converges.
+Some scenarios are then compared again with xi raised so that l_b equals the spacing of the
+family's second-coarsest grid, xi = eta_max h^2 (the coarsest grid stays under-resolved),
+everything else as the scenario (the same grids, time, variants, distances and tolerances as
+the FD-against-FEM section): in full mode the square and the round tablecloth (a support's
+edge, straight or a staircase of held nodes) and the flag (two pinned corners, wind). This is
+not the paper's material: it tests the claim "FEM and FD converge to the same shapes where FD
+is well defined" where the grids can show it, and the paper's border artefact (Figure 7),
+whose band should then stay apart while the interior converges.
 """
 
 from __future__ import annotations
@@ -62,6 +63,32 @@ def resolved(runner, families, cases):
         fem = {n: runner.dynamic(name, n, "fem", t_end, xi=xi) for n in grids}
         variants = {v: {n: runner.dynamic(name, n, v, t_end, xi=xi) for n in grids} for v in VARIANTS}
         _compare_family(sec, rows, name, grids, fem, variants, f"t={t_end} xi={xi:g}")
+    sec.add("Relative distances, as in the FD-against-FEM section:", "")
+    sec.table(DISTANCE_COLUMNS, rows)
+    return sec
+
+
+POLE_DOC = """The flag of the paper's Figure 3 hangs from two point pins, and its FD-FEM distance does not
+shrink on refinement, neither with the paper's xi nor with xi raised until the bending length is
+resolved (the two sections above). A point pin carries the flag's weight and drag as a
+concentrated force, and near a concentrated force a membrane's displacement has no
+grid-independent limit (it grows like log(1 / h) at the point), so each discretisation's shape
+near the pins keeps changing with the grid. This section holds the same flag along its whole
+pole edge instead (``validation/scenarios/flag-pole.toml``: the built-in flag with the left edge
+a2 = 0 pinned; the paper's eta, xi, phi, loads, time and grids), which has a continuum limit: if
+the point supports are what keeps the shapes apart, the FD and FEM shapes approach each other
+here. Same distances, variants and tolerances as the FD-against-FEM section."""
+
+
+def pole(runner, cases):
+    """cases: the (name, grids, t_end) compared, FEM against every FD variant."""
+    sec = Section("FD against FEM on a flag held along its pole")
+    sec.add(POLE_DOC, "")
+    rows = []
+    for name, grids, t_end in cases:
+        fem = {n: runner.dynamic(name, n, "fem", t_end) for n in grids}
+        variants = {v: {n: runner.dynamic(name, n, v, t_end) for n in grids} for v in VARIANTS}
+        _compare_family(sec, rows, name, grids, fem, variants, f"t={t_end}")
     sec.add("Relative distances, as in the FD-against-FEM section:", "")
     sec.table(DISTANCE_COLUMNS, rows)
     return sec

@@ -11,6 +11,8 @@ Failures are kept (with the message), never skipped.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 import cosserat_fem as cf
@@ -39,10 +41,15 @@ class Run:
         return f"{name} {n}x{n} {disc}{'' if phi is None else f' phi={phi}'}{'' if xi is None else f' xi={xi:g}'} to t={t_end}"
 
 
+#: scenarios of the validation suite that are not built in (variants of the paper's), by name
+VALIDATION_SCENARIOS = {"flag-pole": Path(__file__).parent / "scenarios" / "flag-pole.toml"}
+
+
 def scenario_with(name, phi=None, xi=None):
-    """The built-in scenario, with the coupling constant phi and/or the bending constant xi
-    replaced when given (the scenario's simplified material otherwise)."""
-    sc = load_scenario(name)
+    """The built-in (or validation, :data:`VALIDATION_SCENARIOS`) scenario, with the coupling
+    constant phi and/or the bending constant xi replaced when given (the scenario's simplified
+    material otherwise)."""
+    sc = load_scenario(VALIDATION_SCENARIOS.get(name, name))
     if phi is not None or xi is not None:
         m = sc.raw["material"]
         sc.material = cf.Material(m["eta"], m["xi"] if xi is None else xi, m.get("phi", 0.0) if phi is None else phi)
