@@ -127,13 +127,13 @@ class _PardisoFactor:
             if self._pattern is not None:
                 s.set_phase(-1)
                 s._call_pardiso(U, np.zeros((U.shape[0], 1)))
-            s.set_phase(11)
-            s._call_pardiso(U, np.zeros((U.shape[0], 1)))
-            self._pattern = pattern_of(U)
             # PARDISO's one-based indices, made once per pattern (pypardiso converts them on
             # every call: 1.5 ms per call at 31 x 31 nodes, two or more calls per solve)
             self._ia = U.indptr.astype(np.int32) + 1
             self._ja = U.indices.astype(np.int32) + 1
+            s.set_phase(11)
+            self._call(U, np.zeros((U.shape[0], 1)))
+            self._pattern = pattern_of(U)
         s.set_phase(22)
         self._U = None
         try:
@@ -425,16 +425,18 @@ def _aliases(a, b):
     )
 
 
+def _index_arrays(A):
+    """(indptr, indices) that A is built on: a matrix's own, a :func:`pattern_of` record's source."""
+    return getattr(A, "source", None) or (A.indptr, A.indices)
+
+
 def same_pattern(A, B):
     """Whether two CSR matrices (or :func:`pattern_of` records) have the same pattern."""
     if A.shape != B.shape:
         return False
-    if _aliases(A.indices, B.indices) and _aliases(A.indptr, B.indptr):
+    (pa, ia), (pb, ib) = _index_arrays(A), _index_arrays(B)
+    if _aliases(pa, pb) and _aliases(ia, ib):
         return True
-    for P, M in ((A, B), (B, A)):
-        source = getattr(P, "source", None)
-        if source is not None and _aliases(source[0], M.indptr) and _aliases(source[1], M.indices):
-            return True
     return A.nnz == B.nnz and np.array_equal(A.indptr, B.indptr) and np.array_equal(A.indices, B.indices)
 
 

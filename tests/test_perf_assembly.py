@@ -279,3 +279,17 @@ def test_kernel_threads_can_change_while_another_thread_assembles(rng):
             shell.energy(x)
     worker.join()
     assert not errors and len(energies) == 6 and all(e == pytest.approx(E0, rel=1e-12) for e in energies)
+
+
+def test_elements_are_split_into_an_even_number_of_equal_chunks():
+    """Every element in exactly one chunk, in order, at most CHUNK each, sizes within one of each
+    other, and an even number of chunks when there are several (two threads get the same work)."""
+    from cosserat_fem.fem.kernel import CHUNK, _chunks
+
+    for count in (1, 5, CHUNK, CHUNK + 1, 192, 900, 3600, 10000, 40000):
+        chunks = _chunks(count)
+        sizes = [c.stop - c.start for c in chunks]
+        assert chunks[0].start == 0 and chunks[-1].stop == count
+        assert all(a.stop == b.start for a, b in zip(chunks, chunks[1:]))
+        assert max(sizes) <= CHUNK and max(sizes) - min(sizes) <= 1
+        assert len(chunks) == 1 or len(chunks) % 2 == 0

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from .common import Section, bound, failed
+from .runs import scenario
 
 
 def _refined(shell, per=4, band=0.0):
@@ -181,6 +182,4 @@ def phi_effect(runner, cases, discs=("fem", "fd:paper", "fd:conservative")):
 
 
 def runner_material_phi(name):
-    from cosserat_fem.scenarios import load_scenario
-
-    return load_scenario(name).raw["material"].get("phi", 0.0)
+    return scenario(name).raw["material"].get("phi", 0.0)

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from cosserat_fem.render import import_pyvista, surface_mesh
-from cosserat_fem.scenarios import load_scenario
 
 from .common import Section
+from .runs import scenario
 
 PANELS = ("fem", "fd:paper", "fd:one-sided")
 
@@ -54,7 +54,7 @@ def renders(runner, cases, out_dir, panels=PANELS):
             }
         else:
             runs = {d: runner.dynamic(name, n, d, t_end) for d in panels}
-        cam = load_scenario(name).render.get("camera")
+        cam = scenario(name).render.get("camera")
         fname = f"render-{name}{'-static' if static else ''}.png"
         try:
             side_by_side(runs, out_dir / fname, camera=cam)

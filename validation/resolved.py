@@ -26,7 +26,7 @@ import numpy as np
 
 from .common import Section
 from .runs import scenario_with
-from .shapes import DISTANCE_COLUMNS, VARIANTS, _compare_family
+from .shapes import DISTANCE_COLUMNS, compare_dynamic
 
 
 def bending_length(material):
@@ -60,9 +60,7 @@ def resolved(runner, families, cases):
         xi = resolving_xi(sc, grids)
         lb = bending_length(scenario_with(name, xi=xi).material)
         sec.add(f"{name}: xi = {xi:g} (the scenario's {np.min(sc.material.xi):g}), l_b = {lb:.3g}.", "")
-        fem = {n: runner.dynamic(name, n, "fem", t_end, xi=xi) for n in grids}
-        variants = {v: {n: runner.dynamic(name, n, v, t_end, xi=xi) for n in grids} for v in VARIANTS}
-        _compare_family(sec, rows, name, grids, fem, variants, f"t={t_end} xi={xi:g}")
+        compare_dynamic(sec, rows, runner, name, grids, t_end, xi=xi)
     sec.add("Relative distances, as in the FD-against-FEM section:", "")
     sec.table(DISTANCE_COLUMNS, rows)
     return sec
@@ -86,9 +84,7 @@ def pole(runner, cases):
     sec.add(POLE_DOC, "")
     rows = []
     for name, grids, t_end in cases:
-        fem = {n: runner.dynamic(name, n, "fem", t_end) for n in grids}
-        variants = {v: {n: runner.dynamic(name, n, v, t_end) for n in grids} for v in VARIANTS}
-        _compare_family(sec, rows, name, grids, fem, variants, f"t={t_end}")
+        compare_dynamic(sec, rows, runner, name, grids, t_end)
     sec.add("Relative distances, as in the FD-against-FEM section:", "")
     sec.table(DISTANCE_COLUMNS, rows)
     return sec

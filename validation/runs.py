@@ -45,11 +45,15 @@ class Run:
 VALIDATION_SCENARIOS = {"flag-pole": Path(__file__).parent / "scenarios" / "flag-pole.toml"}
 
 
+def scenario(name):
+    """The suite's scenario ``name``: built in, or one of :data:`VALIDATION_SCENARIOS`."""
+    return load_scenario(VALIDATION_SCENARIOS.get(name, name))
+
+
 def scenario_with(name, phi=None, xi=None):
-    """The built-in (or validation, :data:`VALIDATION_SCENARIOS`) scenario, with the coupling
-    constant phi and/or the bending constant xi replaced when given (the scenario's simplified
-    material otherwise)."""
-    sc = load_scenario(VALIDATION_SCENARIOS.get(name, name))
+    """:func:`scenario` with the coupling constant phi and/or the bending constant xi replaced
+    when given (the scenario's simplified material otherwise)."""
+    sc = scenario(name)
     if phi is not None or xi is not None:
         m = sc.raw["material"]
         sc.material = cf.Material(m["eta"], m["xi"] if xi is None else xi, m.get("phi", 0.0) if phi is None else phi)
@@ -93,7 +97,7 @@ class Runner:
         the coarsest grid from the flat start (load stepping), each finer grid (and FEM on every
         grid) started from the bicubic spline of the previous FD solution. Returns {n: Run}."""
         out = {}
-        sc = load_scenario(name)
+        sc = scenario(name)
         prev = None
         for n in grids:
             key = (name, n, disc, "static", None, None)

@@ -73,20 +73,21 @@ def compare(fem, fd, name):
     )
 
 
+def compare_dynamic(sec, rows, runner, name, grids, t_end, *, xi=None):
+    """FEM against every FD variant of scenario ``name`` at t_end on each grid (bending
+    constant ``xi`` when given): rows and rate checks into ``sec`` (:func:`_compare_family`)."""
+    fem = {n: runner.dynamic(name, n, "fem", t_end, xi=xi) for n in grids}
+    variants = {v: {n: runner.dynamic(name, n, v, t_end, xi=xi) for n in grids} for v in VARIANTS}
+    label = f"t={t_end}" if xi is None else f"t={t_end} xi={xi:g}"
+    _compare_family(sec, rows, name, grids, fem, variants, label)
+
+
 def fd_vs_fem(runner, cases, statics):
     sec = Section("FD against FEM on the paper's scenarios")
     sec.add(__doc__.split("Distances", 1)[1].join(["Distances", ""]).split("Tolerances")[0].strip(), "")
     rows = []
     for name, grids, t_end in cases:
-        _compare_family(
-            sec,
-            rows,
-            name,
-            grids,
-            {n: runner.dynamic(name, n, "fem", t_end) for n in grids},
-            {v: {n: runner.dynamic(name, n, v, t_end) for n in grids} for v in VARIANTS},
-            f"t={t_end}",
-        )
+        compare_dynamic(sec, rows, runner, name, grids, t_end)
     for name, grids in statics:
         fem = runner.static_drape(name, grids, "fem")
         cons = runner.static_drape(name, grids, "fd:conservative")

@@ -36,6 +36,13 @@ __all__ = ["ElementKernel"]
 # near the caches; measured on 2026-12-15, 31 x 31 assembly: 0.067 s at 128, 0.085 at 256, 0.10 at 512
 CHUNK = 128
 
+# element sizes that differ by less than this (relative) count as equal, so that a uniform grid
+# built with linspace, whose sizes differ in the last bit, takes the pre-scaled tables
+SIZE_RTOL = 1e-12
+#: node pairs (i, j), i <= j, of an element's 4 x 4 node blocks: the symmetric mass matrices
+#: are computed on these only
+UPPER_PAIRS = tuple((i, j) for i in range(4) for j in range(i, 4))
+
 
 def _chunks(count):
     """Slices of ``count`` elements into chunks of at most CHUNK, as equal as they can be and an
@@ -47,12 +54,6 @@ def _chunks(count):
     n += n % 2 if n > 1 else 0
     bounds = (np.arange(n + 1) * count) // n
     return [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
-# element sizes that differ by less than this (relative) count as equal, so that a uniform grid
-# built with linspace, whose sizes differ in the last bit, takes the pre-scaled tables
-SIZE_RTOL = 1e-12
-#: node pairs (i, j), i <= j, of an element's 4 x 4 node blocks: the symmetric mass matrices
-#: are computed on these only
-UPPER_PAIRS = tuple((i, j) for i in range(4) for j in range(i, 4))
 
 
 #: column of the component-major point Hessian (5 b + y) holding variable 3 y + b, and back
