@@ -6,6 +6,7 @@ import pytest
 import cosserat_fem as cf
 from cosserat_fem.errors import SolverError
 from cosserat_fem.fd import FDShell, semi_implicit_step
+from cosserat_fem.linalg import LinearSolver, available_backends
 
 
 def curved_rest(a1, a2):
@@ -19,8 +20,11 @@ def _run(shell, x, steps, dt, force=None, fixed=None):
     v = np.zeros_like(x)
     l = None
     energies = []
+    solver = LinearSolver()  # one for the run, as the integrator keeps one
     for _ in range(steps):
-        x, v, l, _ = semi_implicit_step(shell, x, v, dt, F, mass_lumped=M, damping_lumped=C, l_prev=l, fixed=fixed)
+        x, v, l, _ = semi_implicit_step(
+            shell, x, v, dt, F, mass_lumped=M, damping_lumped=C, l_prev=l, fixed=fixed, solver=solver
+        )
         energies.append(shell.energy(x) + 0.5 * v @ (M * v))
     return x, v, np.array(energies)
 
@@ -47,9 +51,10 @@ def test_released_stretch_oscillates_and_stays_bounded():
     areas = []
     x, v, l = x0, np.zeros_like(x0), None
     energies = []
+    solver = LinearSolver()
     for _ in range(1000):
         x, v, l, _ = semi_implicit_step(
-            shell, x, v, 0.01, np.zeros_like(x), mass_lumped=M, damping_lumped=0.0, l_prev=l
+            shell, x, v, 0.01, np.zeros_like(x), mass_lumped=M, damping_lumped=0.0, l_prev=l, solver=solver
         )
         areas.append(shell.area(x) - shell.rest_area())
         energies.append(shell.energy(x) + 0.5 * v @ (M * v))
@@ -105,3 +110,33 @@ def test_step_rejects_bad_arguments():
         semi_implicit_step(shell, x, 0 * x, 0.1, np.zeros(4), **kw)
     with pytest.raises(SolverError, match="mass_lumped"):
         semi_implicit_step(shell, x, 0 * x, 0.1, 0 * x, mass_lumped=-np.ones(x.size), damping_lumped=0.0)
+
+
+@pytest.mark.parametrize("backend", available_backends())
+def test_step_solves_equation_34_with_a_reused_symmetric_solver(backend):
+    """Two steps with one LinearSolver (its analysis kept between them) give the positions of
+    eq. 34 solved densely: (M / dt^2 + C / dt + K) r' = M (r + dt v) / dt^2 + C r / dt + F + t0 - l
+    on the free dofs, the fixed ones held."""
+    shell = FDShell(cf.rectangle(nodes=(6, 7)), cf.Material(1.0, 0.01, 0.002), damping=0.5, rest=curved_rest)
+    rng = np.random.default_rng(4)
+    x = shell.rest_dofs + 0.01 * rng.normal(size=shell.dof_count)
+    v = 0.1 * rng.normal(size=shell.dof_count)
+    F = 0.01 * rng.normal(size=shell.dof_count)
+    M, C = shell.lumped_mass(), shell.lumped_damping()
+    fixed = np.arange(6)
+    solver = LinearSolver(backend)
+    dt, l = 0.01, None
+    for _ in range(2):
+        K, t0, l_now, _ = shell.paper_terms(x)
+        A = np.diag(M / dt**2 + C / dt) + K.toarray()
+        rhs = M * (x + dt * v) / dt**2 + C * x / dt + F + t0 - (l_now if l is None else l)
+        free = np.setdiff1d(np.arange(shell.dof_count), fixed)
+        expected = x.copy()
+        expected[free] = np.linalg.solve(A[np.ix_(free, free)], rhs[free] - A[np.ix_(free, fixed)] @ x[fixed])
+        x_new, v, l, _ = semi_implicit_step(
+            shell, x, v, dt, F, mass_lumped=M, damping_lumped=C, l_prev=l, fixed=fixed, solver=solver
+        )
+        assert np.abs(x_new - expected).max() <= 1e-10 * np.abs(expected - x).max()
+        assert np.array_equal(x_new[fixed], x[fixed])
+        x = x_new
+    assert solver.generation == 2 and solver.backward_error <= solver.tolerance

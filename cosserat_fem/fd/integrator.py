@@ -66,6 +66,7 @@ def simulate_semi_implicit(
                 l_prev=l_prev,
                 fixed=fixed,
                 previous_normals=normals,
+                solver=problem.linear_solver,
             )
         except SolverError as exc:
             raise SolverError(f"semi-implicit step failed at t = {t:.6g} with dt = {h:.3g}: {exc}") from exc

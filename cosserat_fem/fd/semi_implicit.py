@@ -13,6 +13,15 @@ dependence of K on r (the stress change) is explicit, so dt must resolve the fas
 waves: dt < ~h / c with c = sqrt(2 Q_11 / mu) (Q_11 = 3 eta_11 (G0^11)^2 for the simplified
 model; e.g. h = 0.1, eta = 1, mu = 1: dt < ~0.04, observed). The paper: "if the time step is
 sufficiently small".
+
+The system matrix M / dt^2 + C / dt + K(r), with K = S^T blockdiag(M_n) S, is symmetric, so the
+step is solved with the package's symmetric sparse solver (:class:`~cosserat_fem.linalg.
+LinearSolver`: PARDISO's Cholesky, or its LDL^T where compressive stresses make K indefinite,
+and a backward-error check), which keeps the analysis of the pattern from step to step when
+the integrator passes the same solver. Measured on 2026-12-16 (folds, 20 x 20 nodes): the solve
+took 24 ms per step with SciPy's general (unsymmetric) SuperLU and takes 5 ms with PARDISO (the
+factorisation, one substitution and the residual check); the run to t = 4 (400 steps) went from
+18.8 to 8.7 s, with positions within 3e-11 of the largest displacement of the SuperLU run.
 """
 
 from __future__ import annotations
@@ -22,9 +31,9 @@ from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from ..errors import SolverError
+from ..linalg import LinearSolver
 
 __all__ = ["semi_implicit_step", "StepResult"]
 
@@ -48,7 +57,7 @@ def _diagonal(name, value, size):
 
 
 def semi_implicit_step(
-    shell, x, v, dt, force, *, mass_lumped, damping_lumped, l_prev=None, fixed=None, previous_normals=None
+    shell, x, v, dt, force, *, mass_lumped, damping_lumped, l_prev=None, fixed=None, previous_normals=None, solver=None
 ):
     """Advance (x, v) by dt; returns a :class:`StepResult` (x, v, l, normals).
 
@@ -57,7 +66,9 @@ def semi_implicit_step(
     damping_lumped: diagonals of M [mass] and C [mass/time] (N,) (``shell.lumped_mass()``,
     ``shell.lumped_damping()``); l_prev: coupling force of the previous step (default: l at x, for
     the first step); fixed: dof indices held at their values in x (velocity 0);
-    previous_normals: (node_count, 3) normals kept where the surface is flat (paper section 5).
+    previous_normals: (node_count, 3) normals kept where the surface is flat (paper section 5);
+    solver: a :class:`~cosserat_fem.linalg.LinearSolver` to reuse from step to step (its
+    analysis of the pattern is kept), default SciPy's SuperLU for this step alone.
     """
     N = shell.dof_count
     x = np.asarray(x, dtype=float)
@@ -84,13 +95,15 @@ def semi_implicit_step(
         free[fixed] = False
     fr = np.flatnonzero(free)
     held = np.flatnonzero(~free)
-    rhs_f = rhs[fr] - (A[fr][:, held] @ x[held] if held.size else 0.0)
+    rows = A[fr]
+    rhs_f = rhs[fr] - (rows[:, held] @ x[held] if held.size else 0.0)
+    # a step on its own: SuperLU, which costs nothing to set up (a PARDISO instance made and
+    # freed for one step costs 0.36 s, measured on 2026-12-16)
+    solver = LinearSolver("superlu") if solver is None else solver
     try:
-        sol = spla.spsolve(A[fr][:, fr].tocsc(), rhs_f)
-    except RuntimeError as exc:  # SuperLU: exactly singular
-        raise SolverError(
-            f"semi-implicit step: the system matrix is singular ({exc}); add mass or constraints"
-        ) from exc
+        sol = solver.solve(sp.triu(rows[:, fr], format="csr"), rhs_f)
+    except SolverError as exc:  # singular, or a solve that misses its backward error
+        raise SolverError(f"semi-implicit step: {exc}; add mass or constraints, or reduce dt") from None
     if not np.all(np.isfinite(sol)):
         raise SolverError("semi-implicit step: the linear solve gave non-finite positions; reduce dt")
     x_new[fr] = sol
