@@ -149,3 +149,29 @@ def test_previous_normals_are_kept_where_flat():
     far = (k == shell.grid.shape[0] - 1) | (l == shell.grid.shape[1] - 1)
     assert np.all(np.linalg.norm(n_cur[far], axis=1) == 0)  # dropped tangents: no normal
     assert np.allclose(n_kept[far], prev[far])
+
+
+@pytest.mark.parametrize("variant", ["paper", "one-sided"])
+@pytest.mark.parametrize("material", sorted(MATERIALS))
+def test_rigidity_matrix_is_the_operator_product(variant, material):
+    """K(r) from the fixed-pattern map (cosserat_fem.fd.stiffness) equals S^T blockdiag(M_n) S
+    with the node blocks written out: P_n (x) I on (r_1, r_2), p_11 = A sigma_11,
+    p_12 = A sigma_12 / 2, p_22 = A sigma_22 (sigma = 2 Q_ee eps), and 2 A Q_kk,pr n n^T on
+    (r_p, r_r), on a curved rest state and a random state."""
+    import scipy.sparse as sp
+
+    shell = _shell(variant, material, nodes=(7, 6))
+    x = _random_state(shell, 0.03, seed=5)
+    K, _, _, n = shell.paper_terms(x)
+    S, nn, A, Q = shell.stacked_operator, shell.node_count, shell.node_area, shell.Q
+    q = (S @ x).reshape(nn, 5, 3)
+    r1, r2 = q[:, 0], q[:, 1]
+    G = np.column_stack([np.sum(r1 * r1, 1), np.sum(r1 * r2, 1), np.sum(r2 * r2, 1)])
+    sig = 2.0 * np.einsum("nij,nj->ni", Q[:, :3, :3], 0.5 * (G - shell.G0))
+    P = np.stack([A * sig[:, 0], 0.5 * A * sig[:, 1], 0.5 * A * sig[:, 1], A * sig[:, 2]], 1).reshape(nn, 2, 2)
+    M = np.zeros((nn, 15, 15))
+    M[:, :6, :6] = np.einsum("nxy,ab->nxayb", P, np.eye(3)).reshape(nn, 6, 6)
+    M[:, 6:, 6:] = np.einsum("kpr,ka,kb->kparb", 2.0 * A[:, None, None] * Q[:, 3:, 3:], n, n).reshape(nn, 9, 9)
+    reference = S.T @ sp.block_diag(list(M), format="csr") @ S
+    assert abs(K - reference).max() <= 1e-14 * abs(reference).max()
+    assert abs(K - K.T).max() == 0.0

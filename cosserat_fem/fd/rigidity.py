@@ -38,7 +38,6 @@ from typing import NamedTuple
 import numpy as np
 
 from .kernel import curvature, frame, metric
-from .operators import block_diagonal
 
 __all__ = ["PaperTerms", "paper_normals", "paper_terms"]
 
@@ -71,16 +70,9 @@ def paper_normals(q, spacing, previous=None):
     return np.where(keep[:, None], previous, n)
 
 
-def _stretch_block(M, A, sig, r1, r2):
-    """Add the stretch-type blocks of stresses sig (n, 3) into M (n, 15, 15); return the force
-    blocks A (p_1j r_j, p_2j r_j), (n, 6)."""
-    eye = np.eye(3)
+def _stretch_block(A, sig, r1, r2):
+    """The force blocks A (p_1j r_j, p_2j r_j), (n, 6), of stretch-type stresses sig (n, 3)."""
     p11, p12, p22 = A * sig[:, 0], 0.5 * A * sig[:, 1], A * sig[:, 2]
-    if M is not None:
-        M[:, 0:3, 0:3] += p11[:, None, None] * eye
-        M[:, 0:3, 3:6] += p12[:, None, None] * eye
-        M[:, 3:6, 0:3] += p12[:, None, None] * eye
-        M[:, 3:6, 3:6] += p22[:, None, None] * eye
     return np.concatenate([p11[:, None] * r1 + p12[:, None] * r2, p12[:, None] * r1 + p22[:, None] * r2], axis=1)
 
 
@@ -96,19 +88,18 @@ def paper_terms(shell, dofs, previous_normals=None):
     Qee, Qkk, Qek = Q[:, :3, :3], Q[:, 3:, 3:], Q[:, :3, 3:]
     eps = 0.5 * (metric(r1, r2) - shell.G0)
     kappa = -(curvature(q, normal) - shell.B0)
-    M = np.zeros((nn, 15, 15))
-    _stretch_block(M, A, 2.0 * np.einsum("nij,nj->ni", Qee, eps), r1, r2)
-    outer = normal[:, :, None] * normal[:, None, :]
-    for p in range(3):
-        for r in range(3):
-            M[:, 6 + 3 * p : 9 + 3 * p, 6 + 3 * r : 9 + 3 * r] = (2.0 * A * Qkk[:, p, r])[:, None, None] * outer
-    K = (S.T @ block_diagonal(M) @ S).tocsr()
+    # K = S^T blockdiag(M_n) S with M_n = P_n (x) I on (r_1, r_2) and W_n (x) n n^T on r_ij
+    sig = 2.0 * np.einsum("nij,nj->ni", Qee, eps)
+    P = np.empty((nn, 2, 2))
+    P[:, 0, 0], P[:, 1, 1] = A * sig[:, 0], A * sig[:, 2]
+    P[:, 0, 1] = P[:, 1, 0] = 0.5 * A * sig[:, 1]
+    K = shell.paper_stiffness.matrix(P, 2.0 * A[:, None, None] * Qkk, normal)
     t0 = np.zeros((nn, 15))
     bend0 = 2.0 * np.einsum("nij,nj->ni", Qkk, shell.B0)
     for p in range(3):
         t0[:, 6 + 3 * p : 9 + 3 * p] = (A * bend0[:, p])[:, None] * normal
     lv = np.zeros((nn, 15))
-    lv[:, 0:6] = _stretch_block(None, A, 2.0 * np.einsum("nij,nj->ni", Qek, kappa), r1, r2)
+    lv[:, 0:6] = _stretch_block(A, 2.0 * np.einsum("nij,nj->ni", Qek, kappa), r1, r2)
     coup = 2.0 * np.einsum("nji,nj->ni", Qek, eps)  # (2 Q_ek^T eps)_p
     for p in range(3):
         lv[:, 6 + 3 * p : 9 + 3 * p] = -(A * coup[:, p])[:, None] * normal

@@ -27,6 +27,7 @@ from .kernel import curvature, frame, metric, second_variation, strain_jacobian,
 from .nodal_geometry import nodal_geometry
 from .rigidity import paper_terms
 from .stencils import difference_operators, grid_spacing
+from .stiffness import PaperStiffness
 
 __all__ = ["FDShell", "VARIANTS"]
 
@@ -278,6 +279,16 @@ class FDShell:
         return (S.T @ ops_.block_diagonal(H) @ S).tocsr()
 
     # ---------------------------------------------------------------- the paper's force
+    @property
+    def paper_stiffness(self):
+        """The :class:`~cosserat_fem.fd.stiffness.PaperStiffness` of this shell's difference
+        operators (the pattern and the linear map of the paper's rigidity matrix), made on
+        first use."""
+        plan = self.__dict__.get("_paper_stiffness")
+        if plan is None:
+            plan = self.__dict__["_paper_stiffness"] = PaperStiffness(self.ops.stacked())
+        return plan
+
     def paper_terms(self, dofs, previous_normals=None):
         """:class:`~cosserat_fem.fd.rigidity.PaperTerms` (K(r), t0, l, normals) at dofs."""
         return paper_terms(self, _dofs_of(dofs), previous_normals)
