@@ -6,7 +6,7 @@ import pytest
 import cosserat_fem as cf
 from cosserat_fem.errors import SolverError
 from cosserat_fem.fd import FDShell, semi_implicit_step
-from cosserat_fem.linalg import LinearSolver, available_backends
+from cosserat_fem.linalg import available_backends
 
 
 def curved_rest(a1, a2):
@@ -20,11 +20,8 @@ def _run(shell, x, steps, dt, force=None, fixed=None):
     v = np.zeros_like(x)
     l = None
     energies = []
-    solver = LinearSolver()  # one for the run, as the integrator keeps one
     for _ in range(steps):
-        x, v, l, _ = semi_implicit_step(
-            shell, x, v, dt, F, mass_lumped=M, damping_lumped=C, l_prev=l, fixed=fixed, solver=solver
-        )
+        x, v, l, _ = semi_implicit_step(shell, x, v, dt, F, mass_lumped=M, damping_lumped=C, l_prev=l, fixed=fixed)
         energies.append(shell.energy(x) + 0.5 * v @ (M * v))
     return x, v, np.array(energies)
 
@@ -51,10 +48,9 @@ def test_released_stretch_oscillates_and_stays_bounded():
     areas = []
     x, v, l = x0, np.zeros_like(x0), None
     energies = []
-    solver = LinearSolver()
     for _ in range(1000):
         x, v, l, _ = semi_implicit_step(
-            shell, x, v, 0.01, np.zeros_like(x), mass_lumped=M, damping_lumped=0.0, l_prev=l, solver=solver
+            shell, x, v, 0.01, np.zeros_like(x), mass_lumped=M, damping_lumped=0.0, l_prev=l
         )
         areas.append(shell.area(x) - shell.rest_area())
         energies.append(shell.energy(x) + 0.5 * v @ (M * v))
@@ -114,17 +110,26 @@ def test_step_rejects_bad_arguments():
 
 @pytest.mark.parametrize("backend", available_backends())
 def test_step_solves_equation_34_with_a_reused_symmetric_solver(backend):
-    """Two steps with one LinearSolver (its analysis kept between them) give the positions of
-    eq. 34 solved densely: (M / dt^2 + C / dt + K) r' = M (r + dt v) / dt^2 + C r / dt + F + t0 - l
-    on the free dofs, the fixed ones held."""
+    """Two steps through a problem's reduced solve (as the integrator makes them: its reduction
+    and its LinearSolver's analysis kept between them), and two on their own, give the positions
+    of eq. 34 solved densely: (M / dt^2 + C / dt + K) r' = M (r + dt v) / dt^2 + C r / dt + F +
+    t0 - l on the free dofs, the fixed ones held."""
     shell = FDShell(cf.rectangle(nodes=(6, 7)), cf.Material(1.0, 0.01, 0.002), damping=0.5, rest=curved_rest)
+    problem = cf.Problem(shell, constraints=[cf.Pin(np.array([[0, 0], [0, 1]]))], solver=backend)
     rng = np.random.default_rng(4)
-    x = shell.rest_dofs + 0.01 * rng.normal(size=shell.dof_count)
-    v = 0.1 * rng.normal(size=shell.dof_count)
+    x0 = shell.rest_dofs + 0.01 * rng.normal(size=shell.dof_count)
+    v0 = 0.1 * rng.normal(size=shell.dof_count)
     F = 0.01 * rng.normal(size=shell.dof_count)
     M, C = shell.lumped_mass(), shell.lumped_damping()
-    fixed = np.arange(6)
-    solver = LinearSolver(backend)
+    fixed = problem.fixed
+    assert fixed.size == 6
+    solver = problem.linear_solver
+    for solve in (lambda A, r: problem.reduced_solve(A, r)[0], None):
+        _two_steps(shell, x0, v0, F, M, C, fixed, solve)
+    assert solver.generation == 2 and solver.backward_error <= solver.tolerance
+
+
+def _two_steps(shell, x, v, F, M, C, fixed, solve):
     dt, l = 0.01, None
     for _ in range(2):
         K, t0, l_now, _ = shell.paper_terms(x)
@@ -134,9 +139,8 @@ def test_step_solves_equation_34_with_a_reused_symmetric_solver(backend):
         expected = x.copy()
         expected[free] = np.linalg.solve(A[np.ix_(free, free)], rhs[free] - A[np.ix_(free, fixed)] @ x[fixed])
         x_new, v, l, _ = semi_implicit_step(
-            shell, x, v, dt, F, mass_lumped=M, damping_lumped=C, l_prev=l, fixed=fixed, solver=solver
+            shell, x, v, dt, F, mass_lumped=M, damping_lumped=C, l_prev=l, fixed=fixed, solve=solve
         )
         assert np.abs(x_new - expected).max() <= 1e-10 * np.abs(expected - x).max()
         assert np.array_equal(x_new[fixed], x[fixed])
         x = x_new
-    assert solver.generation == 2 and solver.backward_error <= solver.tolerance

@@ -66,7 +66,7 @@ def simulate_semi_implicit(
                 l_prev=l_prev,
                 fixed=fixed,
                 previous_normals=normals,
-                solver=problem.linear_solver,
+                solve=lambda A, r: problem.reduced_solve(A, r)[0],
             )
         except SolverError as exc:
             raise SolverError(f"semi-implicit step failed at t = {t:.6g} with dt = {h:.3g}: {exc}") from exc

@@ -17,8 +17,9 @@ sufficiently small".
 The system matrix M / dt^2 + C / dt + K(r), with K = S^T blockdiag(M_n) S, is symmetric, so the
 step is solved with the package's symmetric sparse solver (:class:`~cosserat_fem.linalg.
 LinearSolver`: PARDISO's Cholesky, or its LDL^T where compressive stresses make K indefinite,
-and a backward-error check), which keeps the analysis of the pattern from step to step when
-the integrator passes the same solver. Measured on 2026-12-16 (folds, 20 x 20 nodes): the solve
+and a backward-error check) through the problem's reduction to the free dofs
+(:meth:`~cosserat_fem.Problem.reduced_solve`), which keeps the analysis of the pattern from
+step to step. Measured on 2026-12-16 (folds, 20 x 20 nodes): the solve
 took 24 ms per step with SciPy's general (unsymmetric) SuperLU and takes 5 ms with PARDISO (the
 factorisation, one substitution and the residual check); the run to t = 4 (400 steps) went from
 18.8 to 8.7 s, with positions within 3e-11 of the largest displacement of the SuperLU run.
@@ -33,7 +34,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..errors import SolverError
-from ..linalg import LinearSolver
+from ..linalg import LinearSolver, shift_diagonal
 
 __all__ = ["semi_implicit_step", "StepResult"]
 
@@ -56,8 +57,22 @@ def _diagonal(name, value, size):
     return arr
 
 
+def _solve_free(free):
+    """solve(A, r) for a step on its own: A dx = r on the free dofs (dx = 0 elsewhere) with
+    SciPy's SuperLU, which costs nothing to set up (a PARDISO instance made and freed for one
+    step costs 0.36 s, measured on 2026-12-16)."""
+
+    def solve(A, r):
+        fr = np.flatnonzero(free)
+        dx = np.zeros(free.size)
+        dx[fr] = LinearSolver("superlu").solve(sp.triu(A[fr][:, fr], format="csr"), r[fr])
+        return dx
+
+    return solve
+
+
 def semi_implicit_step(
-    shell, x, v, dt, force, *, mass_lumped, damping_lumped, l_prev=None, fixed=None, previous_normals=None, solver=None
+    shell, x, v, dt, force, *, mass_lumped, damping_lumped, l_prev=None, fixed=None, previous_normals=None, solve=None
 ):
     """Advance (x, v) by dt; returns a :class:`StepResult` (x, v, l, normals).
 
@@ -67,8 +82,10 @@ def semi_implicit_step(
     ``shell.lumped_damping()``); l_prev: coupling force of the previous step (default: l at x, for
     the first step); fixed: dof indices held at their values in x (velocity 0);
     previous_normals: (node_count, 3) normals kept where the surface is flat (paper section 5);
-    solver: a :class:`~cosserat_fem.linalg.LinearSolver` to reuse from step to step (its
-    analysis of the pattern is kept), default SciPy's SuperLU for this step alone.
+    solve: callable (A, r) -> dx (N,), the solution of A dx = r with dx = 0 on the fixed dofs;
+    :func:`~cosserat_fem.fd.integrator.simulate_semi_implicit` passes the problem's
+    ``reduced_solve`` (its reduction and the solver's analysis are kept from step to step, the
+    fixed dofs are the problem's); default SciPy's SuperLU on the free dofs, for this step alone.
     """
     N = shell.dof_count
     x = np.asarray(x, dtype=float)
@@ -84,28 +101,21 @@ def semi_implicit_step(
         raise SolverError(f"force must be finite with shape ({N},), got shape {F.shape}")
     K, t0, l_now, normals = shell.paper_terms(x, previous_normals)
     lagged = l_now if l_prev is None else np.asarray(l_prev, dtype=float)
-    A = (sp.diags(m / dt**2 + c / dt) + K).tocsr()
+    A = shift_diagonal(K, m / dt**2 + c / dt)  # K's pattern kept, so the analysis is too
     rhs = m * (x + dt * v) / dt**2 + c * x / dt + F + t0 - lagged
-    x_new = x.copy()
     free = np.ones(N, dtype=bool)
     if fixed is not None:
         fixed = np.asarray(fixed, dtype=int).ravel()
         if np.any((fixed < 0) | (fixed >= N)):
             raise SolverError(f"fixed dof indices must lie in 0..{N - 1}")
         free[fixed] = False
-    fr = np.flatnonzero(free)
-    held = np.flatnonzero(~free)
-    rows = A[fr]
-    rhs_f = rhs[fr] - (rows[:, held] @ x[held] if held.size else 0.0)
-    # a step on its own: SuperLU, which costs nothing to set up (a PARDISO instance made and
-    # freed for one step costs 0.36 s, measured on 2026-12-16)
-    solver = LinearSolver("superlu") if solver is None else solver
+    # the increment dx = r' - r solves A dx = rhs - A r with dx = 0 on the fixed dofs
     try:
-        sol = solver.solve(sp.triu(rows[:, fr], format="csr"), rhs_f)
+        dx = (_solve_free(free) if solve is None else solve)(A, rhs - A @ x)
     except SolverError as exc:  # singular, or a solve that misses its backward error
         raise SolverError(f"semi-implicit step: {exc}; add mass or constraints, or reduce dt") from None
-    if not np.all(np.isfinite(sol)):
+    if not np.all(np.isfinite(dx)):
         raise SolverError("semi-implicit step: the linear solve gave non-finite positions; reduce dt")
-    x_new[fr] = sol
+    x_new = x + dx
     v_new = (x_new - x) / dt
     return StepResult(x_new, v_new, l_now, normals)

@@ -13,6 +13,7 @@ use the variant's stencils for both G and G0, so the rest state is strain-free i
 
 from __future__ import annotations
 
+import functools
 import numbers
 
 import numpy as np
@@ -279,15 +280,12 @@ class FDShell:
         return (S.T @ ops_.block_diagonal(H) @ S).tocsr()
 
     # ---------------------------------------------------------------- the paper's force
-    @property
+    @functools.cached_property
     def paper_stiffness(self):
         """The :class:`~cosserat_fem.fd.stiffness.PaperStiffness` of this shell's difference
         operators (the pattern and the linear map of the paper's rigidity matrix), made on
         first use."""
-        plan = self.__dict__.get("_paper_stiffness")
-        if plan is None:
-            plan = self.__dict__["_paper_stiffness"] = PaperStiffness(self.ops.stacked())
-        return plan
+        return PaperStiffness(self.ops.stacked())
 
     def paper_terms(self, dofs, previous_normals=None):
         """:class:`~cosserat_fem.fd.rigidity.PaperTerms` (K(r), t0, l, normals) at dofs."""

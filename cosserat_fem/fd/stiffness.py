@@ -14,13 +14,14 @@ a fixed linear map of the node weights (P_n, W_n n_a n_b) onto the entries of a 
 with one sparse-dense product, instead of two general sparse products with their symbolic
 phases. The pattern is structural: it keeps the entries that vanish on a flat sheet (n n^T has
 zero x and y parts there), which the general product dropped, so it never changes from step to
-step and the solver's analysis is made once.
+step; the semi-implicit step adds the diagonal in place (:func:`~cosserat_fem.linalg.
+shift_diagonal`), and the solver's analysis is made once per run.
 
 Measured on 2026-12-16 (the folds, paper variant, cProfile of 10 steps on 61 x 61 nodes): K took
-62 ms per step with the two products and takes 17 ms; the factorisation of those nearly flat
-early steps costs more with the kept zeros (56 -> 83 ms). Whole runs: 20 x 20 to t = 4,
+62 ms per step with the two products and takes 17 to 22 ms; a whole step takes about 0.13 s, of
+which the factorisation and the substitution take 78 ms. Whole runs: 20 x 20 to t = 4,
 9.6 -> 8.7 s; 61 x 61 to t = 0.3, 5.8 -> 4.5 s; positions within 7e-12 of the largest
-displacement. ``tests/test_fd_stencils.py`` checks K against S^T blockdiag(M_n) S.
+displacement. ``tests/test_fd_energy.py`` checks K against S^T blockdiag(M_n) S.
 """
 
 from __future__ import annotations
