@@ -466,17 +466,37 @@ def combine(terms):
     return out.tocsr()
 
 
+_diagonal_cache = (None, None)  # ((indptr, indices, shape), positions of the diagonal in data)
+
+
+def _diagonal_positions(K):
+    """Where K's diagonal entries sit in K.data (CSR), or None when some are not stored.
+
+    Kept for the last pattern seen, by identity of its index arrays, as :func:`same_pattern` does
+    (the tangent of every step is built on the same ones). At 61 x 61 FD nodes the shift took
+    1.5 ms per call with the search, 0.45 ms without (2026-12-17). The key holds the last
+    pattern's index arrays, which the matrices built on them share anyway."""
+    global _diagonal_cache
+    key, positions = _diagonal_cache
+    if key is not None and key[2] == K.shape and _aliases(key[0], K.indptr) and _aliases(key[1], K.indices):
+        return positions
+    n = K.shape[0]
+    rows = np.repeat(np.arange(n), np.diff(K.indptr))
+    on = np.flatnonzero(K.indices == rows)
+    positions = on if on.size == n and np.array_equal(rows[on], np.arange(n)) else None
+    _diagonal_cache = ((K.indptr, K.indices, K.shape), positions)  # one assignment: thread-safe
+    return positions
+
+
 def shift_diagonal(K, d):
     """K + diag(d) with the pattern of K kept (its diagonal entries must be stored, as in any
     assembled stiffness matrix); otherwise the plain sparse sum. CSR."""
     K = K.tocsr()
-    n = K.shape[0]
-    rows = np.repeat(np.arange(n), np.diff(K.indptr))
-    on = K.indices == rows
-    if np.count_nonzero(on) != n or not np.array_equal(rows[on], np.arange(n)):
+    positions = _diagonal_positions(K)
+    if positions is None:
         return (K + sp.diags(d)).tocsr()
     data = K.data.copy()
-    data[on] += d
+    data[positions] += d
     out = sp.csr_matrix((data, K.indices, K.indptr), shape=K.shape)
     out.has_sorted_indices = K.has_sorted_indices
     return out

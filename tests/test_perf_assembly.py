@@ -155,6 +155,20 @@ def test_tangent_sums_keep_the_assembled_pattern(rng):
     d = rng.uniform(1, 2, size=shell.dof_count)
     S = shift_diagonal(K, d)
     assert S.nnz == K.nnz and abs(S - (K + sp.diags(d))).max() <= 1e-14 * abs(S).max()
+    # the diagonal's positions are kept for the last pattern: a second call on K's index arrays
+    # reuses them, a matrix of the same shape on other arrays (a diagonal entry missing) does not
+    S2 = shift_diagonal(combine([(1.0, K)]), 2.0 * d)
+    assert abs(S2 - (K + sp.diags(2.0 * d))).max() <= 1e-14 * abs(S2).max()
+    holed = K.tolil()
+    holed[3, 3] = 0.0
+    holed = sp.csr_matrix(holed.tocsr())
+    holed.eliminate_zeros()
+    S3 = shift_diagonal(holed, d)
+    assert abs(S3 - (holed + sp.diags(d))).max() <= 1e-14 * abs(S3).max()
+    shifted = K.copy()  # same pattern on new arrays, other values: compared, not assumed
+    shifted.data[:] = rng.normal(size=K.nnz)
+    S4 = shift_diagonal(shifted, d)
+    assert S4.nnz == K.nnz and abs(S4 - (shifted + sp.diags(d))).max() <= 1e-14 * abs(S4).max()
 
 
 def test_fd_quadrature_tensor_matrix_is_the_operator_product(rng):
