@@ -314,7 +314,9 @@ def simulate(
         problem.commit(x)
         counts["steps"] += 1
         # an easy step: few iterations, or (modified Newton) at most one tangent and few more
-        easy = entry["iterations"] <= 4 or (frozen is not None and entry["factorisations"] <= 1 and entry["iterations"] <= 8)
+        easy = entry["iterations"] <= 4 or (
+            frozen is not None and entry["factorisations"] <= 1 and entry["iterations"] <= 8
+        )
         if adaptive and easy:
             h = min(dt_max, 1.5 * h)
         out = t >= next_out - eps or t >= t_end - eps

@@ -25,7 +25,15 @@ import scipy.sparse.linalg as spla
 
 from .errors import SolverError
 
-__all__ = ["LinearSolver", "available_backends", "combine", "pattern_of", "reproducible_mode", "same_pattern", "shift_diagonal"]
+__all__ = [
+    "LinearSolver",
+    "available_backends",
+    "combine",
+    "pattern_of",
+    "reproducible_mode",
+    "same_pattern",
+    "shift_diagonal",
+]
 
 _CBWR_BY_USER = "MKL_CBWR" in os.environ
 os.environ.setdefault("MKL_CBWR", "AUTO")  # before MKL loads: see the module docstring
@@ -379,7 +387,9 @@ def _with_diagonal(U):
     U.sort_indices()
     n = U.shape[0]
     starts = U.indptr[:-1]
-    if n == 0 or (np.all(np.diff(U.indptr) > 0) and np.array_equal(U.indices[np.minimum(starts, U.nnz - 1)], np.arange(n))):
+    if n == 0 or (
+        np.all(np.diff(U.indptr) > 0) and np.array_equal(U.indices[np.minimum(starts, U.nnz - 1)], np.arange(n))
+    ):
         return U
     rows = np.repeat(np.arange(n), np.diff(U.indptr))
     A = sp.coo_matrix(

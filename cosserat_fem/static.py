@@ -141,9 +141,11 @@ def newton(
             dx, shift = _descent_step(problem, K, R, shift, plain)
             if dx is not None and frozen is not None:
                 frozen.keep(problem, key, floor)
-        if dx is not None and np.abs(dx[problem.free] / problem.shell.dof_scale[problem.free]).max() <= (
-            1e-12 * size
-        ) and rnorm <= np.sqrt(tolerance) * scale:
+        if (
+            dx is not None
+            and np.abs(dx[problem.free] / problem.shell.dof_scale[problem.free]).max() <= (1e-12 * size)
+            and rnorm <= np.sqrt(tolerance) * scale
+        ):
             # the Newton correction is at round-off: the residual cannot get any smaller
             return x, True, residuals
         alpha, x_new, R_new, merit_new = (None,) * 4 if dx is None else _line_search(eq, x, dx, R, merit)

@@ -1,8 +1,8 @@
 """Re-render the README's scenario pictures from run folders (small PNGs in docs/images).
 
-    for n in tablecloth square-tablecloth flag flag-20 folds creases handkerchief; do
-        cosserat-fem run $n --out results/$n; done
-    python docs/make_images.py results
+for n in tablecloth square-tablecloth flag flag-20 folds creases handkerchief; do
+    cosserat-fem run $n --out results/$n; done
+python docs/make_images.py results
 """
 
 import json
@@ -23,8 +23,14 @@ def main(root):
         s = json.loads(summary.read_text())
         cfg = s.get("render", {})
         title = f"{s['scenario']}, {s['nodes'][0]} x {s['nodes'][1]}, t = {s.get('t', 0):g}"
-        render_mesh(read_frame(folder), out / f"{s['scenario']}.png", camera=cfg.get("camera"),
-                    table=cfg.get("table"), window_size=(480, 384), title=title)
+        render_mesh(
+            read_frame(folder),
+            out / f"{s['scenario']}.png",
+            camera=cfg.get("camera"),
+            table=cfg.get("table"),
+            window_size=(480, 384),
+            title=title,
+        )
         print(out / f"{s['scenario']}.png")
 
 

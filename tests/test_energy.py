@@ -75,8 +75,12 @@ def test_tangent_kinds(rng):
     assert np.linalg.eigvalsh(exact).min() < -1e-6 * scale  # a strained random state is not convex
     # at rest the stresses vanish and all three tangents coincide
     r = shell.rest_dofs
-    assert np.allclose(shell.hessian(r, "exact").toarray(), shell.hessian(r, "gauss-newton").toarray(), atol=1e-10 * scale)
-    assert np.allclose(shell.hessian(r, "projected").toarray(), shell.hessian(r, "gauss-newton").toarray(), atol=1e-8 * scale)
+    assert np.allclose(
+        shell.hessian(r, "exact").toarray(), shell.hessian(r, "gauss-newton").toarray(), atol=1e-10 * scale
+    )
+    assert np.allclose(
+        shell.hessian(r, "projected").toarray(), shell.hessian(r, "gauss-newton").toarray(), atol=1e-8 * scale
+    )
 
 
 def _rotation(rng):

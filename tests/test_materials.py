@@ -37,7 +37,9 @@ def test_mixed_material_refuses_indefinite_energies(stretch, bending, coupling, 
         MixedMaterial(stretch, bending, coupling)
 
 
-@pytest.mark.parametrize("young, poisson, thickness", [(0.0, 0.3, 0.1), (1.0, 0.5, 0.1), (1.0, -1.0, 0.1), (1.0, 0.3, -1.0)])
+@pytest.mark.parametrize(
+    "young, poisson, thickness", [(0.0, 0.3, 0.1), (1.0, 0.5, 0.1), (1.0, -1.0, 0.1), (1.0, 0.3, -1.0)]
+)
 def test_isotropic_material_checks_engineering_constants(young, poisson, thickness):
     with pytest.raises(MaterialError):
         Material.isotropic(young, poisson, thickness)

@@ -117,7 +117,9 @@ def test_mass_matrix_is_symmetric_and_integrates_the_area():
     assert t @ (M @ t) == pytest.approx(3.0, rel=1e-12)
 
 
-@pytest.mark.parametrize("mesh", [rectangle((0, 2), (0, 1), nodes=(7, 5)), grid([0, 0.3, 1.0, 1.2], [0, 0.5, 0.6, 2.0])])
+@pytest.mark.parametrize(
+    "mesh", [rectangle((0, 2), (0, 1), nodes=(7, 5)), grid([0, 0.3, 1.0, 1.2], [0, 0.5, 0.6, 2.0])]
+)
 def test_quadrature_tensor_matrix_is_the_operator_product(mesh, rng):
     """The per-element assembly of sum_q P_q^T D_q P_q (the fluid's damping) equals the product
     of the point-value operator with the block-diagonal D, on a uniform and a graded grid."""

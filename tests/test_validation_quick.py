@@ -58,8 +58,9 @@ def test_rerun_sections_are_merged_in_step_order_and_recorded(tmp_path):
     merged, seconds, reruns = main._merge(path, fresh, 12.3)
     assert seconds == 100.0 and [s.text for s in merged] == [["new"], ["old"], ["new"]]
     report = tmp_path / "README.md"
-    main.write_report(report, merged, mode="full", seconds=seconds, cfg={"dt_newmark": 0.1, "dt_semi": 0.005},
-                      reruns=reruns)
+    main.write_report(
+        report, merged, mode="full", seconds=seconds, cfg={"dt_newmark": 0.1, "dt_semi": 0.005}, reruns=reruns
+    )
     text = report.read_text()
     assert f"- Rerun with `--only` on {reruns[0]['date']} in 12 s: {order[2]}, {order[0]}." in text
     assert text.index(f"## {order[0]}") < text.index(f"## {order[2]}") < text.index(f"## {order[-1]}")

@@ -59,8 +59,9 @@ def bench(n, compare, rounds):
 
     mesh = cf.rectangle((0.0, 1.0), (0.0, 1.0), nodes=(n, n))
     shell = cf.Shell(mesh, cf.Material(1.0, 1e-3, 1e-4))
-    problem = cf.Problem(shell, constraints=[cf.Clamp(lambda a1, a2: np.isclose(a1, 0.0))],
-                         loads=[cf.SurfaceLoad((0.0, 0.0, -1e-3))])
+    problem = cf.Problem(
+        shell, constraints=[cf.Clamp(lambda a1, a2: np.isclose(a1, 0.0))], loads=[cf.SurfaceLoad((0.0, 0.0, -1e-3))]
+    )
     # a smooth, curved, deformed state
     x = shell.interpolate(lambda a1, a2: (a1, a2, 0.1 * np.sin(np.pi * a1) * np.cos(np.pi * a2)))
     shell.assemble(x, kind="exact")  # first call: builds the scatter plans (once per shell)
@@ -97,9 +98,14 @@ def bench(n, compare, rounds):
 
     t_iter, _ = timed(iteration, repeat=3)
     row = {
-        "nodes": f"{n} x {n}", "dofs": shell.dof_count, "energy+gradient s": t_grad,
-        "hessian s": t_both - t_grad, "solve s": t_solve, "newton iteration s": t_iter,
-        "hessian s 1 thread": t_both1 - t_grad1, "backend": problem.linear_solver.backend,
+        "nodes": f"{n} x {n}",
+        "dofs": shell.dof_count,
+        "energy+gradient s": t_grad,
+        "hessian s": t_both - t_grad,
+        "solve s": t_solve,
+        "newton iteration s": t_iter,
+        "hessian s 1 thread": t_both1 - t_grad1,
+        "backend": problem.linear_solver.backend,
     }
     if compare:
         row["skfem BilinearForm s"] = t_skfem
@@ -122,8 +128,19 @@ def main(argv=None):
     from cosserat_fem.threads import thread_count
 
     print(f"kernel threads: {thread_count()} (COSSERAT_THREADS); scikit-fem: 1")
-    cols = ["nodes", "dofs", "energy+gradient s", "hessian s", "solve s", "newton iteration s",
-            "skfem BilinearForm s", "speed-up", "hessian s 1 thread", "speed-up 1 thread", "backend"]
+    cols = [
+        "nodes",
+        "dofs",
+        "energy+gradient s",
+        "hessian s",
+        "solve s",
+        "newton iteration s",
+        "skfem BilinearForm s",
+        "speed-up",
+        "hessian s 1 thread",
+        "speed-up 1 thread",
+        "backend",
+    ]
     print(" | ".join(cols))
     for n, compare in sizes:
         row = bench(n, compare, rounds=9 if n <= 31 else 5 if n <= 61 else 3)

@@ -31,17 +31,35 @@ def simulate(name, t_end, nodes=None):
 def main():
     rows = []
     seconds, state = simulate("tablecloth", 3.0)
-    rows.append(("tablecloth 31 x 31, 3 time units (Newmark)", seconds, NEWTON_VBD_TABLECLOTH_SECONDS,
-                 f"{len(state.record.steps)} steps, {state.record.iterations} Newton iterations"))
+    rows.append(
+        (
+            "tablecloth 31 x 31, 3 time units (Newmark)",
+            seconds,
+            NEWTON_VBD_TABLECLOTH_SECONDS,
+            f"{len(state.record.steps)} steps, {state.record.iterations} Newton iterations",
+        )
+    )
     scenario = load_scenario("tablecloth")
     shell, problem, x0 = scenario.build()
     start = time.perf_counter()
     rest = problem.solve_static(load_steps=10, initial=x0)
-    rows.append(("tablecloth 31 x 31, at rest (solve_static)", time.perf_counter() - start, 10.0,
-                 f"{rest.record.summary()}; lowest point {rest.x[:, 2].min():.3f}"))
+    rows.append(
+        (
+            "tablecloth 31 x 31, at rest (solve_static)",
+            time.perf_counter() - start,
+            10.0,
+            f"{rest.record.summary()}; lowest point {rest.x[:, 2].min():.3f}",
+        )
+    )
     seconds, state = simulate("flag-20", 10.0)
-    rows.append(("flag 20 x 20, 10 time units (Newmark)", seconds, 30.0,
-                 f"{len(state.record.steps)} steps, {state.record.iterations} Newton iterations"))
+    rows.append(
+        (
+            "flag 20 x 20, 10 time units (Newmark)",
+            seconds,
+            30.0,
+            f"{len(state.record.steps)} steps, {state.record.iterations} Newton iterations",
+        )
+    )
     print(f"{'case':48s} {'seconds':>9s} {'target':>8s} {'ratio':>7s}  notes")
     for case, s, target, notes in rows:
         print(f"{case:48s} {s:9.2f} {target:8.1f} {target / s:7.2f}  {notes}")

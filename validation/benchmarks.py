@@ -170,7 +170,11 @@ def run(quick):
         except Exception as exc:  # report, do not hide (see the note on the full circle)
             ref_tip = None
             sec.checks.append(
-                failed(f"roll-up k={k}: fem rate vs fem {ref_n} x 3", "> 1.8", f"fem {ref_n} x 3: {type(exc).__name__}: {exc}")
+                failed(
+                    f"roll-up k={k}: fem rate vs fem {ref_n} x 3",
+                    "> 1.8",
+                    f"fem {ref_n} x 3: {type(exc).__name__}: {exc}",
+                )
             )
         tips = {}  # grid -> (tip error / L against the elastica, tip); failed grids left out
         for n in fem_n:

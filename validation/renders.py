@@ -45,7 +45,12 @@ def renders(runner, cases, out_dir, panels=PANELS):
         "states of the FD-against-FEM comparison at the scenario's paper grid.",
         "",
     )
-    names = {"fem": "FEM", "fd:paper": "FD paper borders", "fd:one-sided": "FD one-sided", "fd:conservative": "FD conservative"}
+    names = {
+        "fem": "FEM",
+        "fd:paper": "FD paper borders",
+        "fd:one-sided": "FD one-sided",
+        "fd:conservative": "FD conservative",
+    }
     sec.add(f"| scenario | render ({', '.join(names.get(p, p) for p in panels)}) |", "|---|---|")
     for name, n, t_end, static in cases:
         if static:

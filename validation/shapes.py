@@ -41,8 +41,17 @@ from .common import Section, SplineSurface, bound, failed, fitted_rate, node_par
 BORDERS = ("a1_min", "a1_max", "a2_min", "a2_max")
 VARIANTS = ("fd:paper", "fd:one-sided", "fd:conservative")
 #: the columns of the rows that :func:`_compare_family` makes
-DISTANCE_COLUMNS = ["scenario", "state", "variant", "nodes", "interior", "interior rms", "bulk", *BORDERS,
-                    "interior to finest FEM"]
+DISTANCE_COLUMNS = [
+    "scenario",
+    "state",
+    "variant",
+    "nodes",
+    "interior",
+    "interior rms",
+    "bulk",
+    *BORDERS,
+    "interior to finest FEM",
+]
 
 
 def _displacement(shell, state, points):
@@ -316,7 +325,9 @@ def symmetry(runner, grid, t_end, static_grids):
         cont, sym = _equilibrium_facts(run.problem, run.final.dofs), _equilibrium_facts(run.problem, xs)
         dev_cont = deviation[id(run)]
         for kind, d, (merit, res, negative) in (("continuation", dev_cont, cont), ("symmetric", dev, sym)):
-            facts.append([f"{disc} {n}x{n} {kind}", d, merit, res, "n/a (no inertia)" if negative is None else negative])
+            facts.append(
+                [f"{disc} {n}x{n} {kind}", d, merit, res, "n/a (no inertia)" if negative is None else negative]
+            )
         if dev_cont > symmetric["below"] and cont[2] is not None:
             # an asymmetric rest state is physics only if it is a stable equilibrium of lower
             # potential than the symmetric one (another fold pattern); else a solver artefact

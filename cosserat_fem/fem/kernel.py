@@ -66,8 +66,10 @@ def _product_tables(T):
     reference tables T (5, 16, nq): Tq[q, y, l] = T[y, l, q], shape (nq, 5, 16), and
     Tt[k, (q, x)] = T[x, k, q], shape (16, 5 nq)."""
     nq = T.shape[2]
-    return (np.ascontiguousarray(T.transpose(2, 0, 1)),
-            np.ascontiguousarray(T.transpose(1, 2, 0).reshape(T.shape[1], 5 * nq)))
+    return (
+        np.ascontiguousarray(T.transpose(2, 0, 1)),
+        np.ascontiguousarray(T.transpose(1, 2, 0).reshape(T.shape[1], 5 * nq)),
+    )
 
 
 class _Workspace:
@@ -362,9 +364,7 @@ class ElementKernel:
         tables = self._product_tables.get(index)
         if tables is None:  # element sizes vary in the chunk: scale the points, then the kinds
             ih = self.inv_h[chunk]
-            H = H.reshape(n, nq, 5, 3, 3, 5) * (
-                ih[:, None, :, None, None, None] * ih[:, None, None, None, None, :]
-            )
+            H = H.reshape(n, nq, 5, 3, 3, 5) * (ih[:, None, :, None, None, None] * ih[:, None, None, None, None, :])
             tables = self._product_tables.setdefault(None, _product_tables(self.T))
         Tq, Tt = tables
         ws = self.workspace
