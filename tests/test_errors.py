@@ -282,7 +282,12 @@ API_CASES = [
         MeshError,
         r"inverted \(it folds over\).*a1, a2",
     ),
-    ("rest NaN", _shell(rest=lambda a1, a2: (a1, a2, np.sqrt(a1))), MeshError, r"non-finite"),
+    (
+        "rest NaN",
+        _shell(rest=lambda a1, a2: (a1, a2, np.sqrt(np.where(a1 >= 0, a1, np.nan)))),
+        MeshError,
+        r"non-finite",
+    ),
     ("rest raises", _shell(rest=lambda a1, a2: 1 / 0), MeshError, r"rest shape callable failed.*ZeroDivisionError"),
     # loads
     ("PointLoad force inf", lambda: cf.PointLoad([(0, 0)], (0, 0, np.inf)), LoadError, r"force must be finite"),

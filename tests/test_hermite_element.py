@@ -23,7 +23,7 @@ def _interpolation_errors(n, offset):
     uh = basis.interpolate(u)
     x, y = basis.global_coordinates()
     exact = np.sin(x) * np.cos(y)
-    return np.abs(uh.value - exact).max(), np.abs(uh.hess[0, 0] + exact).max()
+    return np.abs(np.asarray(uh) - exact).max(), np.abs(uh.hess[0, 0] + exact).max()
 
 
 @pytest.mark.parametrize("offset", [0.0, 10.0])
@@ -73,5 +73,5 @@ def test_shell_dof_numbering_is_scikit_fems():
     field = basis.interpolate(dofs)
     x, y = basis.global_coordinates()
     D = shell.derivatives(dofs, x, y, order=2)
-    assert np.allclose(np.moveaxis(field.value, 0, -1), D[(0, 0)], atol=1e-12)
+    assert np.allclose(np.moveaxis(np.asarray(field), 0, -1), D[(0, 0)], atol=1e-12)
     assert np.allclose(np.moveaxis(field.hess[:, 0, 1], 0, -1), D[(1, 1)], atol=1e-10)
