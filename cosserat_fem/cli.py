@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from .errors import CosseratError
@@ -75,7 +77,7 @@ def _run(args):
 
     scenario = load_scenario(args.scenario)
     out = Path(args.out) if args.out else Path("results") / scenario.name
-    print(f"running {scenario.name}: {scenario.description}")
+    print(f"running {scenario.name}" + (f": {scenario.description}" if scenario.description else ""), flush=True)
     summary = run_scenario(
         scenario,
         out,
@@ -145,7 +147,8 @@ def _render(args):
     summary = folder / "summary.json"
     if summary.exists():
         cfg.update(json.loads(summary.read_text()).get("render", {}))
-    out = render_mesh(mesh, Path(args.out), camera=cfg.get("camera"), table=cfg.get("table"), scalars=args.scalars)
+    scalars = args.scalars or cfg.get("scalars") or "mean_curvature"
+    out = render_mesh(mesh, Path(args.out), camera=cfg.get("camera"), table=cfg.get("table"), scalars=scalars)
     print(f"picture: {out}")
     return 0
 
@@ -185,7 +188,11 @@ def main(argv=None):
     ren = sub.add_parser("render", help="render a run folder (its last frame) or a frame .vtu to a PNG")
     ren.add_argument("result")
     ren.add_argument("--out", required=True)
-    ren.add_argument("--scalars", default="mean_curvature")
+    ren.add_argument(
+        "--scalars",
+        default=None,
+        help="point array to shade by (default: the run's [render] scalars, else mean_curvature)",
+    )
     ren.set_defaults(func=_render)
 
     demo = sub.add_parser("demo", help="a built-in static example (roll-up of a strip) with a picture")
@@ -195,8 +202,15 @@ def main(argv=None):
     demo.set_defaults(func=_demo)
 
     args = parser.parse_args(argv)
+    previous = _on_sigterm_interrupt()
     try:
         return args.func(args)
+    except Terminated:
+        print(
+            "cosserat-fem: terminated (SIGTERM); the frames and the last checkpoint are kept (continue with --resume)",
+            file=sys.stderr,
+        )
+        return 143
     except CosseratError as exc:
         if args.debug:
             raise
@@ -213,6 +227,26 @@ def main(argv=None):
             raise
         print(f"cosserat-fem: error: {exc}", file=sys.stderr)
         return 1
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (a `kill`, a job scheduler's time limit), handled as Ctrl-C is: the run saves its
+    last good state and marks itself interrupted."""
+
+
+def _on_sigterm_interrupt():
+    """Make SIGTERM raise :class:`Terminated`; returns the previous handler (None off the main
+    thread, where handlers cannot be set)."""
+
+    def handler(signum, frame):
+        raise Terminated()
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, handler)
 
 
 if __name__ == "__main__":

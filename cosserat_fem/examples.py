@@ -41,6 +41,8 @@ class RollUp:
     def exact_tip(self):
         """Closed-form tip position (x, z) [length]."""
         th = 2.0 * np.pi * self.k
+        if th == 0.0:  # no moment: the strip stays straight
+            return np.array([self.length, 0.0])
         return np.array([self.length * np.sin(th) / th, self.length * (1.0 - np.cos(th)) / th])
 
     def solve(self, **options):

@@ -6,6 +6,7 @@ that is killed keeps every frame it finished and never leaves a half-written fil
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import tempfile
@@ -29,12 +30,21 @@ CHECKPOINT = "checkpoint.npz"
 RUN_FILES = ("result.pvd", "summary.json", CHECKPOINT, "final.png", "animation.gif")
 
 
+@functools.cache
+def _umask():
+    """The process's umask (read once: reading it means setting it for a moment)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def _atomic(path, write, mode="w"):
     """Write ``path`` through ``write(file)`` into a temporary file of the same folder, fsync,
     then rename: readers see the old file or the new one, never half of one."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; a run's files are as any the user makes
         with os.fdopen(fd, mode) as f:
             write(f)
             f.flush()

@@ -50,7 +50,9 @@ class Problem:
         self._reduction = None
 
     def _check_loads_on_fixed_nodes(self):
-        """A nodal load on a node held in every direction the load acts along does nothing: refuse."""
+        """A nodal load whose nodes are all held in every direction it acts along does nothing:
+        refuse it. Where only some of its nodes are held (a load on every node of a sheet pinned
+        along an edge), the held ones take it as a reaction and the others move."""
         held = np.zeros(self.shell.dof_count, dtype=bool)
         held[self.fixed] = True
         for i, load in enumerate(self.loads):
@@ -60,12 +62,13 @@ class Problem:
             cols = np.asarray(self.shell.node_operator(nodes).tocsr().argmax(axis=1)).ravel()
             acts = np.asarray(getattr(load, "directions", (True, True, True)), dtype=bool)
             dead = held[cols].reshape(nodes.size, 3)[:, acts].all(axis=1) if acts.any() else np.zeros(nodes.size, bool)
-            if np.any(dead):
-                kl = [tuple(int(v) for v in self.shell.grid.node_kl()[i]) for i in nodes[dead][:5]]
-                more = f" and {int(dead.sum()) - 5} more" if dead.sum() > 5 else ""
+            if nodes.size and np.all(dead):
+                kl = [tuple(int(v) for v in self.shell.grid.node_kl()[n]) for n in nodes[:5]]
+                more = f" and {nodes.size - 5} more" if nodes.size > 5 else ""
                 raise LoadError(
-                    f"loads[{i}] = {load!r} acts on node(s) (k, l) = {kl}{more}, which the constraints hold fixed in every "
-                    "direction the load acts along, so it would do nothing; move the load or free those nodes"
+                    f"loads[{i}] ({type(load).__name__}) acts only on node(s) (k, l) = {kl}{more}, which the "
+                    "constraints hold fixed in every direction the load acts along, so it would do nothing; "
+                    "move the load or free those nodes"
                 )
 
     def check_supports(self):
@@ -171,6 +174,7 @@ class Problem:
         progress=None,
         relaxation=True,
         saddles=False,
+        time=0.0,
     ):
         """Equilibrium under the full loads, reached by Newton with a line search and adaptive
         load stepping (the step is cut on failure and grown after easy steps).
@@ -184,7 +188,9 @@ class Problem:
         saddles: also accept plain Newton steps on an indefinite tangent when they halve the
         residual, so that the solve follows a branch of equilibria past a loss of stability (the
         roll-up's full circle is a saddle of the potential); by default every step descends the
-        potential, so only stable equilibria (minima) are found.
+        potential, so only stable equilibria (minima) are found; time: where loads whose factor
+        is a callable of time are evaluated (default 0; ``math.inf`` for their long-time values,
+        as the scenario runner does: ramps complete, loads with an end time off).
         Returns a :class:`State` with ``record`` (a :class:`SolveRecord`); raises
         :class:`~cosserat_fem.errors.SolverError` if the load cannot be reached.
         """
@@ -201,6 +207,7 @@ class Problem:
             progress=progress,
             relaxation=relaxation,
             saddles=saddles,
+            time=time,
         )
 
     def simulate(self, t_end, dt, *, every=None, integrator="newmark", **options):

@@ -10,6 +10,7 @@ import os
 
 import numpy as np
 
+from .errors import ScenarioError
 from .sampling import sample_grid, sampled_fields
 
 __all__ = ["surface_mesh", "render_png", "render_mesh", "import_pyvista", "add_table"]
@@ -79,6 +80,10 @@ def render_mesh(
 ):
     """Write a PNG of a pyvista surface mesh (e.g. a VTU frame) shaded by a point array."""
     pv = import_pyvista()
+    if scalars not in mesh.point_data:
+        raise ScenarioError(
+            f"the frame has no point array {scalars!r}; it has {', '.join(sorted(mesh.point_data.keys()))}"
+        )
     plotter = pv.Plotter(off_screen=True, window_size=list(window_size))
     plotter.set_background("white")
     values = np.asarray(mesh.point_data[scalars])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import platform
 import sys
 import time
@@ -12,6 +13,7 @@ import numpy as np
 
 from .errors import ScenarioError
 from .output import FrameWriter, clear_run, load_checkpoint, save_checkpoint, write_summary
+from .scenarios.build import discretization_name
 from .state import State
 
 __all__ = ["run_scenario", "Progress"]
@@ -97,20 +99,31 @@ def run_scenario(
         raise ScenarioError(
             f"checkpoint_every must be an integer >= 0 (steps; 0: at frames only), got {checkpoint_every!r}"
         )
-    _prepare_folder(out, resume=resume, overwrite=overwrite)
+    # everything is checked before the folder is touched: a bad setting never costs a saved run
     tcfg = dict(scenario.time)
-    if t_end is not None:
-        tcfg["t_end"] = float(t_end)
-    if dt is not None:
-        tcfg["dt"] = float(dt)
-    static = tcfg["static"] if static is None else static
+    for key, value in (("t_end", t_end), ("dt", dt)):
+        if value is not None:
+            tcfg[key] = _positive(key, value)
+    static = tcfg["static"] if static is None else bool(static)
+    if not static and tcfg["every"] is not None and tcfg["every"] < tcfg["dt"]:
+        raise ScenarioError(
+            f"time.every = {tcfg['every']:g} is shorter than dt = {tcfg['dt']:g}: frames cannot come more "
+            "often than steps; make every >= dt (or leave it out: a frame per step), or use a smaller dt"
+        )
+    discretization = discretization_name(discretization)
     start = time.perf_counter()
     shell, problem, x0 = scenario.build(nodes=nodes, discretization=discretization)
     every = tcfg["every"] or tcfg["dt"]
-    settings = _settings(scenario, shell, tcfg, every, static, checkpoint_every)
-    previous = None if static or not resume else load_checkpoint(out)
+    settings = _settings(scenario, shell, tcfg, discretization, static, checkpoint_every)
+    _prepare_folder(out, resume=resume, overwrite=overwrite)
+    previous = load_checkpoint(out) if resume else None
     if previous is not None:
-        _check_resume(out, previous[2], settings)
+        _check_resume(out, previous[2], settings)  # a static run saves none: a dynamic one is refused
+        if previous[0].t > tcfg["t_end"] * (1 + 1e-12):
+            raise ScenarioError(
+                f"cannot resume the run in {str(out)!r} to t_end = {tcfg['t_end']:g}: it has already reached "
+                f"t = {previous[0].t:g}; give a later --t-end to continue it, or render the folder"
+            )
     else:
         clear_run(out)  # a resume without checkpoint starts over
     summary = {
@@ -119,7 +132,7 @@ def run_scenario(
         "source": scenario.source,
         "nodes": list(shell.grid.shape),
         "dofs": shell.dof_count,
-        "discretization": getattr(shell, "discretization", "fem"),
+        "discretization": discretization,
         "mode": "static" if static else "dynamic",
         "time": tcfg,
         "render": scenario.render,
@@ -129,6 +142,7 @@ def run_scenario(
     }
     if previous is not None:
         summary["resumed_from"] = previous[0].t
+        summary.update(_progress_of(out))  # kept if the run has nothing left to do
     writer = FrameWriter(out, entries=previous[1] if previous else ())
     bar = Progress(tcfg["t_end"]) if progress else None
     last = None
@@ -148,7 +162,8 @@ def run_scenario(
 
     try:
         if static:
-            state = problem.solve_static(load_steps=10, initial=x0, progress=bar)
+            # the loads' long-time values: ramps complete, loads with an end time ('until') off
+            state = problem.solve_static(load_steps=10, initial=x0, progress=bar, time=math.inf)
             writer.write(shell, state)
             last = state
             summary["record"] = state.record.summary()
@@ -206,7 +221,7 @@ def run_scenario(
         )
         summary["picture"] = str(out / "final.png")
         if animate:
-            summary["animation"] = str(animate_frames(out, scenario.render))
+            summary["animation"] = str(animate_frames(out, scenario.render, scalars=scenario.render["scalars"]))
     write_summary(out, summary)
     return summary
 
@@ -225,19 +240,41 @@ def _prepare_folder(out, *, resume, overwrite):
     out.mkdir(parents=True, exist_ok=True)
 
 
-def _settings(scenario, shell, tcfg, every, static, checkpoint_every):
+def _positive(name, value):
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"{name} must be a number > 0, got {value!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise ScenarioError(f"{name} must be a finite number > 0, got {value!r}")
+    return value
+
+
+def _progress_of(out):
+    """What the summary of the run in ``out`` says of how far it got (t, energies, steps...),
+    or nothing if it cannot be read."""
+    try:
+        saved = load_summary(out)
+    except (OSError, ValueError):
+        return {}
+    keys = ("t", "energies", "metrics", "steps", "newton_iterations")
+    return {k: saved[k] for k in keys if k in saved}
+
+
+def _settings(scenario, shell, tcfg, discretization, static, checkpoint_every):
     """What a resumed run must share with the run it continues (dt and t_end may change; the
-    checkpoint schedule is part of it, since the linear solver's analysis is redone there)."""
+    checkpoint schedule is part of it, since the linear solver's analysis is redone there).
+    ``every`` is the scenario's (None: a frame per step, whatever dt is)."""
     raw = json.loads(json.dumps(scenario.raw, default=str))
     for key in ("t_end", "dt"):
         raw.get("time", {}).pop(key, None)
     settings = {
         "scenario": raw,
         "nodes": list(shell.grid.shape),
-        "discretization": getattr(shell, "discretization", "fem"),
+        "discretization": discretization,
         "integrator": tcfg["integrator"],
         "rho_inf": tcfg["rho_inf"],
-        "every": every,
+        "every": tcfg["every"],
         "static": bool(static),
         "checkpoint_every": checkpoint_every,
     }
@@ -296,14 +333,23 @@ def animate_frames(folder, render_cfg, *, scalars="mean_curvature"):
     pv = import_pyvista()
     folder = Path(folder)
     frames = sorted((folder / "frames").glob("frame_*.vtu"))
-    values = np.concatenate([np.asarray(pv.read(str(f)).point_data[scalars]) for f in frames[-1:]])
+
+    def shade(mesh):  # a vector array (displacement) is shaded by its length
+        values = np.asarray(mesh.point_data[scalars])
+        return np.linalg.norm(values, axis=1) if values.ndim > 1 else values
+
+    values = shade(pv.read(str(frames[-1])))
     hi = float(np.percentile(np.abs(values), 98)) or 1.0
+    clim = (-hi, hi) if values.min() < 0 else (0.0, hi)
     plotter = pv.Plotter(off_screen=True, window_size=[640, 512])
     plotter.set_background("white")
     path = folder / "animation.gif"
     plotter.open_gif(str(path), fps=10)
     mesh = pv.read(str(frames[0]))
-    actor = plotter.add_mesh(mesh, scalars=scalars, cmap="coolwarm", clim=(-hi, hi), smooth_shading=True)
+    mesh.point_data["shade"] = shade(mesh)
+    actor = plotter.add_mesh(
+        mesh, scalars="shade", cmap="coolwarm", clim=clim, smooth_shading=True, scalar_bar_args={"title": scalars}
+    )
     if render_cfg.get("table"):
         add_table(plotter, render_cfg["table"])
     if render_cfg.get("camera"):
@@ -313,7 +359,7 @@ def animate_frames(folder, render_cfg, *, scalars="mean_curvature"):
     for f in frames:
         new = pv.read(str(f))
         mesh.points = new.points
-        mesh.point_data[scalars] = new.point_data[scalars]
+        mesh.point_data["shade"] = shade(new)
         plotter.write_frame()
     del actor
     plotter.close()

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numbers
-import time
+from time import perf_counter
 
 import numpy as np
 
@@ -32,14 +32,15 @@ class StaticEquations:
     ``merit(dofs) -> (R, merit)`` can be handed to :func:`newton` (the time integrators do).
     """
 
-    def __init__(self, problem, factor, tangent):
+    def __init__(self, problem, factor, tangent, time=0.0):
         self.p = problem
         self.factor = factor
         self.tangent = tangent
+        self.time = time  # where the loads' factors of time are evaluated
 
     def evaluate(self, dofs, with_tangent=True):
         E, g, K = self.p.shell.assemble(dofs, kind=self.tangent if with_tangent else None)
-        F, KL, V = self.p.load_terms(dofs, scale=self.factor)
+        F, KL, V = self.p.load_terms(dofs, time=self.time, scale=self.factor)
         R = g - F
         R[self.p.fixed] = 0.0
         if with_tangent and KL is not None:
@@ -249,8 +250,8 @@ class ProximalEquations(StaticEquations):
     """Static equations plus a mass-weighted proximal term (x - x_k)^T M (x - x_k) / (2 tau):
     one backward-Euler step of a damped pseudo-motion towards equilibrium."""
 
-    def __init__(self, problem, factor, tangent, M, anchor, tau):
-        super().__init__(problem, factor, tangent)
+    def __init__(self, problem, factor, tangent, M, anchor, tau, time=0.0):
+        super().__init__(problem, factor, tangent, time)
         self.M, self.anchor, self.tau = M, anchor, tau
 
     def evaluate(self, dofs, with_tangent=True):
@@ -266,7 +267,7 @@ class ProximalEquations(StaticEquations):
         return R, K, merit, scale
 
 
-def _relax(problem, x, lam, tangent, tolerance, max_iterations, force_scale, record, progress):
+def _relax(problem, x, lam, tangent, tolerance, max_iterations, force_scale, record, progress, time=0.0):
     """Damping-driven relaxation (pseudo-transient continuation) from the last equilibrium at
     load factor ``lam`` to the full load, where plain load stepping stalls: proximal Newton
     steps in the mass metric with a pseudo time step tau that grows 4x after every success and
@@ -276,7 +277,7 @@ def _relax(problem, x, lam, tangent, tolerance, max_iterations, force_scale, rec
     mass = M.diagonal()[problem.free]
     tau = float(np.median(mass / np.maximum(np.abs(diag), 1e-300)))  # the stiffest time scale
     for _ in range(200):
-        eq = ProximalEquations(problem, 1.0, tangent, M, x, tau)
+        eq = ProximalEquations(problem, 1.0, tangent, M, x, tau, time)
         y, ok, residuals = newton(
             problem, x, eq, tolerance=tolerance, max_iterations=max_iterations, force_scale=force_scale
         )
@@ -298,7 +299,7 @@ def _relax(problem, x, lam, tangent, tolerance, max_iterations, force_scale, rec
         plain, done, res = newton(
             problem,
             x,
-            StaticEquations(problem, 1.0, tangent),
+            StaticEquations(problem, 1.0, tangent, time),
             tolerance=tolerance,
             max_iterations=max_iterations,
             force_scale=force_scale,
@@ -323,8 +324,11 @@ def solve_static(
     progress=None,
     relaxation=True,
     saddles=False,
+    time=0.0,
 ):
     _check("load_steps", load_steps, numbers.Integral, 1)
+    if not isinstance(time, numbers.Real) or isinstance(time, bool) or np.isnan(time):
+        raise SolverError(f"time must be a number (or math.inf: the loads' long-time values), got {time!r}")
     _check("tolerance", tolerance, numbers.Real, 1e-15, 1e-2)
     _check("max_iterations", max_iterations, numbers.Integral, 1)
     _check("min_step", min_step, numbers.Real, 1e-12, 1.0)
@@ -340,11 +344,11 @@ def solve_static(
             raise SolverError(f"initial state has {x.size} dofs, the shell has {shell.dof_count}")
         if not np.all(np.isfinite(x)):
             raise SolverError(f"initial state has {int(np.sum(~np.isfinite(x)))} non-finite dofs (NaN or inf)")
-    start = time.perf_counter()
+    start = perf_counter()
     record = SolveRecord()
     lam, step = 0.0, 1.0 / load_steps
     history = [(0.0, x.copy())]
-    F_full, _, _ = problem.load_terms(x, scale=1.0)
+    F_full, _, _ = problem.load_terms(x, time=time, scale=1.0)
     force_scale = float(np.abs(F_full).max())
     while lam < 1.0 - 1e-12:
         step = min(step, 1.0 - lam)
@@ -359,7 +363,7 @@ def solve_static(
             y, converged, residuals = newton(
                 problem,
                 guess,
-                StaticEquations(problem, target, tangent),
+                StaticEquations(problem, target, tangent, time),
                 tolerance=tolerance,
                 max_iterations=max_iterations,
                 force_scale=force_scale * target,
@@ -387,11 +391,13 @@ def solve_static(
             step *= 0.5
             if step < min_step:
                 if relaxation:
-                    relaxed = _relax(problem, x, lam, tangent, tolerance, max_iterations, force_scale, record, progress)
+                    relaxed = _relax(
+                        problem, x, lam, tangent, tolerance, max_iterations, force_scale, record, progress, time
+                    )
                     if relaxed is not None:
                         x, lam = relaxed, 1.0
                         break
-                record.seconds = time.perf_counter() - start
+                record.seconds = perf_counter() - start
                 last = record.steps[-1]["residuals"][-4:]
                 raise SolverError(
                     f"static solve failed: no convergence from load factor {lam:.4g} even with a load step of "
@@ -399,6 +405,6 @@ def solve_static(
                     "Try more load_steps, tangent='gauss-newton', a smaller min_step, or check that the "
                     "constraints fix every rigid motion."
                 )
-    record.seconds = time.perf_counter() - start
+    record.seconds = perf_counter() - start
     record.converged = True
     return State.of(shell, x, record=record)

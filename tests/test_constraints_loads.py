@@ -139,3 +139,48 @@ def test_linear_solver_backends_agree():
         problem = Problem(shell, constraints=[Clamp(edge)], loads=[SurfaceLoad((0, 0, -1e-3))], solver=backend)
         results.append(problem.solve_static(load_steps=2).dofs)
     assert np.abs(results[0] - results[1]).max() < 1e-9 * np.abs(results[0]).max()
+
+
+def test_a_load_on_every_node_of_a_sheet_pinned_along_an_edge_is_taken(shell):
+    """Where only some of a nodal load's nodes are held, the held ones take it as a reaction:
+    a point force on every node of a strip clamped along a1 = 0 bends the free part down, and
+    a load on held nodes only is still refused."""
+
+    def edge(a1, a2):
+        return np.isclose(a1, 0.0)
+
+    def every(a1, a2):
+        return np.ones_like(a1, dtype=bool)
+
+    problem = Problem(shell, constraints=[Clamp(edge)], loads=[PointLoad(every, (0.0, 0.0, -1e-4))])
+    x = problem.solve_static(load_steps=1).x
+    held = np.isclose(shell.grid.nodes()[:, 0], 0.0)
+    assert np.allclose(x[held], shell.grid.nodes()[held] @ np.eye(2, 3), atol=1e-14)
+    assert np.all(x[~held, 2] < 0.0)
+    with pytest.raises(LoadError, match="acts only on node"):
+        Problem(shell, constraints=[Clamp(edge)], loads=[PointLoad(edge, (0.0, 0.0, -1.0))])
+
+
+def test_static_solve_evaluates_time_dependent_factors_at_the_given_time(shell):
+    """solve_static(time=...) evaluates load factors that are callables of time there: a load
+    ramped over 2 time units is off at t = 0, half at t = 1 and whole for t = inf (the scenario
+    runner's static solve), where the plain load is reached."""
+    import math
+
+    def edge(a1, a2):
+        return np.isclose(a1, 0.0)
+
+    def ramp(t):
+        return min(1.0, t / 2.0)
+
+    def tip(factor, **kw):
+        problem = Problem(shell, constraints=[Clamp(edge)], loads=[SurfaceLoad((0, 0, -1e-4), factor=factor)])
+        return problem.solve_static(load_steps=1, **kw).x[:, 2].min()
+
+    full = tip(1.0)
+    assert full < 0.0
+    assert tip(ramp) == 0.0 and tip(ramp, time=0.0) == 0.0
+    assert abs(tip(ramp, time=1.0) - 0.5 * full) < 0.02 * abs(full)  # nearly linear at this load
+    assert abs(tip(ramp, time=math.inf) - full) <= 1e-12 * abs(full)
+    with pytest.raises(SolverError, match="time must be a number"):
+        Problem(shell, constraints=[Clamp(edge)]).solve_static(time=float("nan"))

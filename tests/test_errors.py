@@ -70,6 +70,25 @@ SCENARIO_CASES = [
     ),
     ("misspelled mesh key", from_dict(**{"mesh.nodez": [4, 4]}), ScenarioError, r"mesh\.nodez.*did you mean 'nodes'"),
     ("mesh not a table", from_dict(mesh=5), ScenarioError, r"mesh must be a table"),
+    (
+        "time.static a string",
+        from_dict(**{"time.static": "yes"}),
+        ScenarioError,
+        r"time\.static = 'yes' is not allowed; choose one of true, false",
+    ),
+    ("time.static a number", from_dict(**{"time.static": 1}), ScenarioError, r"time\.static = 1 is not allowed"),
+    (
+        "disk table without radius",
+        from_dict(render={"table": {"shape": "disk", "center": [0.0, 0.0]}}),
+        ScenarioError,
+        r"render\.table: a disk table needs radius",
+    ),
+    (
+        "unknown key, no suggestion",
+        from_dict(**{"mesh.zzz": 1}),
+        ScenarioError,
+        r"mesh\.zzz: unknown key\. Allowed keys",
+    ),
     ("mesh.size wrong type", from_dict(**{"mesh.size": "10"}), ScenarioError, r"mesh\.size must be a list of 2"),
     ("mesh.size negative", from_dict(**{"mesh.size": [1.0, -2.0]}), ScenarioError, r"mesh\.size\[1\] must be > 0"),
     ("mesh.size infinite", from_dict(**{"mesh.size": [float("inf"), 1.0]}), ScenarioError, r"mesh\.size\[0\].*finite"),
@@ -200,16 +219,22 @@ SCENARIO_CASES = [
         r"constraints\[0\]: Pin: where selects no node",
     ),
     (
+        "point outside the domain",
+        built(**_where({"points": [[0.5, 100.0]]})),
+        ScenarioError,
+        r"constraints\[0\]\.where\.points: \[0\.5, 100\] lies outside the domain \(a2 from 0 to",
+    ),
+    (
         "node index outside the grid",
         built(**_where({"nodes": [[9, 0]]})),
         ConstraintError,
         r"constraints\[0\]: .*\(9, 0\) outside the 4 x 4 grid",
     ),
     (
-        "point load on pinned nodes",
-        built(**{"loads.0": {"type": "point", "where": {"nodes": [[0, 1], [2, 2]]}, "force": [0, 0, 1]}}),
+        "point load on pinned nodes only",
+        built(**{"loads.0": {"type": "point", "where": {"nodes": [[0, 1], [0, 2]]}, "force": [0, 0, 1]}}),
         LoadError,
-        r"loads\[0\].*\(k, l\) = \[\(0, 1\)\], which the constraints hold fixed",
+        r"loads\[0\] \(PointLoad\) acts only on node\(s\) \(k, l\) = \[\(0, 1\), \(0, 2\)\], which the constraints hold fixed",
     ),
     (
         "normal load on pinned nodes",
@@ -391,7 +416,10 @@ def test_malformed_files(tmp_path, content, message):
 def test_missing_files_and_names(tmp_path):
     with pytest.raises(ScenarioError, match=r"nowhere\.toml' not found"):
         load_scenario(tmp_path / "nowhere.toml")
-    with pytest.raises(ScenarioError, match=r"no built-in scenario 'tablecloht'; built-in: .*tablecloth"):
+    with pytest.raises(
+        ScenarioError,
+        match=r"no built-in scenario 'tablecloht' \(did you mean 'tablecloth'\?\); built-in: .*tablecloth",
+    ):
         load_scenario("tablecloht")
 
 
@@ -409,3 +437,16 @@ def test_the_cli_refuses_a_static_solve_of_a_free_sheet(tmp_path, capsys):
     assert main(["run", "folds", "--nodes", "4x4", "--static", "--no-render", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err and "rigid motion(s) free" in err and "translation along x" in err
+
+
+@pytest.mark.parametrize("fd", [False, True])
+def test_shell_methods_refuse_a_vector_of_another_length_and_an_unknown_tangent(fd):
+    from cosserat_fem.fd import FDShell
+
+    mesh = cf.rectangle((0, 1), (0, 1), nodes=(5, 5))
+    shell = (FDShell if fd else cf.Shell)(mesh, cf.Material(1.0, 0.01))
+    for method in (shell.energy, shell.gradient, shell.hessian, shell.area):
+        with pytest.raises(MeshError, match=rf"has {shell.dof_count} dofs .*got an array of shape \(5,\)"):
+            method(np.zeros(5))
+    with pytest.raises(MeshError, match=r"kind must be .*'bogus'"):
+        shell.hessian(shell.rest_dofs, "bogus")

@@ -129,9 +129,19 @@ class FDShell:
         shape (dof_count,) (the protocol's ``interpolate``, used e.g. for initial perturbations)."""
         return _sample(shape, self.grid.nodes()).ravel()
 
+    def _vector(self, dofs):
+        """dofs (a vector or a State) as floats, checked against this shell's dof count."""
+        x = _dofs_of(dofs)
+        if x.shape != (self.dof_count,):
+            raise MeshError(
+                f"a state of this shell has {self.dof_count} dofs (x, y, z of each node), got an array of "
+                f"shape {x.shape}; start from shell.rest_dofs or a State of this shell"
+            )
+        return x
+
     def difference_vectors(self, dofs):
         """q = (r_1, r_2, r_11, r_12, r_22) at the nodes, (node_count, 5, 3), variant stencils."""
-        return (self.stacked_operator @ _dofs_of(dofs)).reshape(self.node_count, 5, 3)
+        return (self.stacked_operator @ self._vector(dofs)).reshape(self.node_count, 5, 3)
 
     def _tangents_reference(self, dofs):
         t = (self._reference_tangents @ dofs).reshape(2, self.node_count, 3)
@@ -217,7 +227,7 @@ class FDShell:
         a1 = np.asarray(a1, dtype=float)
         shape = np.broadcast_shapes(a1.shape, np.shape(a2))
         a1, a2 = np.broadcast_to(a1, shape), np.broadcast_to(np.asarray(a2, dtype=float), shape)
-        X = self.positions(_dofs_of(state))
+        X = self.positions(self._vector(state))
         return (ops_.interpolation(self.grid, a1, a2) @ X).reshape(shape + (3,))
 
     def geometry(self, state, a1, a2, previous_normals=None):
@@ -227,7 +237,7 @@ class FDShell:
         a1 = np.asarray(a1, dtype=float)
         shape = np.broadcast_shapes(a1.shape, np.shape(a2))
         a1, a2 = np.broadcast_to(a1, shape), np.broadcast_to(np.asarray(a2, dtype=float), shape)
-        dofs = _dofs_of(state)
+        dofs = self._vector(state)
         normal = None if previous_normals is None else self.normals(dofs, previous_normals)
         nodal = nodal_geometry(self.ops, self.positions(dofs), normal)
         interp = ops_.interpolation(self.grid, a1, a2)
@@ -269,13 +279,13 @@ class FDShell:
 
     def energy_gradient(self, dofs):
         """The exact dE/d(dofs) of the discrete energy, (N,), for every variant."""
-        _, gq, _ = self._node_terms(_dofs_of(dofs), None)
+        _, gq, _ = self._node_terms(self._vector(dofs), None)
         return self.stacked_operator.T @ gq.ravel()
 
     def energy_hessian(self, dofs, kind="exact"):
         """The exact Hessian of the discrete energy (or its "gauss-newton" / "projected" forms),
         CSR (N, N), for every variant."""
-        _, _, H = self._node_terms(_dofs_of(dofs), kind)
+        _, _, H = self._node_terms(self._vector(dofs), kind)
         S = self.stacked_operator
         return (S.T @ ops_.block_diagonal(H) @ S).tocsr()
 
@@ -289,7 +299,7 @@ class FDShell:
 
     def paper_terms(self, dofs, previous_normals=None):
         """:class:`~cosserat_fem.fd.rigidity.PaperTerms` (K(r), t0, l, normals) at dofs."""
-        return paper_terms(self, _dofs_of(dofs), previous_normals)
+        return paper_terms(self, self._vector(dofs), previous_normals)
 
     def stiffness_matrix(self, dofs, previous_normals=None):
         """The rigidity matrix K(r) of eq. 34, CSR (N, N) [force/length]."""
@@ -302,7 +312,7 @@ class FDShell:
     def internal_force(self, dofs, previous_normals=None):
         """The paper's internal force t + l = K(r) r - t0 + l, (N,) [force]."""
         K, t0, l, _ = self.paper_terms(dofs, previous_normals)
-        return K @ _dofs_of(dofs) - t0 + l
+        return K @ self._vector(dofs) - t0 + l
 
     # ---------------------------------------------------------------- protocol: assembly
     def assemble(self, dofs, kind="exact"):
@@ -313,7 +323,7 @@ class FDShell:
         K(r) r - t0 + l and the rigidity matrix K(r) (any kind but None) -- this is the paper's
         force, NOT the exact gradient of the discrete energy (see ``energy_gradient``).
         """
-        dofs = _dofs_of(dofs)
+        dofs = self._vector(dofs)
         if kind is not None and kind not in KINDS:
             raise MeshError(f"kind must be one of {KINDS} or None, got {kind!r}")
         if self.variant == "conservative":
@@ -350,7 +360,7 @@ class FDShell:
     def area(self, dofs):
         """Area of the surface at dofs [length^2]: trapezoidal sum of |r_1 x r_2| with the
         second-order one-sided stencils (every variant)."""
-        t1, t2 = self._tangents_reference(_dofs_of(dofs))
+        t1, t2 = self._tangents_reference(self._vector(dofs))
         return float(np.linalg.norm(np.cross(t1, t2), axis=1) @ self.trapezoid)
 
     # ---------------------------------------------------------------- dynamics helpers
@@ -378,7 +388,7 @@ class FDShell:
         lam0 = self.damping / self.rest_area()
         if rule == "constant" or dofs is None:
             return np.repeat(lam0 * self.node_area, 3)
-        t1, t2 = self._tangents_reference(_dofs_of(dofs))
+        t1, t2 = self._tangents_reference(self._vector(dofs))
         current = self.trapezoid * np.linalg.norm(np.cross(t1, t2), axis=1)  # nodal current areas
         return np.repeat(lam0 * (current.sum() / self.rest_area()) * current, 3)
 

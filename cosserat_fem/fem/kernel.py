@@ -424,7 +424,7 @@ class ElementKernel:
         energy, element vectors and the sums of its element matrices, and they are added here in
         chunk order, so the result is the same on any number of threads, to the last bit."""
         if kind not in (None, "exact", "gauss-newton", "projected"):
-            raise ValueError(f"kind must be 'exact', 'gauss-newton' or 'projected', got {kind!r}")
+            raise MeshError(f"kind must be 'exact', 'gauss-newton', 'projected' (or None: no tangent), got {kind!r}")
 
         def chunk_terms(i, chunk):
             e, gq, H = self._point_terms(dofs, chunk, i, kind)

@@ -223,7 +223,7 @@ class Shell:
         a1 = np.broadcast_to(a1, shape).ravel()
         a2 = np.broadcast_to(a2, shape).ravel()
         e, s, t = self.grid.locate(a1, a2)
-        c = self.kernel.local_coefficients(np.asarray(dofs, dtype=float), e)  # (npts, 16, 3)
+        c = self.kernel.local_coefficients(self._vector(dofs), e)  # (npts, 16, 3)
         hx, hy = self.element_sizes[e, 0], self.element_sizes[e, 1]
         out = {}
         for p in range(order + 1):
@@ -242,17 +242,28 @@ class Shell:
         parametric points, as a :class:`~cosserat_fem.geometry.SurfaceGeometry`."""
         return surface_geometry(self.derivatives(_dofs_of(state), a1, a2, order=3))
 
+    def _vector(self, dofs):
+        """dofs (a vector or a State) as floats, checked against this shell's dof count."""
+        x = np.asarray(_dofs_of(dofs), dtype=float)
+        if x.shape != (self.dof_count,):
+            raise MeshError(
+                f"a state of this shell has {self.dof_count} dofs (12 per node: the value, d/da1, d/da2 and "
+                f"d2/da1da2 of x, y, z), got an array of shape {x.shape}; start from shell.rest_dofs or a "
+                "State of this shell"
+            )
+        return x
+
     # ----------------------------------------------------------------------------------------
     def energy(self, dofs):
         """Total elastic energy E = integral of W over the rest area [energy]."""
-        return self.kernel.energy(np.asarray(dofs, dtype=float))
+        return self.kernel.energy(self._vector(dofs))
 
     def gradient(self, dofs):
         """dE/d(dofs), shape (dof_count,)."""
-        return self.kernel.gradient(np.asarray(dofs, dtype=float))[1]
+        return self.kernel.gradient(self._vector(dofs))[1]
 
     def energy_and_gradient(self, dofs):
-        return self.kernel.gradient(np.asarray(dofs, dtype=float))
+        return self.kernel.gradient(self._vector(dofs))
 
     def hessian(self, dofs, kind="exact"):
         """Tangent matrix, CSR (dof_count, dof_count).
@@ -261,12 +272,12 @@ class Shell:
         the strain map; positive semi-definite) or "projected" (each quadrature point's Hessian
         projected onto the positive semi-definite cone).
         """
-        return self.kernel.hessian(np.asarray(dofs, dtype=float), kind=kind)
+        return self.kernel.hessian(self._vector(dofs), kind=kind)
 
     def assemble(self, dofs, kind="exact"):
         """(E, dE/ddofs, tangent) in one pass; kind as in :meth:`hessian`, or None for no
         tangent."""
-        return self.kernel.assemble(np.asarray(dofs, dtype=float), kind=kind)
+        return self.kernel.assemble(self._vector(dofs), kind=kind)
 
     def mass_matrix(self, *, lumped=False):
         """Mass matrix [mass] from the total mass: density mu0 = mass / rest area per unit rest
@@ -297,7 +308,7 @@ class Shell:
         if rule == "constant" or dofs is None:
             density = np.full(self.kernel.dA0.size, lam0)
         elif rule == "paper":
-            J = self.kernel.area_ratios(np.asarray(dofs, dtype=float))
+            J = self.kernel.area_ratios(self._vector(dofs))
             density = lam0 * (self.area(dofs) / self.rest_area()) * J
         else:
             raise MeshError(f"damping rule must be 'paper' or 'constant', got {rule!r}")
@@ -323,13 +334,13 @@ class Shell:
 
     def area(self, dofs):
         """Area of the surface in state ``dofs`` [length^2]."""
-        return self.kernel.area(np.asarray(dofs, dtype=float))
+        return self.kernel.area(self._vector(dofs))
 
     def energy_density(self, dofs, a1, a2):
         """Elastic energy W per unit rest area at parametric points, shape a1.shape."""
         from ..strain import strains
 
-        D = self.derivatives(np.asarray(dofs, dtype=float), a1, a2, order=2)
+        D = self.derivatives(self._vector(dofs), a1, a2, order=2)
         D0 = self.derivatives(self.rest_dofs, a1, a2, order=2)
         shape = D[(0, 0)].shape[:-1]
 

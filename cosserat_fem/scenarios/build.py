@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import difflib
 import math
 import numbers
 import tomllib
@@ -19,7 +20,7 @@ from ..materials import Material
 from ..problem import Problem
 from .schema import Fields
 
-__all__ = ["Scenario", "load_scenario", "builtin_names", "builtin_text"]
+__all__ = ["Scenario", "load_scenario", "builtin_names", "builtin_text", "discretization_name"]
 
 _TOP = {"scenario", "mesh", "material", "body", "constraints", "loads", "initial", "time", "render"}
 _WHERE = {"all", "disk", "box", "edge", "nodes", "points"}
@@ -34,7 +35,11 @@ def builtin_names():
 
 def builtin_text(name):
     if name not in builtin_names():
-        raise ScenarioError(f"no built-in scenario {name!r}; built-in: {', '.join(builtin_names())}")
+        close = difflib.get_close_matches(name, builtin_names(), n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ScenarioError(
+            f"no built-in scenario {name!r}{hint}; built-in: {', '.join(builtin_names())} (or give a path to a .toml file)"
+        )
     return resources.files(__package__).joinpath(f"{name}.toml").read_text()
 
 
@@ -159,6 +164,12 @@ class Scenario:
                 "height": tb.number("height", default=0.0),
                 "thickness": tb.number("thickness", default=1.0, low=0.0, low_open=True),
             }
+            size_key = {"disk": "radius", "box": "half_size"}[render["table"]["shape"]]
+            if render["table"][size_key] is None:
+                raise ScenarioError(
+                    f"render.table: a {render['table']['shape']} table needs {size_key} "
+                    f"({'a number > 0' if size_key == 'radius' else 'two numbers > 0'}); add it to [render.table]"
+                )
         return Scenario(
             name,
             description,
@@ -191,18 +202,16 @@ class Scenario:
         """(shell, problem, initial dofs). Errors of the pieces (a ``where`` that selects no
         node, a load on fixed nodes...) name the scenario entry they come from (the Problem
         names them ``constraints[i]``, ``loads[i]``)."""
+        variant = discretization_variant(discretization)
         grid = self.mesh(nodes)
         if discretization == "fem":
             from ..fem.shell import Shell
 
             shell = Shell(grid, self.material, mass=self.mass, damping=self.damping)
-        elif discretization.startswith("fd"):
+        else:
             from ..fd import FDShell
 
-            variant = discretization.split(":", 1)[1] if ":" in discretization else "conservative"
             shell = FDShell(grid, self.material, mass=self.mass, damping=self.damping, variant=variant)
-        else:
-            raise ScenarioError(f"discretization must be 'fem' or 'fd[:variant]', got {discretization!r}")
         constraints = [build(grid) for build in self.constraints]
         loads = [build(grid) for build in self.loads]
         problem = Problem(shell, constraints=constraints, loads=loads, solver=solver)
@@ -224,6 +233,29 @@ class Scenario:
             if not np.all(np.isfinite(x0)):
                 raise ScenarioError(f"initial.perturbation.amplitude = {p['amplitude']!r} gives non-finite positions")
         return shell, problem, x0
+
+
+def discretization_variant(discretization):
+    """None for "fem", the FD variant for "fd" (the conservative one) or "fd:VARIANT"; any
+    other name is refused with the list of names."""
+    from ..fd.shell import VARIANTS
+
+    names = ["fem", "fd"] + [f"fd:{v}" for v in VARIANTS]
+    if discretization == "fem":
+        return None
+    if discretization == "fd":
+        return "conservative"
+    if isinstance(discretization, str) and discretization in names:
+        return discretization.split(":", 1)[1]
+    close = difflib.get_close_matches(str(discretization), names, n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    raise ScenarioError(f"discretization {discretization!r} is not known{hint}; choose one of {', '.join(names)}")
+
+
+def discretization_name(discretization):
+    """The full name of a discretization: "fem" or "fd:VARIANT" ("fd" is "fd:conservative")."""
+    variant = discretization_variant(discretization)
+    return "fem" if variant is None else f"fd:{variant}"
 
 
 def _in_entry(path, make, *args, **kwargs):
@@ -309,6 +341,13 @@ def _where(path, spec):
     def nearest(grid):
         out = []
         for a1, a2 in pts:
+            for name, v, axis in (("a1", a1, grid.a1), ("a2", a2, grid.a2)):
+                slack = 1e-9 * max(1.0, abs(axis[-1] - axis[0]))
+                if not axis[0] - slack <= v <= axis[-1] + slack:
+                    raise ScenarioError(
+                        f"{path}.points: [{a1:g}, {a2:g}] lies outside the domain ({name} from {axis[0]:g} to "
+                        f"{axis[-1]:g}, mesh.origin + mesh.size); give a point of the sheet"
+                    )
             out.append([int(np.argmin(np.abs(grid.a1 - a1))), int(np.argmin(np.abs(grid.a2 - a2)))])
         return out
 

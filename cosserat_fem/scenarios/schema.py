@@ -29,7 +29,7 @@ class Fields:
             key = unknown[0]
             close = difflib.get_close_matches(key, list(allowed), n=1)
             hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise ScenarioError(f"{self._name(key)}: unknown key{hint} Allowed keys: {', '.join(sorted(allowed))}")
+            raise ScenarioError(f"{self._name(key)}: unknown key{hint}. Allowed keys: {', '.join(sorted(allowed))}")
 
     def _name(self, key):
         return f"{self.path}.{key}" if self.path else key
@@ -93,11 +93,12 @@ class Fields:
         value, given = self._get(key, default, required)
         if not given:
             return value
-        if value not in options:
-            close = difflib.get_close_matches(str(value), list(options), n=1)
+        # the same type too: 1 == True, and a bool has no len() for difflib
+        if not any(type(value) is type(o) and value == o for o in options):
+            close = difflib.get_close_matches(str(value), [str(o) for o in options], n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             raise ScenarioError(
-                f"{self._name(key)} = {value!r} is not allowed{hint}; choose one of {', '.join(options)}"
+                f"{self._name(key)} = {value!r} is not allowed{hint}; choose one of {', '.join(map(_toml, options))}"
             )
         return value
 
@@ -116,3 +117,8 @@ class Fields:
         if not isinstance(value, list) or not all(isinstance(v, dict) for v in value):
             raise ScenarioError(f"{self._name(key)} must be an array of tables ([[{key}]] blocks), got {value!r}")
         return value
+
+
+def _toml(value):
+    """A value as a scenario file writes it (true, not True)."""
+    return str(value).lower() if isinstance(value, bool) else repr(value) if isinstance(value, str) else str(value)
