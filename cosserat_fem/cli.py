@@ -93,6 +93,10 @@ def _run(args):
         checkpoint_every=args.checkpoint_every,
     )
     m = summary["metrics"]
+    if args.resume and "resumed_from" not in summary:
+        print(f"  (no checkpoint in {out}: this was a new run)")
+    elif "resumed_from" in summary:
+        print(f"  resumed from t = {summary['resumed_from']:g}")
     print(
         f"  {summary['nodes'][0]} x {summary['nodes'][1]} nodes, {summary['dofs']} dofs, {summary['mode']}, "
         f"{summary['wall_seconds']:.1f} s wall"

@@ -105,7 +105,11 @@ def test_resuming_a_finished_run_keeps_its_summary_and_refuses_an_earlier_end(tm
     scenario = _scenario(tmp_path)
     assert _run(scenario, "--out", out) == 0
     before = _summary(out)
+    capsys.readouterr()
     assert _run(scenario, "--out", out, "--resume") == 0  # nothing left to do
+    assert "resumed from t = 1" in capsys.readouterr().out
+    assert _run(scenario, "--out", tmp_path / "new", "--resume") == 0
+    assert "no checkpoint in" in capsys.readouterr().out
     after = _summary(out)
     for key in ("t", "energies", "steps", "newton_iterations", "metrics"):
         assert after[key] == before[key], key
