@@ -102,6 +102,12 @@ def free_rigid_motions(shell, fixed):
     """Descriptions of the rigid motions that the fixed dofs leave free (empty if none, or if the
     dof layout is unknown): a basis of the free combinations, rotations about the centroid of the
     held nodes."""
+    return [_describe(row) for row in _echelon(_free_basis(shell, fixed))]
+
+
+def _free_basis(shell, fixed):
+    """A basis (k, 6) of the free combinations of the six rigid motions (translations x, y, z,
+    then rotations about the centroid of the held nodes); (0, 6) if none or the layout is unknown."""
     fixed = np.asarray(fixed, dtype=int)
     n = shell.node_count
     layout = 12 if shell.dof_count == 12 * n else 3
@@ -115,15 +121,13 @@ def free_rigid_motions(shell, fixed):
     pivot = shell.positions(shell.rest_dofs)[held].mean(axis=0) if held.size else None
     motions = rigid_motions(shell, pivot)
     if motions is None:
-        return []
+        return np.zeros((0, 6))
     A = motions[:, fixed]  # (6, fixed count): what each motion does to the held dofs
     if A.shape[1] == 0:
-        null = np.eye(6)
-    else:
-        _, sv, vt = np.linalg.svd(A.T, full_matrices=True)
-        rank = int(np.sum(sv > 1e-9 * max(sv.max(initial=0.0), 1e-300)))
-        null = vt[rank:]
-    return [_describe(row) for row in _echelon(null)]
+        return np.eye(6)
+    _, sv, vt = np.linalg.svd(A.T, full_matrices=True)
+    rank = int(np.sum(sv > 1e-9 * max(sv.max(initial=0.0), 1e-300)))
+    return vt[rank:]
 
 
 def _echelon(rows, tol=1e-9):
@@ -159,11 +163,21 @@ def _describe(row):
 
 def check_supports(shell, fixed):
     """Raise :class:`~cosserat_fem.errors.RigidMotionError` (a ConstraintError) if the fixed dofs
-    leave a rigid motion free: a static problem would be singular."""
-    free = free_rigid_motions(shell, fixed)
-    if free:
+    leave a translation free (alone or combined with rotations): along it a load does unbounded
+    work, or the sheet has no position at all, so a static problem has no solution. Rotations
+    alone (a sheet hung from one point, from two, or along a line) are allowed: a dead load's
+    potential is bounded along a rotation, so the hanging equilibria exist (the solver finds a
+    stable one). Returns the free rotations' descriptions (empty if none)."""
+    null = _free_basis(shell, fixed)
+    if null.shape[0] == 0:
+        return []
+    free = [_describe(row) for row in _echelon(null)]
+    rotation_rank = np.linalg.matrix_rank(null[:, 3:], tol=1e-9) if null.shape[0] else 0
+    if rotation_rank < null.shape[0]:  # a combination with no rotation: a free translation
         raise RigidMotionError(
-            f"the constraints leave {len(free)} rigid motion(s) free, so a static solve has no unique "
-            f"solution: {'; '.join(free)}. Add constraints (Pin/Clamp) that hold them, e.g. pin three "
-            "nodes not on one line, or simulate the motion instead (dynamics allows free rigid motions)"
+            f"the constraints leave {len(free)} rigid motion(s) free, among them a translation, so a static "
+            f"solve has no solution: {'; '.join(free)}. Add constraints (Pin/Clamp) that hold them, e.g. pin "
+            "one node in x, y and z (the sheet may then hang from it), or simulate the motion instead "
+            "(dynamics allows free rigid motions)"
         )
+    return free

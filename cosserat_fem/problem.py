@@ -73,8 +73,10 @@ class Problem:
 
     def check_supports(self):
         """Raise :class:`~cosserat_fem.errors.RigidMotionError` (a ConstraintError) naming the rigid
-        motions the constraints leave free (a static solve needs none; a simulation does not care)."""
-        check_supports(self.shell, self.fixed)
+        motions the constraints leave free when a translation is among them (a static solve has no
+        solution then; a simulation does not care). Free rotations alone (a sheet hung from a point
+        or an edge) are allowed and returned, as descriptions."""
+        return check_supports(self.shell, self.fixed)
 
     # ----------------------------------------------------------------------------------------
     def initial_state(self):

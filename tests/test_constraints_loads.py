@@ -184,3 +184,26 @@ def test_static_solve_evaluates_time_dependent_factors_at_the_given_time(shell):
     assert abs(tip(ramp, time=math.inf) - full) <= 1e-12 * abs(full)
     with pytest.raises(SolverError, match="time must be a number"):
         Problem(shell, constraints=[Clamp(edge)]).solve_static(time=float("nan"))
+
+
+def test_a_sheet_hung_along_an_edge_or_from_two_corners_is_solved_statically():
+    """Free rotations about the supports are allowed in a static solve (a dead load's potential is
+    bounded along a rotation, so a hanging equilibrium exists); free translations are not. A
+    square sheet pinned along its top edge (a hinge) or at its two top corners, under gravity,
+    hangs straight down in the plane y = 1 (its weight has no moment about the hinge there), in
+    equilibrium checked from the gradient and the load."""
+    from cosserat_fem import Gravity
+
+    sheet = Shell(rectangle((0, 1), (0, 1), nodes=(9, 9)), Material(100.0, 0.01), mass=1.0)
+    for support in (Pin(lambda a1, a2: np.isclose(a2, 1.0)), Pin(np.array([(0, 8), (8, 8)]))):
+        problem = Problem(sheet, constraints=[support], loads=[Gravity((0, 0, -9.81))])
+        assert problem.check_supports() == ["rotation about x"]
+        state = problem.solve_static()
+        _, g, _ = sheet.assemble(state.dofs, kind=None)
+        F, _, _ = problem.load_terms(state.dofs)
+        assert np.abs((g - F)[problem.free]).max() <= 1e-7 * np.abs(F).max()
+        assert np.abs(state.x[:, 1] - 1.0).max() < 1e-6  # hanging in the plane of the hinge
+        assert -1.06 < state.x[:, 2].min() < -1.0  # its unit length, stretched by its weight
+    free = Problem(sheet, constraints=[Pin(lambda a1, a2: np.isclose(a2, 1.0), components="z")])
+    with pytest.raises(ConstraintError, match="among them a translation"):
+        free.solve_static()

@@ -346,10 +346,10 @@ API_CASES = [
     ),
     ("static solve, nothing held", _static([]), ConstraintError, r"6 rigid motion\(s\) free.*translation along x"),
     (
-        "static solve, pinned edge is a hinge",
-        _static([cf.Pin(lambda a1, a2: np.isclose(a1, 0))]),
+        "static solve, an edge held in x and y only",  # (a hinge held in x, y, z is allowed: hanging)
+        _static([cf.Pin(lambda a1, a2: np.isclose(a1, 0), components="xy")]),
         ConstraintError,
-        r"1 rigid motion\(s\) free.*: rotation about y\.",
+        r"3 rigid motion\(s\) free, among them a translation.*: translation along z; rotation about x; rotation about y\.",
     ),
     (
         "static solve, z pinned only",
