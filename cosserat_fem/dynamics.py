@@ -25,7 +25,7 @@ import numpy as np
 from .errors import CosseratError, SolverError
 from .linalg import combine
 from .state import SolveRecord, State, start_of_run
-from .static import FrozenTangent, body_size, newton
+from .static import _TANGENTS, FrozenTangent, body_size, newton
 
 __all__ = ["Newmark", "GeneralizedAlpha", "simulate", "INTEGRATORS", "IntegratorState"]
 
@@ -182,7 +182,10 @@ def simulate(
     dt): the steps land exactly on the output times, and a State is yielded at the start and at
     every output time; integrator: "newmark" or "generalized-alpha" (with rho_inf);
     initial: State or dof vector (default the rest state); velocity: initial dof velocity;
-    lumped_mass: HRZ-lumped mass matrix; damping_rule: "paper" (eq. 35) or "constant".
+    lumped_mass: HRZ-lumped mass matrix (the loads stay consistent, so a uniform load drives
+    the slope dofs of boundary nodes, whose lumped masses are small: a 9 x 9 sheet falling freely
+    under gravity bends by 1.2e-2 of its size in one time unit (dt 0.1), where the consistent mass
+    keeps it flat to 4e-12; faster steps, less accurate); damping_rule: "paper" (eq. 35) or "constant".
     Each State carries ``energies``: kinetic, elastic, external_work, dissipated and balance
     (kinetic + elastic - external_work + dissipated, constant for an exact integration), and
     ``checkpoint``, an :class:`IntegratorState` to continue from.
@@ -208,13 +211,77 @@ def simulate(
     solver's analysis is redone, so that a run resumed there gives bit for bit what the
     uninterrupted run gives (PARDISO's analysis depends on the first matrix it sees).
     """
+    # checked here, when the run is asked for, not at the first step of the generator below
     t_end = _positive("t_end", t_end)
     dt_max = _positive("dt", dt)
     every = dt_max if every is None else _positive("every", every)
     native = getattr(problem.shell, "native_integrators", {})
+    if integrator not in INTEGRATORS and integrator not in native:
+        allowed = sorted(INTEGRATORS) + sorted(native)
+        raise SolverError(f"integrator must be one of {allowed}, got {integrator!r}")
+    if integrator in native and resume is not None:
+        raise SolverError(f"integrator {integrator!r} cannot resume from a checkpoint; use 'newmark'")
+    if tangent not in _TANGENTS:
+        raise SolverError(f"tangent must be one of {_TANGENTS}, got {tangent!r}")
+    if damping_rule not in ("paper", "constant"):
+        raise SolverError(f"damping_rule must be 'paper' or 'constant', got {damping_rule!r}")
+    _positive("tolerance", tolerance)
+    if not isinstance(max_iterations, numbers.Integral) or isinstance(max_iterations, bool) or max_iterations < 1:
+        raise SolverError(f"max_iterations must be a whole number >= 1, got {max_iterations!r}")
+    if not isinstance(energy_tolerance, numbers.Real) or not energy_tolerance > 0:
+        raise SolverError(f"energy_tolerance must be a number > 0, got {energy_tolerance!r}")
+    if min_dt is not None:
+        _positive("min_dt", min_dt)
+    return _simulate(
+        problem,
+        t_end,
+        dt_max,
+        every,
+        integrator,
+        native,
+        rho_inf,
+        initial,
+        velocity,
+        lumped_mass,
+        damping_rule,
+        tangent,
+        tolerance,
+        max_iterations,
+        reuse_tangent,
+        adaptive,
+        min_dt,
+        energy_tolerance,
+        resume,
+        on_step,
+        progress,
+    )
+
+
+def _simulate(
+    problem,
+    t_end,
+    dt_max,
+    every,
+    integrator,
+    native,
+    rho_inf,
+    initial,
+    velocity,
+    lumped_mass,
+    damping_rule,
+    tangent,
+    tolerance,
+    max_iterations,
+    reuse_tangent,
+    adaptive,
+    min_dt,
+    energy_tolerance,
+    resume,
+    on_step,
+    progress,
+):
+    """The generator of :func:`simulate`, its arguments checked."""
     if integrator in native:
-        if resume is not None:
-            raise SolverError(f"integrator {integrator!r} cannot resume from a checkpoint; use 'newmark'")
         # a discretisation's own scheme (the paper's semi-implicit step for finite differences)
         yield from native[integrator](
             problem,
@@ -227,11 +294,6 @@ def simulate(
             progress=progress,
         )
         return
-    if integrator not in INTEGRATORS:
-        allowed = sorted(INTEGRATORS) + sorted(native)
-        raise SolverError(f"integrator must be one of {allowed}, got {integrator!r}")
-    if not isinstance(energy_tolerance, numbers.Real) or not energy_tolerance > 0:
-        raise SolverError(f"energy_tolerance must be a number > 0, got {energy_tolerance!r}")
     scheme = Newmark() if integrator == "newmark" else GeneralizedAlpha(rho_inf)
     shell = problem.shell
     min_dt = dt_max * 2.0**-12 if min_dt is None else _positive("min_dt", min_dt)

@@ -450,3 +450,19 @@ def test_shell_methods_refuse_a_vector_of_another_length_and_an_unknown_tangent(
             method(np.zeros(5))
     with pytest.raises(MeshError, match=r"kind must be .*'bogus'"):
         shell.hessian(shell.rest_dofs, "bogus")
+
+
+def test_simulate_checks_its_settings_when_called_not_at_the_first_step():
+    problem = cf.Problem(cf.Shell(cf.rectangle((0, 1), (0, 1), nodes=(3, 3)), cf.Material(1.0, 0.01)))
+    cases = [
+        ({"dt": -5.0}, r"dt must be a finite number > 0"),
+        ({"tangent": "foo"}, r"tangent must be one of .*'foo'"),
+        ({"damping_rule": "nonsense"}, r"damping_rule must be 'paper' or 'constant'"),  # even with no damping
+        ({"tolerance": -1.0}, r"tolerance must be a finite number > 0"),
+        ({"max_iterations": 0}, r"max_iterations must be a whole number >= 1"),
+        ({"integrator": "euler"}, r"integrator must be one of"),
+    ]
+    for options, message in cases:
+        args = {"t_end": 1.0, "dt": 0.1} | options
+        with pytest.raises(SolverError, match=message):
+            problem.simulate(args.pop("t_end"), args.pop("dt"), **args)  # no next(): raised at the call

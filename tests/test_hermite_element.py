@@ -75,3 +75,29 @@ def test_shell_dof_numbering_is_scikit_fems():
     D = shell.derivatives(dofs, x, y, order=2)
     assert np.allclose(np.moveaxis(np.asarray(field), 0, -1), D[(0, 0)], atol=1e-12)
     assert np.allclose(np.moveaxis(field.hess[:, 0, 1], 0, -1), D[(1, 1)], atol=1e-10)
+
+
+def test_a_rest_shape_smooth_on_omega_only_is_differentiated_inside_omega():
+    """Without ``derivatives`` the rest callable is differentiated by finite differences that are
+    one-sided at the borders, so it is only called inside Omega: z = a1**1.5 (NaN for a1 < 0)
+    is accepted, and a smooth shape keeps its derivatives to 1e-9 at every node."""
+    import cosserat_fem as cf
+
+    mesh = cf.rectangle((0, 1), (0, 1), nodes=(5, 5))
+    seen = []
+
+    def rest(a1, a2):
+        seen.append((np.min(a1), np.max(a1), np.min(a2), np.max(a2)))
+        return a1, a2, np.sin(a1) * np.cos(2 * a2)
+
+    shell = cf.Shell(mesh, cf.Material(10.0, 0.1), rest=rest)
+    lo = np.min(seen, axis=0)
+    hi = np.max(seen, axis=0)
+    assert lo[0] >= 0.0 and lo[2] >= 0.0 and hi[1] <= 1.0 and hi[3] <= 1.0
+    d = shell.rest_dofs.reshape(-1, 4, 3)[:, :, 2]
+    a1, a2 = shell.grid.nodes().T
+    exact = [np.sin(a1) * np.cos(2 * a2), np.cos(a1) * np.cos(2 * a2), -2 * np.sin(a1) * np.sin(2 * a2)]
+    exact.append(-2 * np.cos(a1) * np.sin(2 * a2))
+    assert max(np.abs(d[:, k] - exact[k]).max() for k in range(4)) < 1e-9
+    with np.errstate(invalid="raise"):
+        cf.Shell(mesh, cf.Material(10.0, 0.1), rest=lambda a1, a2: (a1, a2, 0.3 * a1**1.5))

@@ -37,31 +37,54 @@ def _call(rest, a1, a2):
     return out
 
 
-# 4th-order central differences: f'(0) ~ sum c_i f(i h) / h over i = -2..2
-_D1 = np.array([1.0, -8.0, 0.0, 8.0, -1.0]) / 12.0
+def _weights(shift):
+    """4th-order weights of f'(0) ~ sum_i c_i f((shift + i) h) / h, i = -2..2: central for shift 0,
+    one-sided (all points on one side of 0) for shift +-2."""
+    k = shift + np.arange(-2, 3, dtype=float)
+    V = np.vander(k, 5, increasing=True).T  # V[p, i] = k_i^p
+    rhs = np.zeros(5)
+    rhs[1] = 1.0
+    return k, np.linalg.solve(V, rhs)
 
 
-def hermite_data(rest, a1, a2, step):
+_STENCILS = {shift: _weights(shift) for shift in (-2, 0, 2)}
+
+
+def _stencil(a, lo, hi, h):
+    """Per point offsets and weights (npts, 5): central inside, one-sided within 2 h of a border,
+    so that the callable is never evaluated outside [lo, hi]."""
+    shift = np.zeros(np.shape(a), dtype=int)
+    if lo is not None:
+        shift = np.where(a - 2 * h < lo - 1e-12 * h, 2, shift)
+        shift = np.where(a + 2 * h > hi + 1e-12 * h, np.where(shift == 2, 0, -2), shift)
+    offsets = np.stack([_STENCILS[int(s)][0] for s in shift.ravel()]).reshape(np.shape(a) + (5,))
+    weights = np.stack([_STENCILS[int(s)][1] for s in shift.ravel()]).reshape(np.shape(a) + (5,))
+    return offsets, weights
+
+
+def hermite_data(rest, a1, a2, step, bounds=None):
     """(r, r_1, r_2, r_12) of the rest shape at points a1, a2, each shape (..., 3).
 
-    Uses ``rest.derivatives`` when the callable has it (exact), else 4th-order central
-    differences with the given parametric step (the callable is then evaluated up to 2 steps
-    outside Omega).
+    Uses ``rest.derivatives`` when the callable has it (exact), else 4th-order finite differences
+    with the given parametric step: central, and one-sided near the borders of ``bounds``
+    ((a1_lo, a1_hi), (a2_lo, a2_hi)), so that the callable is only evaluated inside Omega (a
+    shape that is smooth on Omega only, like a1**1.5 at a1 = 0, works). Without bounds: central
+    everywhere (up to 2 steps outside the points).
     """
     if hasattr(rest, "derivatives"):
         parts = rest.derivatives(a1, a2)
         return tuple(np.asarray(p, dtype=float) for p in parts)
     h1, h2 = step
+    (lo1, hi1), (lo2, hi2) = bounds if bounds is not None else ((None, None), (None, None))
+    o1, w1 = _stencil(a1, lo1, hi1, h1)
+    o2, w2 = _stencil(a2, lo2, hi2, h2)
     r = _call(rest, a1, a2)
-    offs = np.arange(-2, 3)
-    r1 = sum(c * _call(rest, a1 + o * h1, a2) for o, c in zip(offs, _D1) if c) / h1
-    r2 = sum(c * _call(rest, a1, a2 + o * h2) for o, c in zip(offs, _D1) if c) / h2
+    r1 = sum(w1[..., i, None] * _call(rest, a1 + o1[..., i] * h1, a2) for i in range(5)) / h1
+    r2 = sum(w2[..., j, None] * _call(rest, a1, a2 + o2[..., j] * h2) for j in range(5)) / h2
     r12 = 0.0
-    for o1, c1 in zip(offs, _D1):
-        if not c1:
-            continue
-        for o2, c2 in zip(offs, _D1):
-            if c2:
-                r12 = r12 + c1 * c2 * _call(rest, a1 + o1 * h1, a2 + o2 * h2)
+    for i in range(5):
+        for j in range(5):
+            w = (w1[..., i] * w2[..., j])[..., None]
+            r12 = r12 + w * _call(rest, a1 + o1[..., i] * h1, a2 + o2[..., j] * h2)
     r12 = r12 / (h1 * h2)
     return r, r1, r2, r12

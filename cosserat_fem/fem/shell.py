@@ -132,7 +132,8 @@ class Shell:
         g = self.grid
         nodes = g.nodes()
         ext = np.array([g.a1[-1] - g.a1[0], g.a2[-1] - g.a2[0]])
-        parts = hermite_data(shape, nodes[:, 0], nodes[:, 1], step=1e-3 * ext)
+        bounds = ((g.a1[0], g.a1[-1]), (g.a2[0], g.a2[-1]))
+        parts = hermite_data(shape, nodes[:, 0], nodes[:, 1], step=1e-3 * ext, bounds=bounds)
         dofs = np.stack([np.asarray(p, dtype=float).reshape(self.node_count, 3) for p in parts], axis=1)
         if not np.all(np.isfinite(dofs)):
             raise MeshError("the shape callable returned non-finite values (or derivatives) at the grid nodes")
