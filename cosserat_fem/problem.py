@@ -20,14 +20,18 @@ __all__ = ["Problem"]
 
 
 class Problem:
-    """shell: a discretised surface (``Shell``); constraints: ``Pin``/``Clamp``...; loads:
-    ``SurfaceLoad``/``PointLoad``/``EdgeLoad``/``EdgeMoment``...; solver: linear solver backend
-    ("auto", "pardiso", "superlu")."""
+    """shell: a discretised surface (``Shell``); constraints: ``Pin``/``Clamp``... (a list, or one);
+    loads: ``SurfaceLoad``/``PointLoad``/``EdgeLoad``/``EdgeMoment``... (a list, or one); solver:
+    linear solver backend ("auto", "pardiso", "superlu").
+
+    Constraints hold their dofs at the values of the state a solve starts from (the rest state
+    by default; ``solve_static(initial=...)`` or ``simulate(initial=...)`` with held dofs moved
+    prescribes that displacement)."""
 
     def __init__(self, shell, *, constraints=(), loads=(), solver="auto"):
         self.shell = shell
-        self.constraints = list(constraints)
-        self.loads = list(loads)
+        self.constraints = _pieces(constraints, "dofs", "constraints", ConstraintError)
+        self.loads = _pieces(loads, "terms", "loads", LoadError)
         for c in self.constraints:
             if not hasattr(c, "dofs"):
                 raise ConstraintError(f"{c!r} is not a constraint (it has no dofs(shell) method)")
@@ -221,6 +225,16 @@ class Problem:
         from .dynamics import simulate
 
         return simulate(self, t_end, dt, every=every, integrator=integrator, **options)
+
+
+def _pieces(value, method, name, error):
+    """A list of constraints or loads from one of them or an iterable of them."""
+    if hasattr(value, method):
+        return [value]
+    try:
+        return list(value)
+    except TypeError:
+        raise error(f"{name} must be a list of {name} (or one), got {value!r}") from None
 
 
 def _named(path, make, *args):

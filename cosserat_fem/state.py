@@ -13,9 +13,10 @@ __all__ = ["State", "SolveRecord", "start_of_run"]
 
 @dataclass
 class SolveRecord:
-    """How a solve went. steps: one dict per attempted load (or time) step with its
-    ``load_factor``, ``iterations``, ``residuals`` (max-norm of the free residual after each
-    iteration [F]) and ``converged``; seconds: wall time [s]."""
+    """How a solve went. steps: one dict per attempted step with its ``iterations``,
+    ``residuals`` (max-norm of the free residual after each iteration [F]) and ``converged``, and
+    ``load_factor`` for a load step of a static solve (``relaxation_tau`` in its relaxation) or
+    ``time`` and ``dt`` for a time step; seconds: wall time [s]."""
 
     steps: list = field(default_factory=list)
     seconds: float = 0.0
@@ -31,8 +32,9 @@ class SolveRecord:
         return sum(1 for s in self.steps if s["converged"])
 
     def summary(self):
+        kind = "time" if any("dt" in s for s in self.steps) else "load"
         return (
-            f"{'converged' if self.converged else 'failed'}: {self.accepted_steps} load steps "
+            f"{'converged' if self.converged else 'failed'}: {self.accepted_steps} {kind} steps "
             f"({len(self.steps) - self.accepted_steps} cut back), {self.iterations} Newton iterations, "
             f"{self.seconds:.2f} s"
         )
@@ -47,7 +49,8 @@ class State:
     velocity: time derivative of dofs, (dof_count,) or None; v: node velocities [L/T],
     (node_count, 3) or None. record: a :class:`SolveRecord` or None. acceleration: second time
     derivative of dofs, or None. energies: from a simulation, kinetic, elastic, external_work,
-    dissipated and balance [energy], or None.
+    dissipated and balance [energy], or None. A State yielded by a simulation also carries
+    ``checkpoint``, the integrator's state to resume from (see ``Problem.simulate``).
     """
 
     dofs: np.ndarray

@@ -207,3 +207,21 @@ def test_a_sheet_hung_along_an_edge_or_from_two_corners_is_solved_statically():
     free = Problem(sheet, constraints=[Pin(lambda a1, a2: np.isclose(a2, 1.0), components="z")])
     with pytest.raises(ConstraintError, match="among them a translation"):
         free.solve_static()
+
+
+def test_problem_takes_one_constraint_or_load_as_well_as_a_list(shell):
+    edge = [(0, 0), (0, 1), (0, 2)]
+    one = Problem(shell, constraints=Clamp(edge), loads=SurfaceLoad((0, 0, -1e-4)))
+    listed = Problem(shell, constraints=[Clamp(edge)], loads=[SurfaceLoad((0, 0, -1e-4))])
+    assert np.array_equal(one.fixed, listed.fixed)
+    assert np.array_equal(one.solve_static(load_steps=1).dofs, listed.solve_static(load_steps=1).dofs)
+    with pytest.raises(ConstraintError, match="constraints must be a list"):
+        Problem(shell, constraints=5)
+
+
+def test_a_solve_record_names_its_steps():
+    from cosserat_fem import SolveRecord
+
+    static = SolveRecord(steps=[{"load_factor": 1.0, "iterations": 3, "residuals": [], "converged": True}])
+    timed = SolveRecord(steps=[{"time": 0.1, "dt": 0.1, "iterations": 2, "residuals": [], "converged": True}])
+    assert "1 load steps" in static.summary() and "1 time steps" in timed.summary()
