@@ -6,6 +6,7 @@ every node array is ``k * n2 + l``.
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -178,7 +179,7 @@ def rectangle(a1_range=(0.0, 1.0), a2_range=(0.0, 1.0), *, nodes=(11, 11)):
     except (TypeError, ValueError):
         raise MeshError(f"nodes must be a pair (n1, n2) of integers, got {nodes!r}") from None
     for name, n in (("nodes[0]", n1), ("nodes[1]", n2)):
-        if isinstance(n, bool) or not float(n).is_integer() or int(n) < 2:
+        if not isinstance(n, numbers.Real) or isinstance(n, bool) or not float(n).is_integer() or int(n) < 2:
             raise MeshError(f"{name} must be an integer >= 2 (node count), got {n!r}")
     return Grid(np.linspace(lo1, hi1, int(n1)), np.linspace(lo2, hi2, int(n2)))
 

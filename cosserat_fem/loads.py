@@ -91,7 +91,10 @@ class SurfaceLoad(_Cached):
     def _build(self, shell):
         a1, a2, w = shell.surface_quadrature()
         if callable(self.traction):
-            f = np.asarray(self.traction(a1, a2), dtype=float)
+            try:
+                f = np.asarray(self.traction(a1, a2), dtype=float)
+            except Exception as exc:  # the user's function: report what it raised, with context
+                raise LoadError(f"SurfaceLoad: the traction callable failed at the quadrature points: {exc!r}") from exc
             if f.shape != (a1.size, 3) or not np.all(np.isfinite(f)):
                 raise LoadError("SurfaceLoad: traction(a1, a2) must return finite values of shape (..., 3)")
         else:
@@ -331,7 +334,7 @@ class NormalLoad(_Cached):
     is left out of the tangent."""
 
     def __init__(self, where, magnitude, *, factor=1.0):
-        if not isinstance(magnitude, numbers.Real) or not np.isfinite(magnitude):
+        if not isinstance(magnitude, numbers.Real) or isinstance(magnitude, bool) or not np.isfinite(magnitude):
             raise LoadError(f"magnitude must be a finite number, got {magnitude!r}")
         self.where = where
         self.magnitude = float(magnitude)

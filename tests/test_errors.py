@@ -466,3 +466,17 @@ def test_simulate_checks_its_settings_when_called_not_at_the_first_step():
         args = {"t_end": 1.0, "dt": 0.1} | options
         with pytest.raises(SolverError, match=message):
             problem.simulate(args.pop("t_end"), args.pop("dt"), **args)  # no next(): raised at the call
+
+
+def test_small_api_inputs_are_refused_by_name():
+    shell = cf.Shell(cf.rectangle((0, 1), (0, 1), nodes=(3, 3)), cf.Material(1.0, 0.01))
+    with pytest.raises(MeshError, match=r"nodes\[0\] must be an integer >= 2"):
+        cf.rectangle((0, 1), (0, 1), nodes=("5", 5))
+    with pytest.raises(LoadError, match="magnitude must be a finite number"):
+        cf.NormalLoad([(1, 1)], True)
+    with pytest.raises(LoadError, match=r"traction callable failed.*ZeroDivisionError"):
+        cf.Problem(shell, loads=[cf.SurfaceLoad(lambda a1, a2: 1 / 0)])
+    with pytest.raises(MeshError, match=r"a1 and a2 must have shapes that broadcast, got \(3,\) and \(2,\)"):
+        shell.evaluate(shell.rest_dofs, np.zeros(3), np.zeros(2))
+    with pytest.raises(MeshError, match="order must be 0, 1, 2 or 3"):
+        shell.derivatives(shell.rest_dofs, np.zeros(1), np.zeros(1), order=4)

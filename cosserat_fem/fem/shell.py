@@ -218,9 +218,14 @@ class Shell:
         Returns a dict (p, q) -> d^(p+q) r / da1^p da2^q, each shape a1.shape + (3,), for all
         p + q <= order (order <= 3; bicubic elements have 3rd derivatives inside elements).
         """
+        if not (isinstance(order, numbers.Integral) and 0 <= order <= 3):
+            raise MeshError(f"order must be 0, 1, 2 or 3 (bicubic elements), got {order!r}")
         a1 = np.asarray(a1, dtype=float)
         a2 = np.asarray(a2, dtype=float)
-        shape = np.broadcast_shapes(a1.shape, a2.shape)
+        try:
+            shape = np.broadcast_shapes(a1.shape, a2.shape)
+        except ValueError:
+            raise MeshError(f"a1 and a2 must have shapes that broadcast, got {a1.shape} and {a2.shape}") from None
         a1 = np.broadcast_to(a1, shape).ravel()
         a2 = np.broadcast_to(a2, shape).ravel()
         e, s, t = self.grid.locate(a1, a2)
