@@ -209,23 +209,18 @@ def main(argv=None):
     previous = _on_sigterm_interrupt()
     try:
         return args.func(args)
-    except Terminated:
-        print(
-            "cosserat-fem: terminated (SIGTERM); the frames and the last checkpoint are kept (continue with --resume)",
-            file=sys.stderr,
-        )
-        return 143
     except CosseratError as exc:
         if args.debug:
             raise
         print(f"cosserat-fem: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (Terminated)
+        how = "terminated (SIGTERM)" if isinstance(exc, Terminated) else "interrupted"
         print(
-            "cosserat-fem: interrupted; the frames and the last checkpoint are kept (continue with --resume)",
+            f"cosserat-fem: {how}; the frames and the last checkpoint are kept (continue with --resume)",
             file=sys.stderr,
         )
-        return 130
+        return 143 if isinstance(exc, Terminated) else 130
     except OSError as exc:  # a full disk, a folder without write permission...
         if args.debug:
             raise

@@ -102,7 +102,11 @@ def free_rigid_motions(shell, fixed):
     """Descriptions of the rigid motions that the fixed dofs leave free (empty if none, or if the
     dof layout is unknown): a basis of the free combinations, rotations about the centroid of the
     held nodes."""
-    return [_describe(row) for row in _echelon(_free_basis(shell, fixed))]
+    return _descriptions(_free_basis(shell, fixed))
+
+
+def _descriptions(null):
+    return [_describe(row) for row in _echelon(null)]
 
 
 def _free_basis(shell, fixed):
@@ -169,11 +173,8 @@ def check_supports(shell, fixed):
     potential is bounded along a rotation, so the hanging equilibria exist (the solver finds a
     stable one). Returns the free rotations' descriptions (empty if none)."""
     null = _free_basis(shell, fixed)
-    if null.shape[0] == 0:
-        return []
-    free = [_describe(row) for row in _echelon(null)]
-    rotation_rank = np.linalg.matrix_rank(null[:, 3:], tol=1e-9) if null.shape[0] else 0
-    if rotation_rank < null.shape[0]:  # a combination with no rotation: a free translation
+    free = _descriptions(null)
+    if np.linalg.matrix_rank(null[:, 3:], tol=1e-9) < null.shape[0]:  # a combination without rotation
         raise RigidMotionError(
             f"the constraints leave {len(free)} rigid motion(s) free, among them a translation, so a static "
             f"solve has no solution: {'; '.join(free)}. Add constraints (Pin/Clamp) that hold them, e.g. pin "

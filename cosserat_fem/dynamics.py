@@ -211,7 +211,7 @@ def simulate(
     solver's analysis is redone, so that a run resumed there gives bit for bit what the
     uninterrupted run gives (PARDISO's analysis depends on the first matrix it sees).
     """
-    # checked here, when the run is asked for, not at the first step of the generator below
+    settings = dict(locals())  # as given: checked here, when the run is asked for, then run by _simulate
     t_end = _positive("t_end", t_end)
     dt_max = _positive("dt", dt)
     every = dt_max if every is None else _positive("every", every)
@@ -232,38 +232,18 @@ def simulate(
         raise SolverError(f"energy_tolerance must be a number > 0, got {energy_tolerance!r}")
     if min_dt is not None:
         _positive("min_dt", min_dt)
-    return _simulate(
-        problem,
-        t_end,
-        dt_max,
-        every,
-        integrator,
-        native,
-        rho_inf,
-        initial,
-        velocity,
-        lumped_mass,
-        damping_rule,
-        tangent,
-        tolerance,
-        max_iterations,
-        reuse_tangent,
-        adaptive,
-        min_dt,
-        energy_tolerance,
-        resume,
-        on_step,
-        progress,
-    )
+    settings.update(t_end=t_end, dt=dt_max, every=every, native=native)
+    return _simulate(**settings)
 
 
 def _simulate(
+    *,
     problem,
     t_end,
-    dt_max,
+    dt,
     every,
-    integrator,
     native,
+    integrator,
     rho_inf,
     initial,
     velocity,
@@ -281,6 +261,7 @@ def _simulate(
     progress,
 ):
     """The generator of :func:`simulate`, its arguments checked."""
+    dt_max = dt
     if integrator in native:
         # a discretisation's own scheme (the paper's semi-implicit step for finite differences)
         yield from native[integrator](
@@ -296,7 +277,7 @@ def _simulate(
         return
     scheme = Newmark() if integrator == "newmark" else GeneralizedAlpha(rho_inf)
     shell = problem.shell
-    min_dt = dt_max * 2.0**-12 if min_dt is None else _positive("min_dt", min_dt)
+    min_dt = dt_max * 2.0**-12 if min_dt is None else float(min_dt)
     M = shell.mass_matrix(lumped=lumped_mass)
     if resume is None:
         start_state = _initial(problem, M, initial, velocity, damping_rule)

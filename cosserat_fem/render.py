@@ -13,7 +13,7 @@ import numpy as np
 from .errors import ScenarioError
 from .sampling import sample_grid, sampled_fields
 
-__all__ = ["surface_mesh", "render_png", "render_mesh", "import_pyvista", "add_table"]
+__all__ = ["surface_mesh", "render_png", "render_mesh", "import_pyvista", "add_table", "shading", "shading_range"]
 
 
 def import_pyvista():
@@ -75,25 +75,36 @@ def add_table(plotter, table):
     )
 
 
+def shading(mesh, scalars):
+    """The values a mesh is coloured by: its point array ``scalars``, a vector array (the
+    displacement) by its length; an unknown name is refused with the names the mesh has."""
+    if scalars not in mesh.point_data:
+        raise ScenarioError(
+            f"the frame has no point array {scalars!r}; it has {', '.join(sorted(mesh.point_data.keys()))}"
+        )
+    values = np.asarray(mesh.point_data[scalars])
+    return np.linalg.norm(values, axis=1) if values.ndim > 1 else values
+
+
+def shading_range(values):
+    """Colour limits: symmetric about 0 for signed values, from 0 otherwise, at the 98th
+    percentile of |values| (a few extreme nodes do not wash the picture out)."""
+    hi = float(np.percentile(np.abs(values), 98)) or 1.0
+    return (-hi, hi) if values.min() < 0 else (0.0, hi)
+
+
 def render_mesh(
     mesh, path, *, scalars="mean_curvature", window_size=(1000, 800), camera=None, table=None, title=None, clim=None
 ):
     """Write a PNG of a pyvista surface mesh (e.g. a VTU frame) shaded by a point array."""
     pv = import_pyvista()
-    if scalars not in mesh.point_data:
-        raise ScenarioError(
-            f"the frame has no point array {scalars!r}; it has {', '.join(sorted(mesh.point_data.keys()))}"
-        )
     plotter = pv.Plotter(off_screen=True, window_size=list(window_size))
     plotter.set_background("white")
-    values = np.asarray(mesh.point_data[scalars])
-    if values.ndim > 1:
-        values = np.linalg.norm(values, axis=1)
+    values = shading(mesh, scalars)
+    if values.ndim < np.ndim(mesh.point_data[scalars]):
         mesh.point_data[scalars + "_norm"] = values
         scalars = scalars + "_norm"
-    if clim is None:
-        hi = float(np.percentile(np.abs(values), 98)) or 1.0
-        clim = (-hi, hi) if values.min() < 0 else (0.0, hi)
+    clim = shading_range(values) if clim is None else clim
     plotter.add_mesh(
         mesh,
         scalars=scalars,

@@ -9,8 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
+from .dynamics import _positive  # the check simulate makes of t_end and dt
 from .errors import ScenarioError
 from .output import FrameWriter, clear_run, load_checkpoint, save_checkpoint, write_summary
 from .scenarios.build import discretization_name
@@ -240,16 +239,6 @@ def _prepare_folder(out, *, resume, overwrite):
     out.mkdir(parents=True, exist_ok=True)
 
 
-def _positive(name, value):
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ScenarioError(f"{name} must be a number > 0, got {value!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise ScenarioError(f"{name} must be a finite number > 0, got {value!r}")
-    return value
-
-
 def _progress_of(out):
     """What the summary of the run in ``out`` says of how far it got (t, energies, steps...),
     or nothing if it cannot be read."""
@@ -328,25 +317,18 @@ def read_frame(folder, index=-1):
 
 def animate_frames(folder, render_cfg, *, scalars="mean_curvature"):
     """animation.gif from every frame of a run folder, with the camera of the scenario."""
-    from .render import add_table, import_pyvista
+    from .render import add_table, import_pyvista, shading, shading_range
 
     pv = import_pyvista()
     folder = Path(folder)
     frames = sorted((folder / "frames").glob("frame_*.vtu"))
-
-    def shade(mesh):  # a vector array (displacement) is shaded by its length
-        values = np.asarray(mesh.point_data[scalars])
-        return np.linalg.norm(values, axis=1) if values.ndim > 1 else values
-
-    values = shade(pv.read(str(frames[-1])))
-    hi = float(np.percentile(np.abs(values), 98)) or 1.0
-    clim = (-hi, hi) if values.min() < 0 else (0.0, hi)
+    clim = shading_range(shading(pv.read(str(frames[-1])), scalars))  # the last frame's range
     plotter = pv.Plotter(off_screen=True, window_size=[640, 512])
     plotter.set_background("white")
     path = folder / "animation.gif"
     plotter.open_gif(str(path), fps=10)
     mesh = pv.read(str(frames[0]))
-    mesh.point_data["shade"] = shade(mesh)
+    mesh.point_data["shade"] = shading(mesh, scalars)
     actor = plotter.add_mesh(
         mesh, scalars="shade", cmap="coolwarm", clim=clim, smooth_shading=True, scalar_bar_args={"title": scalars}
     )
@@ -359,7 +341,7 @@ def animate_frames(folder, render_cfg, *, scalars="mean_curvature"):
     for f in frames:
         new = pv.read(str(f))
         mesh.points = new.points
-        mesh.point_data["shade"] = shade(new)
+        mesh.point_data["shade"] = shading(new, scalars)
         plotter.write_frame()
     del actor
     plotter.close()

@@ -6,9 +6,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import SolverError
+from .errors import MeshError, SolverError
 
-__all__ = ["State", "SolveRecord", "start_of_run"]
+__all__ = ["State", "SolveRecord", "start_of_run", "dof_vector"]
 
 
 @dataclass
@@ -88,3 +88,15 @@ def start_of_run(shell, fixed, initial=None, velocity=None):
             raise SolverError(f"{name} has {int(np.sum(~np.isfinite(value)))} non-finite dofs (NaN or inf)")
     v[np.asarray(fixed, dtype=int)] = 0.0
     return x, v, t
+
+
+def dof_vector(state, dof_count, layout):
+    """The dofs of a State, or a dof vector, as floats, shape (dof_count,); a MeshError naming
+    ``layout`` (what a node's dofs are) for any other length."""
+    x = np.asarray(getattr(state, "dofs", state), dtype=float)
+    if x.shape != (dof_count,):
+        raise MeshError(
+            f"a state of this shell has {dof_count} dofs ({layout}), got an array of shape {x.shape}; "
+            "start from shell.rest_dofs or a State of this shell"
+        )
+    return x

@@ -22,6 +22,7 @@ import scipy.sparse as sp
 from ..domain import Grid
 from ..errors import MaterialError, MeshError
 from ..geometry import SurfaceGeometry
+from ..state import dof_vector
 from . import operators as ops_
 from .integrator import simulate_semi_implicit
 from .kernel import curvature, frame, metric, second_variation, strain_jacobian, strains
@@ -58,10 +59,6 @@ def _sample(rest, nodes):
     if X.shape != (nodes.shape[0], 3) or not np.all(np.isfinite(X)):
         raise MeshError("rest(a1, a2) must return three finite coordinate arrays (x, y, z) shaped like a1")
     return X
-
-
-def _dofs_of(state):
-    return np.asarray(getattr(state, "dofs", state), dtype=float)
 
 
 class FDShell:
@@ -131,13 +128,7 @@ class FDShell:
 
     def _vector(self, dofs):
         """dofs (a vector or a State) as floats, checked against this shell's dof count."""
-        x = _dofs_of(dofs)
-        if x.shape != (self.dof_count,):
-            raise MeshError(
-                f"a state of this shell has {self.dof_count} dofs (x, y, z of each node), got an array of "
-                f"shape {x.shape}; start from shell.rest_dofs or a State of this shell"
-            )
-        return x
+        return dof_vector(dofs, self.dof_count, "x, y, z of each node")
 
     def difference_vectors(self, dofs):
         """q = (r_1, r_2, r_11, r_12, r_22) at the nodes, (node_count, 5, 3), variant stencils."""

@@ -47,19 +47,19 @@ def _weights(shift):
     return k, np.linalg.solve(V, rhs)
 
 
-_STENCILS = {shift: _weights(shift) for shift in (-2, 0, 2)}
+# rows: shift -2 (backward), 0 (central), +2 (forward)
+_OFFSETS, _WEIGHTS = (np.array(t) for t in zip(*(_weights(shift) for shift in (-2, 0, 2))))
 
 
 def _stencil(a, lo, hi, h):
     """Per point offsets and weights (npts, 5): central inside, one-sided within 2 h of a border,
     so that the callable is never evaluated outside [lo, hi]."""
-    shift = np.zeros(np.shape(a), dtype=int)
+    row = np.ones(np.shape(a), dtype=int)  # central
     if lo is not None:
-        shift = np.where(a - 2 * h < lo - 1e-12 * h, 2, shift)
-        shift = np.where(a + 2 * h > hi + 1e-12 * h, np.where(shift == 2, 0, -2), shift)
-    offsets = np.stack([_STENCILS[int(s)][0] for s in shift.ravel()]).reshape(np.shape(a) + (5,))
-    weights = np.stack([_STENCILS[int(s)][1] for s in shift.ravel()]).reshape(np.shape(a) + (5,))
-    return offsets, weights
+        near_lo = a - 2 * h < lo - 1e-12 * h
+        near_hi = a + 2 * h > hi + 1e-12 * h
+        row = np.where(near_lo & ~near_hi, 2, np.where(near_hi & ~near_lo, 0, row))
+    return _OFFSETS[row], _WEIGHTS[row]
 
 
 def hermite_data(rest, a1, a2, step, bounds=None):

@@ -16,6 +16,7 @@ from ..domain import Grid
 from ..errors import MeshError
 from ..geometry import surface_geometry
 from ..quadrature import gauss_legendre
+from ..state import dof_vector
 from .assembly import BlockPattern
 from .hermite import DERIVATIVES, KINDS, basis_2d
 from .kernel import ElementKernel
@@ -241,23 +242,16 @@ class Shell:
 
     def evaluate(self, state, a1, a2):
         """Positions r(a1, a2) of a state (or dof vector), shape a1.shape + (3,)."""
-        return self.derivatives(_dofs_of(state), a1, a2, order=0)[(0, 0)]
+        return self.derivatives(state, a1, a2, order=0)[(0, 0)]
 
     def geometry(self, state, a1, a2):
         """r, n, G_ij, B_ij, H, K, Christoffel symbols and Mainardi-Codazzi residuals at
         parametric points, as a :class:`~cosserat_fem.geometry.SurfaceGeometry`."""
-        return surface_geometry(self.derivatives(_dofs_of(state), a1, a2, order=3))
+        return surface_geometry(self.derivatives(state, a1, a2, order=3))
 
     def _vector(self, dofs):
         """dofs (a vector or a State) as floats, checked against this shell's dof count."""
-        x = np.asarray(_dofs_of(dofs), dtype=float)
-        if x.shape != (self.dof_count,):
-            raise MeshError(
-                f"a state of this shell has {self.dof_count} dofs (12 per node: the value, d/da1, d/da2 and "
-                f"d2/da1da2 of x, y, z), got an array of shape {x.shape}; start from shell.rest_dofs or a "
-                "State of this shell"
-            )
-        return x
+        return dof_vector(dofs, self.dof_count, "12 per node: the value, d/da1, d/da2 and d2/da1da2 of x, y, z")
 
     # ----------------------------------------------------------------------------------------
     def energy(self, dofs):
@@ -406,7 +400,3 @@ def _neighbourhood(sel):
     cells[1:, :-1] |= cell
     cells[:-1, :-1] |= cell
     return run1.ravel(), run2.ravel(), cells.ravel()
-
-
-def _dofs_of(state):
-    return getattr(state, "dofs", state)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import difflib
 import math
 import numbers
 import tomllib
@@ -18,7 +17,7 @@ from ..errors import CosseratError, ScenarioError
 from ..loads import EdgeLoad, Fluid, Gravity, NormalLoad, PointLoad, SurfaceLoad
 from ..materials import Material
 from ..problem import Problem
-from .schema import Fields
+from .schema import Fields, did_you_mean
 
 __all__ = ["Scenario", "load_scenario", "builtin_names", "builtin_text", "discretization_name"]
 
@@ -35,10 +34,8 @@ def builtin_names():
 
 def builtin_text(name):
     if name not in builtin_names():
-        close = difflib.get_close_matches(name, builtin_names(), n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
         raise ScenarioError(
-            f"no built-in scenario {name!r}{hint}; built-in: {', '.join(builtin_names())} (or give a path to a .toml file)"
+            f"no built-in scenario {name!r}{did_you_mean(name, builtin_names())}; built-in: {', '.join(builtin_names())} (or give a path to a .toml file)"
         )
     return resources.files(__package__).joinpath(f"{name}.toml").read_text()
 
@@ -247,8 +244,7 @@ def discretization_variant(discretization):
         return "conservative"
     if isinstance(discretization, str) and discretization in names:
         return discretization.split(":", 1)[1]
-    close = difflib.get_close_matches(str(discretization), names, n=1)
-    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    hint = did_you_mean(discretization, names)
     raise ScenarioError(f"discretization {discretization!r} is not known{hint}; choose one of {', '.join(names)}")
 
 

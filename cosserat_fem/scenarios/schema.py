@@ -95,8 +95,7 @@ class Fields:
             return value
         # the same type too: 1 == True, and a bool has no len() for difflib
         if not any(type(value) is type(o) and value == o for o in options):
-            close = difflib.get_close_matches(str(value), [str(o) for o in options], n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            hint = did_you_mean(value, options)
             raise ScenarioError(
                 f"{self._name(key)} = {value!r} is not allowed{hint}; choose one of {', '.join(map(_toml, options))}"
             )
@@ -122,3 +121,9 @@ class Fields:
 def _toml(value):
     """A value as a scenario file writes it (true, not True)."""
     return str(value).lower() if isinstance(value, bool) else repr(value) if isinstance(value, str) else str(value)
+
+
+def did_you_mean(value, options):
+    """' (did you mean 'x'?)' for the option closest to a mistyped value, or ''."""
+    close = difflib.get_close_matches(str(value), [str(o) for o in options], n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
