@@ -114,12 +114,13 @@ def _free_basis(shell, fixed):
     then rotations about the centroid of the held nodes); (0, 6) if none or the layout is unknown."""
     fixed = np.asarray(fixed, dtype=int)
     n = shell.node_count
-    layout = 12 if shell.dof_count == 12 * n else 3
+    layout = getattr(shell, "node_dofs", 12 if shell.dof_count == 12 * n else 3)
     # rotations about the nodes held in all three positions (else about all held nodes) read best
     held = np.unique(fixed // layout)
+    held = held[held < n]  # dofs past the node blocks (edge dofs of triangles) hold no node
     if fixed.size:
         values = fixed[(fixed % layout) < 3]
-        v_nodes, v_counts = np.unique(values // layout, return_counts=True)
+        v_nodes, v_counts = np.unique(values[values < layout * n] // layout, return_counts=True)
         if np.any(v_counts == 3):
             held = v_nodes[v_counts == 3]
     pivot = shell.positions(shell.rest_dofs)[held].mean(axis=0) if held.size else None

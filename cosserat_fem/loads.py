@@ -195,6 +195,8 @@ class EdgeMoment(_Cached):
         eq = shell.edge_quadrature(mask)
         if eq.size == 0:
             raise LoadError("EdgeMoment: where selects no boundary segment (two neighbouring boundary nodes)")
+        if np.any(eq.outward == 0):
+            raise LoadError("EdgeMoment needs edges along a1 or a2 (a rectangle grid); this mesh's edges are not")
         cross1 = np.repeat(eq.along == 1, 3)  # crossing direction a1 where the edge runs along a2
         sign = np.repeat(eq.outward, 3).astype(float)
         O1 = shell.point_operator(eq.a1, eq.a2, 1, 0)

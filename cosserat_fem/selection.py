@@ -15,6 +15,8 @@ def select_nodes(grid, where, *, what="selection"):
     where: a callable (a1, a2) -> bool array evaluated at the nodes' parametric coordinates, or
     an array of node indices (k, l), shape (m, 2) (a single (k, l) pair is accepted).
     """
+    if hasattr(grid, "select"):  # a triangle mesh selects its own nodes (cosserat_fem.trimesh)
+        return grid.select(where, what=what)
     n1, n2 = grid.shape
     if callable(where):
         nodes = grid.nodes()
