@@ -81,7 +81,9 @@ def _triangulate(loops, holes, size, name, tangents=None):
     if holes:
         data["holes"] = np.asarray(holes, dtype=float)
     area = np.sqrt(3.0) / 4.0 * size**2
-    out = triangle.triangulate(data, f"pq30Ya{area:.17g}")
+    out = triangle.triangulate(
+        data, "pq30Ya" + np.format_float_positional(area, trim="-")
+    )  # no exponent: Triangle reads digits only
     if "triangles" not in out or out["triangles"].shape[0] == 0:
         raise MeshError(f"{name}: Triangle produced no triangles (check the boundary and the size)")
     points, tris = out["vertices"], out["triangles"]
@@ -174,7 +176,8 @@ def _interior_point(loop, name):
     if "triangles" not in out:
         raise MeshError(f"{name}: the hole polygon encloses no area")
     v = out["vertices"][out["triangles"]]
-    areas = np.abs(np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]))
+    d1, d2 = v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]
+    areas = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
     return v[np.argmax(areas)].mean(axis=0)
 
 
@@ -193,7 +196,7 @@ def read_mesh(path):
 
     try:
         m = meshio.read(path)
-    except Exception as exc:  # meshio raises many types (ReadError, KeyError, ValueError...)
+    except (Exception, SystemExit) as exc:  # meshio raises many types, and SystemExit for an unknown format
         raise MeshError(f"meshio cannot read the mesh file {str(path)!r}: {exc}") from None
     tris = [c.data for c in m.cells if c.type == "triangle"]
     if not tris:

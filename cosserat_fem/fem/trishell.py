@@ -101,7 +101,8 @@ class TriShell:
     material: :class:`~cosserat_fem.Material` or :class:`~cosserat_fem.MixedMaterial`.
     rest: callable (a1, a2) -> (x, y, z), default the plane (a1, a2, 0); its derivatives come from
         a method ``jet(a1, a2) -> {(p, q): (..., 3)}`` (p + q <= 2) when it has one, else from
-        4th-order central differences with a step of 1e-4 of the mesh's extent.
+        4th-order central differences with a step of 2e-3 of the mesh's extent (errors about
+        1e-11 relative in the second derivatives: rounding eps / step^2 against truncation step^4).
     mass: total mass [mass]; damping: total damping [mass/time] (eq. 35).
     quadrature: the degree of the triangle rule (scikit-fem's; 8: 16 points per triangle).
     """
@@ -155,7 +156,7 @@ class TriShell:
             jet = shape.jet
         else:
             extent = float(np.ptp(self.mesh.points, axis=0).max())
-            jet = difference_jet(shape, 1e-4 * extent)
+            jet = difference_jet(shape, 2e-3 * extent)
         return self.space.interpolate(jet).reshape(-1)
 
     def positions(self, dofs):
