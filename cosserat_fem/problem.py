@@ -68,7 +68,9 @@ class Problem:
             dead = held[cols].reshape(nodes.size, 3)[:, acts].all(axis=1) if acts.any() else np.zeros(nodes.size, bool)
             if nodes.size and np.all(dead):
                 grid = self.shell.grid
-                kl = [tuple(int(v) for v in grid.node_kl()[n]) if hasattr(grid, "node_kl") else int(n) for n in nodes[:5]]
+                kl = [
+                    tuple(int(v) for v in grid.node_kl()[n]) if hasattr(grid, "node_kl") else int(n) for n in nodes[:5]
+                ]
                 more = f" and {nodes.size - 5} more" if nodes.size > 5 else ""
                 raise LoadError(
                     f"loads[{i}] ({type(load).__name__}) acts only on node(s) (k, l) = {kl}{more}, which the "
