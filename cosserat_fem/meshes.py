@@ -63,19 +63,21 @@ def _subdivide(loop, size):
 
 def _triangulate(loops, holes, size, name, tangents=None):
     """Mesh the region bounded by closed point loops (the outer one first), with a hole point
-    inside each inner loop. tangents: per loop, the exact unit tangents at its points, or None."""
+    inside each inner loop. tangents: per loop, None or (unit tangents at its points along the
+    loop's direction, signed curvature) of the exact curve."""
     try:
         import triangle
     except ImportError:  # pragma: no cover - declared as a dependency
         raise MeshError("meshing needs the 'triangle' package: pip install triangle") from None
-    vertices, segments, exact = [], [], []
+    vertices, segments, exact, curvatures = [], [], [], []
     start = 0
     for i, loop in enumerate(loops):
         n = loop.shape[0]
         vertices.append(loop)
         segments.append(start + np.column_stack([np.arange(n), (np.arange(n) + 1) % n]))
         t = None if tangents is None else tangents[i]
-        exact.append(np.full((n, 2), np.nan) if t is None else t)
+        exact.append(np.full((n, 2), np.nan) if t is None else t[0])
+        curvatures.append(np.full(n, np.nan) if t is None else np.full(n, t[1]))
         start += n
     data = {"vertices": np.concatenate(vertices), "segments": np.concatenate(segments)}
     if holes:
@@ -87,19 +89,14 @@ def _triangulate(loops, holes, size, name, tangents=None):
     if "triangles" not in out or out["triangles"].shape[0] == 0:
         raise MeshError(f"{name}: Triangle produced no triangles (check the boundary and the size)")
     points, tris = out["vertices"], out["triangles"]
-    given = None
+    given = curvature = None
     if tangents is not None:
         exact = np.concatenate(exact)
         given = np.full((points.shape[0], 2), np.nan)
         given[: exact.shape[0]] = exact  # Triangle keeps the input vertices first, in order
-    mesh = TriMesh(points, tris, name=name)
-    if given is not None:
-        b = mesh.boundary_nodes
-        keep = b & np.all(np.isfinite(given), axis=1)
-        g = mesh.boundary_tangents.copy()
-        g[keep] = given[keep]
-        mesh = TriMesh(points, tris, boundary_tangents=g, name=name)
-    return mesh
+        curvature = np.full(points.shape[0], np.nan)
+        curvature[: exact.shape[0]] = np.concatenate(curvatures)
+    return TriMesh(points, tris, boundary_tangents=given, boundary_curvature=curvature, name=name)
 
 
 def disk(radius=1.0, *, size, center=(0.0, 0.0)):
@@ -107,7 +104,7 @@ def disk(radius=1.0, *, size, center=(0.0, 0.0)):
     radius, size = _positive("radius", radius), _positive("size", size)
     c = _point("center", center)
     pts, tan = _circle(c, radius, size)
-    return _triangulate([pts], [], size, f"disk(radius={radius:g})", [tan])
+    return _triangulate([pts], [], size, f"disk(radius={radius:g})", [(tan, 1.0 / radius)])
 
 
 def annulus(inner, outer, *, size, center=(0.0, 0.0)):
@@ -118,7 +115,8 @@ def annulus(inner, outer, *, size, center=(0.0, 0.0)):
     c = _point("center", center)
     p1, t1 = _circle(c, outer, size)
     p2, t2 = _circle(c, inner, size)
-    return _triangulate([p1, p2], [c], size, f"annulus({inner:g}, {outer:g})", [t1, t2])
+    # the domain lies left of the boundary: the inner circle runs clockwise and turns right
+    return _triangulate([p1, p2], [c], size, f"annulus({inner:g}, {outer:g})", [(t1, 1.0 / outer), (t2, -1.0 / inner)])
 
 
 def polygon(vertices, *, size, holes=()):
@@ -143,7 +141,7 @@ def rectangle_with_hole(a1_range=(0.0, 1.0), a2_range=(0.0, 1.0), *, center, rad
     corners = np.array([[lo1, lo2], [hi1, lo2], [hi1, hi2], [lo1, hi2]])
     outer = _subdivide(corners, size)
     hole, tan = _circle(c, radius, size)
-    return _triangulate([outer, hole], [c], size, "rectangle_with_hole", [None, tan])
+    return _triangulate([outer, hole], [c], size, "rectangle_with_hole", [None, (tan, -1.0 / radius)])
 
 
 def triangulated_rectangle(a1_range=(0.0, 1.0), a2_range=(0.0, 1.0), *, nodes=(11, 11), offset=None):

@@ -20,6 +20,8 @@ __all__ = ["TriMesh"]
 
 #: a triangle whose area is below this times its longest edge squared is degenerate
 DEGENERATE = 1e-10
+#: a boundary node where the boundary turns by more than this [rad] is a corner
+CORNER = np.radians(30.0)
 #: barycentric tolerance of point location, relative to the element
 LOCATE_TOL = 1e-9
 
@@ -29,11 +31,12 @@ class TriMesh:
 
     points: (n, 2) node coordinates (a1, a2); triangles: (m, 3) node indices.
     boundary_tangents: optional (n, 2) unit tangents of the exact boundary curve at the boundary
-        nodes (the generators give them for circles; else they are estimated from the mesh).
+        nodes, NaN where unknown (the generators give them for circles; else they are estimated
+        from the mesh); boundary_curvature: optional (n,) its signed curvature there [1/length].
     name: a label for messages (the file name, the shape).
     """
 
-    def __init__(self, points, triangles, *, boundary_tangents=None, name="mesh"):
+    def __init__(self, points, triangles, *, boundary_tangents=None, boundary_curvature=None, name="mesh"):
         self.name = str(name)
         p = _array("points", points, float)
         t = _array("triangles", triangles, None)
@@ -61,7 +64,7 @@ class TriMesh:
         self.points = p
         self.triangles = _oriented(self.name, p, t)
         self._topology()
-        self.boundary_tangents = self._tangents(boundary_tangents)
+        self.boundary_tangents = self._tangents(boundary_tangents, boundary_curvature)
         for a in (self.points, self.triangles):
             a.setflags(write=False)
 
@@ -119,15 +122,22 @@ class TriMesh:
                 "triangles); mesh one connected domain"
             )
 
-    def _tangents(self, given):
+    def _tangents(self, given, curvature):
         """Unit boundary tangents at boundary nodes (zero elsewhere), (n, 2), running with the
-        boundary (the domain on the left)."""
+        boundary (the domain on the left); also sets the neighbours along the boundary, the
+        signed curvature (positive where the boundary turns left, as a disk's does) and the
+        corners."""
         n = self.points.shape[0]
         out = np.zeros((n, 2))
         # boundary edges as they run in their (counter-clockwise) triangles
         t = self.triangles
         directed = np.stack([t[:, [1, 2, 0]], t[:, [2, 0, 1]]], axis=2).reshape(-1, 2)
         run = directed[self.boundary_edge[self.element_edges.ravel()]]
+        #: next and previous node along the boundary (domain on the left), -1 off the boundary
+        self.boundary_next = np.full(n, -1)
+        self.boundary_prev = np.full(n, -1)
+        self.boundary_next[run[:, 0]] = run[:, 1]
+        self.boundary_prev[run[:, 1]] = run[:, 0]
         vec = self.points[run[:, 1]] - self.points[run[:, 0]]
         length = np.linalg.norm(vec, axis=1)
         # second-order estimate at a node: the derivative of the parabola through the previous,
@@ -149,16 +159,30 @@ class TriMesh:
         cross = incoming[:, 0] * outgoing[:, 1] - incoming[:, 1] * outgoing[:, 0]
         dot = np.einsum("nc,nc->n", incoming, outgoing)
         self.boundary_turning[b] = np.arctan2(cross[b], dot[b])
+        #: signed curvature of the boundary at its nodes [1/length] (estimated: turning angle
+        #: over the mean length of the two edges)
+        self.boundary_curvature = np.zeros(n)
+        self.boundary_curvature[b] = self.boundary_turning[b] / (0.5 * (len_in[b] + len_out[b]))
+        exact = np.zeros(n, dtype=bool)
         if given is not None:
             g = _array("boundary_tangents", given, float)
-            if g.shape != (n, 2) or not np.all(np.isfinite(g[b])):
-                raise MeshError(f"{self.name}: boundary_tangents must have shape ({n}, 2), finite at boundary nodes")
-            norm = np.linalg.norm(g[b], axis=1)
+            if g.shape != (n, 2):
+                raise MeshError(f"{self.name}: boundary_tangents must have shape ({n}, 2)")
+            exact = b & np.all(np.isfinite(g), axis=1)
+            norm = np.linalg.norm(g[exact], axis=1)
             if np.any(norm <= 0):
                 raise MeshError(f"{self.name}: boundary_tangents must be non-zero at the boundary nodes")
-            g = g[b] / norm[:, None]
-            sign = np.sign(np.einsum("nc,nc->n", g, out[b]))
-            out[b] = g * np.where(sign == 0, 1.0, sign)[:, None]
+            g = g[exact] / norm[:, None]
+            sign = np.sign(np.einsum("nc,nc->n", g, out[exact]))
+            out[exact] = g * np.where(sign == 0, 1.0, sign)[:, None]
+            if curvature is not None:
+                k = _array("boundary_curvature", curvature, float)
+                if k.shape != (n,) or not np.all(np.isfinite(k[exact])):
+                    raise MeshError(f"{self.name}: boundary_curvature must have shape ({n},), finite where tangents are given")
+                self.boundary_curvature[exact] = k[exact]
+        #: boundary nodes where the boundary turns by more than CORNER (and no exact tangent was
+        #: given): their derivative dofs follow the two edges (cosserat_fem.fem.trispace)
+        self.corners = b & ~exact & (np.abs(self.boundary_turning) > CORNER)
         return out
 
     # ----------------------------------------------------------------------------------------

@@ -2,7 +2,8 @@
 
 The unknown is r(a1, a2) in the Argyris space (:mod:`cosserat_fem.fem.trispace`): per node the
 value, first and second parametric derivatives of x, y, z (18 dofs, ``18 node + 3 kind +
-component``, kinds u, u_1, u_2, u_11, u_12, u_22), then per edge the derivative along the edge's
+component``, kinds u, u_1, u_2, u_11, u_12, u_22 inside, the boundary frame's on the boundary),
+then per edge the derivative along the edge's
 global normal at its midpoint (3 dofs, ``18 node_count + 3 edge + component``). The energy is the
 same strain and material code as on the rectangles, through :class:`~cosserat_fem.fem.tablekernel.TableKernel`.
 ``TriShell`` has the members of ``docs/discretization-protocol.md``.
@@ -170,7 +171,8 @@ class TriShell:
         return q.reshape(-1)
 
     def dof_index(self, nodes, kinds=(0,), components=(0, 1, 2)):
-        """Global dofs of node kinds (0: u, 1: u_1, 2: u_2, 3: u_11, 4: u_12, 5: u_22) and
+        """Global dofs of node kinds (0: u, 1: u_1, 2: u_2, 3: u_11, 4: u_12, 5: u_22 inside;
+        the boundary frame's kinds on the boundary, see :mod:`cosserat_fem.fem.trispace`) and
         components at the given nodes."""
         nodes = np.asarray(nodes, dtype=int).reshape(-1)
         k = np.asarray(kinds, dtype=int)
@@ -200,48 +202,50 @@ class TriShell:
         return out.reshape(6, -1)
 
     # ----------------------------------------------------------------------------------------
-    def _aligned_boundary_edges(self, sel):
-        """Boundary edges with both ends selected, split by direction: along a1, along a2, other."""
-        m = self.mesh
-        both = sel[m.edges[:, 0]] & sel[m.edges[:, 1]]
-        d = m.points[m.edges[:, 1]] - m.points[m.edges[:, 0]]
-        tol = 1e-12 * np.linalg.norm(d, axis=1)
-        along1 = np.abs(d[:, 1]) <= tol
-        along2 = np.abs(d[:, 0]) <= tol
-        return both, both & m.boundary_edge & along1, both & m.boundary_edge & along2
-
     def _mask(self, node_mask):
         sel = np.asarray(node_mask, dtype=bool)
         if sel.shape != (self.node_count,):
             raise MeshError(f"node mask must have shape ({self.node_count},), got {sel.shape}")
         return sel
 
+    def _held_runs(self, sel):
+        """Selected boundary nodes whose boundary edge to the next node (out) or from the
+        previous node (in) has both ends selected, and the smooth (non-corner) ones among them."""
+        m = self.mesh
+        b = m.boundary_nodes & sel
+        out = b & sel[np.maximum(m.boundary_next, 0)]
+        into = b & sel[np.maximum(m.boundary_prev, 0)]
+        corner = m.corners
+        return out & corner, into & corner, (out | into) & ~corner
+
     def pin_dofs(self, node_mask, components=(0, 1, 2)):
         """Dofs that hold the selected nodes in place (some components only, if asked).
 
-        A boundary edge along a1 or a2 whose two ends are selected is held along its length (the
-        first and second derivatives along it are held too). On an oblique edge the nodes are
-        held, the curve between them is not (this element's dofs are not aligned with it)."""
+        A boundary edge whose two ends are selected is held along the boundary curve: at its
+        ends the derivative and the second derivative along the curve (u_t and u_ss, in the
+        boundary frames of :mod:`cosserat_fem.fem.trispace`) are held too, exactly for straight
+        edges and to the mesh's resolution of the curve on curved ones."""
         sel = self._mask(node_mask)
-        _, e1, e2 = self._aligned_boundary_edges(sel)
+        out, into, smooth = self._held_runs(sel)
         parts = [self.dof_index(np.flatnonzero(sel), (0,), components)]
-        ends1 = np.unique(self.mesh.edges[e1])
-        ends2 = np.unique(self.mesh.edges[e2])
-        parts.append(self.dof_index(ends1, (1, 3), components))
-        parts.append(self.dof_index(ends2, (2, 5), components))
+        parts.append(self.dof_index(np.flatnonzero(smooth | out), (1, 3), components))
+        parts.append(self.dof_index(np.flatnonzero(into), (2, 5), components))
         return np.unique(np.concatenate(parts))
 
     def clamp_dofs(self, node_mask):
-        """Dofs that hold position and tangent plane at the selected nodes (u, u_1, u_2), the
-        normal slope at the midpoints of edges with both ends selected, and, on boundary edges
-        along a1 or a2, the derivatives along the edge of the slopes (u_11 and u_12, or u_22 and
-        u_12), so that such an edge is clamped along its length."""
+        """Dofs that hold position and tangent plane at the selected nodes (the value and both
+        first derivatives), the normal slope at the midpoints of edges with both ends selected,
+        and, where a boundary edge has both ends selected, the derivatives along the boundary of
+        position and slope (u_ss and u_tn, or at a corner those of the selected edges), so that
+        the edge is clamped along its length."""
         sel = self._mask(node_mask)
-        both, e1, e2 = self._aligned_boundary_edges(sel)
+        out, into, smooth = self._held_runs(sel)
+        m = self.mesh
+        both = sel[m.edges[:, 0]] & sel[m.edges[:, 1]]
         parts = [self.dof_index(np.flatnonzero(sel), (0, 1, 2))]
         parts.append(self.edge_dof_index(np.flatnonzero(both)))
-        parts.append(self.dof_index(np.unique(self.mesh.edges[e1]), (3, 4)))
-        parts.append(self.dof_index(np.unique(self.mesh.edges[e2]), (4, 5)))
+        parts.append(self.dof_index(np.flatnonzero(smooth | out), (3, 4)))
+        parts.append(self.dof_index(np.flatnonzero(into), (4, 5)))
         return np.unique(np.concatenate(parts))
 
     # ----------------------------------------------------------------------------------------

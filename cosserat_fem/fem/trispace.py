@@ -7,6 +7,18 @@ at index ``6 node_count + edge``. A vector field r (3 components) has 3 dofs per
 ``3 scalar + component``, so the node blocks come first (18 per node) and the edge dofs after.
 
 Derivatives are parametric: d/da1, d/da2 (a1 = x and a2 = y of the mesh points).
+
+Boundary nodes carry their derivative dofs in a frame of the boundary, so that holding a curved
+or oblique edge is holding dofs (the kinds then mean, in order):
+
+- on a smooth part of the boundary, (u, u_t, u_n, u_ss, u_tn, u_nn), with t the unit tangent
+  (the domain on the left), n the inward normal, u_t = t . grad u, u_tn = t^T (grad grad u) n,
+  and u_ss = u_tt + k u_n = d2/ds2 u(gamma(s)), the second derivative along the boundary curve
+  of signed curvature k: u = const along the curve means u_t = u_ss = 0;
+- at a corner (``TriMesh.corners``), the skew frame of its two edges a (to the next boundary
+  node) and b (to the previous one): (u, u_a, u_b, u_aa, u_ab, u_bb).
+
+Interior nodes keep (u, u_1, u_2, u_11, u_12, u_22).
 """
 
 from __future__ import annotations
@@ -40,7 +52,13 @@ class ArgyrisSpace:
         )  # (m, 21)
         vertices = mesh.element_vertices()
         normals = mesh.edge_normals[mesh.element_edges]
-        self.W = transformation(vertices, normals)  # (m, 21, 21): c = W d
+        self.local_from_cartesian = _boundary_frames(mesh)  # (n, 6, 6)
+        cartesian_from_local = np.linalg.inv(self.local_from_cartesian)
+        W = transformation(vertices, normals)  # (m, 21, 21): c = W d (Cartesian node dofs)
+        for v in range(3):
+            block = slice(6 * v, 6 * v + 6)
+            W[:, :, block] = np.matmul(W[:, :, block], cartesian_from_local[t[:, v]])
+        self.W = W  # c = W d, d in the node frames
         self.A, self.det = physical_derivative_map(vertices)
         self.K = np.linalg.inv(np.stack([vertices[:, 1] - vertices[:, 0], vertices[:, 2] - vertices[:, 0]], axis=2))
         self.origin = vertices[:, 0]
@@ -108,6 +126,7 @@ class ArgyrisSpace:
             raise MeshError(f"the jet must give the derivatives (p, q) up to order 2, missing {exc}") from None
         nrm = m.edge_normals
         edge = nrm[:, 0, None] * grad[0] + nrm[:, 1, None] * grad[1]
+        node = np.matmul(self.local_from_cartesian, node)  # into the boundary frames
         out = np.concatenate([node.reshape(6 * m.node_count, -1), edge], axis=0)
         if not np.all(np.isfinite(out)):
             raise MeshError("the interpolated field has non-finite values (or derivatives) at the mesh nodes")
@@ -118,3 +137,34 @@ class ArgyrisSpace:
         e, B = self.point_basis(np.ravel(a1), np.ravel(a2), p, q)
         c = np.asarray(coefficients)[self.element_scalar[e]]  # (npts, 21, c)
         return np.einsum("pj,pjc->pc", B, c)
+
+
+def _frame_rows(a, b, k=None):
+    """Rows (6, 6) of local dofs from Cartesian (u, u_1, u_2, u_11, u_12, u_22), for the
+    directions a and b (2,): (u, u_a, u_b, u_aa, u_ab, u_bb), and u_aa + k u_b when k is given."""
+    L = np.zeros((6, 6))
+    L[0, 0] = 1.0
+    L[1, 1:3] = a
+    L[2, 1:3] = b
+    for row, (x, y) in zip((3, 4, 5), ((a, a), (a, b), (b, b))):
+        L[row, 3:6] = [x[0] * y[0], x[0] * y[1] + x[1] * y[0], x[1] * y[1]]
+    if k is not None:
+        L[3, 1:3] += k * b
+    return L
+
+
+def _boundary_frames(mesh):
+    """Local-from-Cartesian node dof maps, (n, 6, 6): the identity inside, the boundary frames
+    of the module docstring on the boundary."""
+    n = mesh.node_count
+    L = np.broadcast_to(np.eye(6), (n, 6, 6)).copy()
+    for v in np.flatnonzero(mesh.boundary_nodes):
+        if mesh.corners[v]:
+            x = mesh.points[v]
+            a = mesh.points[mesh.boundary_next[v]] - x
+            b = mesh.points[mesh.boundary_prev[v]] - x
+            L[v] = _frame_rows(a / np.linalg.norm(a), b / np.linalg.norm(b))
+        else:
+            t = mesh.boundary_tangents[v]
+            L[v] = _frame_rows(t, np.array([-t[1], t[0]]), mesh.boundary_curvature[v])
+    return L
