@@ -178,7 +178,9 @@ class TriMesh:
             if curvature is not None:
                 k = _array("boundary_curvature", curvature, float)
                 if k.shape != (n,) or not np.all(np.isfinite(k[exact])):
-                    raise MeshError(f"{self.name}: boundary_curvature must have shape ({n},), finite where tangents are given")
+                    raise MeshError(
+                        f"{self.name}: boundary_curvature must have shape ({n},), finite where tangents are given"
+                    )
                 self.boundary_curvature[exact] = k[exact]
         #: boundary nodes where the boundary turns by more than CORNER (and no exact tangent was
         #: given): their derivative dofs follow the two edges (cosserat_fem.fem.trispace)

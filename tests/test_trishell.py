@@ -59,17 +59,21 @@ class Stretch:
 
 
 @pytest.mark.parametrize("name", sorted(MATERIALS))
-@pytest.mark.parametrize("where", ["structured", "unstructured", "disk"])
+@pytest.mark.parametrize("where", ["structured", "unstructured", "oblique", "disk"])
 def test_patch_test_uniform_stretch(name, where, rng):
     """A uniform in-plane stretch prescribed on the boundary is reproduced exactly inside, from
     a perturbed start, with the analytic membrane energy: Clamp on straight-edged meshes (a
-    structured and an unstructured one), all boundary dofs held on a disk."""
+    structured, an unstructured and a rotated one), all boundary dofs held on a disk (whose
+    polygonal mesh does not follow the circle that Clamp holds)."""
     l1, l2 = 1.1, 1.05
     material = MATERIALS[name]
     if where == "structured":
         mesh = triangulated_rectangle((0, 2.0), (0, 1.5), nodes=(5, 4))
     elif where == "unstructured":
         mesh = polygon([[0, 0], [2.0, 0], [2.0, 1.5], [0, 1.5]], size=0.5)
+    elif where == "oblique":  # edges at 30 and 120 degrees: held through the boundary frames
+        c, s = np.cos(np.pi / 6), np.sin(np.pi / 6)
+        mesh = polygon([[0, 0], [2 * c, 2 * s], [2 * c - 1.5 * s, 2 * s + 1.5 * c], [-1.5 * s, 1.5 * c]], size=0.5)
     else:
         mesh = disk(1.0, size=0.5, center=(3.0, -2.0))
     shell = TriShell(mesh, material)
@@ -223,3 +227,29 @@ def test_loads_and_constraints_on_triangles(rng):
     state = problem.solve_static(load_steps=1)
     z = shell.positions(state.dofs)[:, 2]
     assert z.min() < 0 and np.abs(z[shell.mesh.boundary_nodes]).max() == 0.0
+
+
+def test_roll_up_on_a_triangulated_strip():
+    """The roll-up of examples.RollUp (elastica: the strip bends into an arc of angle 2 pi k) on
+    a triangulated strip, against the closed form and the Hermite rectangles at the same nodes."""
+    from cosserat_fem.examples import RollUp
+
+    k = 0.5
+    ex = RollUp(k, nodes=(7, 3))
+    rect_tip = ex.tip(ex.solve())
+    L, b = ex.length, ex.width
+    shell = TriShell(triangulated_rectangle((0, L), (0, b), nodes=(7, 3)), ex.shell.material)
+    problem = cf.Problem(
+        shell,
+        constraints=[cf.Clamp(lambda a1, a2: np.isclose(a1, 0.0))],
+        loads=[cf.EdgeMoment(lambda a1, a2: np.isclose(a1, L), ex.moment / b, (0.0, -1.0, 0.0))],
+    )
+    state = problem.solve_static(load_steps=12, saddles=True)
+    r = shell.evaluate(state, np.array(L), np.array(b / 2))
+    tip = np.array([r[0], r[2]])
+    exact = ex.exact_tip()
+    # measured (2026-12-17): tip errors 1.6e-4 L on triangles (7 x 3 and 13 x 3 nodes alike),
+    # 1.3e-4 L on rectangles at 13 x 3 and 4e-4 L at 7 x 3; the two differ by 3.9e-4 L at 7 x 3
+    assert np.linalg.norm(tip - exact) < 3e-4 * L
+    assert np.linalg.norm(rect_tip - exact) < 1e-3 * L
+    assert np.linalg.norm(tip - rect_tip) < 6e-4 * L

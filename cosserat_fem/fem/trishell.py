@@ -271,8 +271,9 @@ class TriShell:
         return a1.ravel(), a2.ravel(), self.kernel.dA0.copy()
 
     def edge_quadrature(self, node_mask, points=4):
-        """Gauss points on the boundary edges with both ends selected. ``along`` is -1 and
-        ``outward`` 0: a triangle edge need not run along a1 or a2."""
+        """Gauss points on the boundary edges with both ends selected. ``along`` and
+        ``outward`` are those of a rectangle's edges (0 or 1, -1 or +1) on edges along a1 or
+        a2; on an oblique edge along is -1 and outward 0 (``EdgeMoment`` refuses those)."""
         sel = self._mask(node_mask)
         m = self.mesh
         edges = np.flatnonzero(m.boundary_edge & sel[m.edges[:, 0]] & sel[m.edges[:, 1]])
@@ -281,13 +282,23 @@ class TriShell:
         b = m.points[m.edges[edges, 1]]
         x = a[:, None, :] + gp[None, :, None] * (b - a)[:, None, :]
         a1, a2 = x[..., 0].ravel(), x[..., 1].ravel()
-        t = (b - a)[:, None, :] + 0 * x
+        t = np.repeat(b - a, points, axis=0)
         D1 = (self.point_operator(a1, a2, 1, 0) @ self.rest_dofs).reshape(-1, 3)
         D2 = (self.point_operator(a1, a2, 0, 1) @ self.rest_dofs).reshape(-1, 3)
-        tangent = t[..., 0].ravel()[:, None] * D1 + t[..., 1].ravel()[:, None] * D2  # dr0/ds, s in [0, 1]
-        w = np.repeat(gw[None, :], edges.size, axis=0).ravel() * np.linalg.norm(tangent, axis=1)
-        k = a1.size
-        return EdgeQuadrature(a1, a2, w, np.full(k, -1), np.zeros(k, dtype=int))
+        tangent = t[:, 0, None] * D1 + t[:, 1, None] * D2  # dr0/ds, s in [0, 1] along the edge
+        w = np.tile(gw, edges.size) * np.linalg.norm(tangent, axis=1)
+        # outward normal: the boundary runs with the domain on its left
+        forward = m.boundary_next[m.edges[edges, 0]] == m.edges[edges, 1]
+        run = np.where(forward[:, None], b - a, a - b)
+        normal = np.column_stack([run[:, 1], -run[:, 0]]) / np.linalg.norm(run, axis=1)[:, None]
+        along = np.full(edges.size, -1)
+        outward = np.zeros(edges.size, dtype=int)
+        tol = 1e-12
+        crosses1 = np.abs(np.abs(normal[:, 0]) - 1) <= tol  # the edge runs along a2
+        crosses2 = np.abs(np.abs(normal[:, 1]) - 1) <= tol  # along a1
+        along[crosses1], outward[crosses1] = 1, np.sign(normal[crosses1, 0])
+        along[crosses2], outward[crosses2] = 0, np.sign(normal[crosses2, 1])
+        return EdgeQuadrature(a1, a2, w, np.repeat(along, points), np.repeat(outward, points))
 
     # ----------------------------------------------------------------------------------------
     def derivatives(self, dofs, a1, a2, order=2):
