@@ -57,3 +57,40 @@ class RollUp:
         """Tip position (x, z) at mid-width [length]."""
         r = self.shell.evaluate(state, np.array(self.length), np.array(self.width / 2))
         return np.array([r[0], r[2]])
+
+
+class HeavyCantilever:
+    """A fabric strip clamped horizontally along a1 = 0, hanging under its own weight: the
+    cantilever bending test (ASTM D1388) simulated with the shell.
+
+    material: any material (an :class:`~cosserat_fem.orthotropic.OrthotropicMaterial` for a
+    fabric); overhang L [m] along a1, width b [m] along a2, areal_density W [kg/m^2], gravity g
+    [m/s^2] along -z; nodes (n1, n2). The closed form is the heavy elastica of
+    :mod:`cosserat_fem.cantilever`.
+    """
+
+    def __init__(self, material, *, overhang, width, areal_density, gravity=9.80665, nodes=(13, 3)):
+        from .loads import Gravity
+
+        self.overhang, self.width = float(overhang), float(width)
+        mesh = rectangle((0.0, self.overhang), (0.0, self.width), nodes=nodes)
+        self.shell = Shell(mesh, material, mass=areal_density * self.overhang * self.width)
+        self.problem = Problem(
+            self.shell,
+            constraints=[Clamp(lambda a1, a2: np.isclose(a1, 0.0))],
+            loads=[Gravity((0.0, 0.0, -float(gravity)))],
+        )
+
+    def solve(self, **options):
+        options.setdefault("load_steps", 8)
+        return self.problem.solve_static(**options)
+
+    def tip(self, state):
+        """Tip position (x, drop) at mid-width [m]."""
+        r = self.shell.evaluate(state, np.array(self.overhang), np.array(self.width / 2))
+        return np.array([r[0], -r[2]])
+
+    def chord_angle(self, state):
+        """Angle [deg] of the chord clamp-tip below the horizontal (what the test reads)."""
+        x, drop = self.tip(state)
+        return float(np.degrees(np.arctan2(drop, x)))
