@@ -26,6 +26,7 @@ This module knows nothing of the shell or of scikit-fem.
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 from dataclasses import dataclass
@@ -107,9 +108,13 @@ def _clamp_residual(a, u):
 
 def heavy_elastica(load_parameter):
     """The :class:`Elastica` of load parameter a = w L^3 / D > 0 (dimensionless)."""
-    a = float(load_parameter)
+    return _elastica(float(load_parameter))
+
+
+@functools.lru_cache(maxsize=256)
+def _elastica(a):
     if not (math.isfinite(a) and 0.0 < a <= A_MAX):
-        raise CalibrationError(f"load parameter w L^3 / D = {load_parameter!r} must be in (0, {A_MAX:g}]")
+        raise CalibrationError(f"load parameter w L^3 / D = {a!r} must be in (0, {A_MAX:g}]")
     # a horizontal tip (phi(1) = pi/2) leaves the clamp above the horizontal, a tip hanging
     # ever closer to vertical leaves it ever closer to vertical: the root lies between
     lo = -math.log(math.pi / 2) + 1e-12
@@ -118,7 +123,7 @@ def heavy_elastica(load_parameter):
         hi *= 2.0
         if hi > 700.0:
             raise CalibrationError(f"no heavy elastica found for w L^3 / D = {a:g}")
-    u = brentq(lambda v: _clamp_residual(a, v), lo, hi, xtol=1e-14, rtol=1e-14)
+    u = brentq(lambda v: _clamp_residual(a, v), lo, hi, xtol=1e-13, rtol=1e-13)
     y = _from_tip(a, u).y[:, -1]
     # integrated backwards: x and drop come out as minus the tip's coordinates from the clamp
     x, drop = -y[2], -y[3]
@@ -189,7 +194,12 @@ def load_parameter_for_angle(angle):
     if angle <= heavy_elastica(bottom).chord_angle:
         raise CalibrationError(f"angle = {angle:g} deg is too small to resolve: use a longer overhang")
     return math.exp(
-        brentq(lambda la: heavy_elastica(min(math.exp(la), A_MAX)).chord_angle - angle, math.log(bottom), math.log(A_MAX), xtol=1e-13)
+        brentq(
+            lambda la: heavy_elastica(min(math.exp(la), A_MAX)).chord_angle - angle,
+            math.log(bottom),
+            math.log(A_MAX),
+            xtol=1e-12,
+        )
     )
 
 

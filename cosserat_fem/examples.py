@@ -82,7 +82,7 @@ class HeavyCantilever:
         )
 
     def solve(self, **options):
-        options.setdefault("load_steps", 8)
+        options.setdefault("load_steps", 4)
         return self.problem.solve_static(**options)
 
     def tip(self, state):

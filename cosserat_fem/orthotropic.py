@@ -119,9 +119,7 @@ class OrthotropicMaterial:
 
     def rotated(self, angle):
         """The same fabric with its weave at ``angle`` [deg]."""
-        return OrthotropicMaterial(
-            self.membrane, self.bending, angle=angle, membrane_coupling=self.membrane_coupling
-        )
+        return OrthotropicMaterial(self.membrane, self.bending, angle=angle, membrane_coupling=self.membrane_coupling)
 
     def bending_rigidity(self, alpha):
         """B(alpha) [N m]: rigidity per width of a cylindrical bend whose curved direction makes

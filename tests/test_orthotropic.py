@@ -90,7 +90,9 @@ def _rotation(rng):
 
 
 def test_energy_is_frame_invariant(rng):
-    shell = Shell(rectangle((0, 1.0), (0, 0.8), nodes=(4, 4)), OrthotropicMaterial(**FABRIC, angle=30.0), rest=curved_rest)
+    shell = Shell(
+        rectangle((0, 1.0), (0, 0.8), nodes=(4, 4)), OrthotropicMaterial(**FABRIC, angle=30.0), rest=curved_rest
+    )
     x = shell.rest_dofs + 0.1 * rng.normal(size=shell.dof_count) * shell.dof_scale
     R = _rotation(rng)
     y = (x.reshape(-1, 4, 3) @ R.T).copy()
@@ -104,7 +106,9 @@ def test_energy_is_frame_invariant(rng):
 
 
 def test_gradient_and_hessian_match_finite_differences_fem(rng):
-    shell = Shell(rectangle((0, 1.0), (0, 0.8), nodes=(4, 3)), OrthotropicMaterial(**FABRIC, angle=30.0), rest=curved_rest)
+    shell = Shell(
+        rectangle((0, 1.0), (0, 0.8), nodes=(4, 3)), OrthotropicMaterial(**FABRIC, angle=30.0), rest=curved_rest
+    )
     x = shell.rest_dofs + 0.05 * rng.normal(size=shell.dof_count) * shell.dof_scale
     E, g, K = shell.assemble(x)
     h = 1e-6
