@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from cosserat_fem import MaterialError
-from cosserat_fem.fabrics import FABRICS, FENG_2022, _WANG_DATA, fabric, from_kes
+from cosserat_fem.fabrics import _WANG_DATA, FABRICS, FENG_2022, fabric, from_kes
 
 
 @pytest.mark.parametrize("name", sorted(_WANG_DATA))
