@@ -164,7 +164,7 @@ class CantileverCalibration:
             f"bending rigidity per width D = {self.rigidity:.5g} N m (exact heavy elastica, w L^3 / D = "
             f"{self.load_parameter:.5g}); bending length c = {1e3 * self.bending_length:.4g} mm\n"
             f"Peirce 1930: D = {self.peirce:.5g} N m ({100 * self.peirce_error:+.2f} % against the exact value)\n"
-            f"  = {self.rigidity / 9.80665e-5:.4g} gf cm^2/cm (KES units); overhang {1e3 * self.overhang:.4g} mm, "
+            f"exact D = {self.rigidity / 9.80665e-5:.4g} gf cm^2/cm in KES units; overhang {1e3 * self.overhang:.4g} mm, "
             f"angle {self.angle:g} deg, areal density {self.areal_density:g} kg/m^2, g = {self.gravity:g} m/s^2"
         )
 

@@ -74,6 +74,7 @@ def _demo(args):
 def _run(args):
     from .run import run_scenario
     from .scenarios import load_scenario
+    from .units import with_unit
 
     scenario = load_scenario(args.scenario)
     out = Path(args.out) if args.out else Path("results") / scenario.name
@@ -93,6 +94,11 @@ def _run(args):
         checkpoint_every=args.checkpoint_every,
     )
     m = summary["metrics"]
+    system = scenario.units
+
+    def q(value, kind):
+        return with_unit(value, kind, system)
+
     if args.resume and "resumed_from" not in summary:
         print(f"  (no checkpoint in {out}: this was a new run)")
     elif "resumed_from" in summary:
@@ -104,10 +110,14 @@ def _run(args):
     if "energies" in summary:
         e = summary["energies"]
         print(
-            f"  t = {summary['t']:g}: kinetic {e['kinetic']:.4g}, elastic {e['elastic']:.4g}, "
-            f"external work {e['external_work']:.4g}, dissipated {e['dissipated']:.4g}"
+            f"  t = {q(summary['t'], 'time')}: kinetic {q(e['kinetic'], 'energy')}, elastic {q(e['elastic'], 'energy')}, "
+            f"external work {q(e['external_work'], 'energy')}, dissipated {q(e['dissipated'], 'energy')}"
         )
-    print(f"  lowest point z = {m['lowest_point']:.4g}; area {m['area']:.4g} (rest {m['rest_area']:.4g})")
+    print(
+        f"  lowest point z = {q(m['lowest_point'], 'length')}; area {q(m['area'], 'area')} "
+        f"(rest {q(m['rest_area'], 'area')}); units: {system}"
+        + (f"; fabric {scenario.fabric}" if scenario.fabric else "")
+    )
     print(f"  results: {out}/result.pvd (ParaView), {out}/summary.json")
     if "picture" in summary:
         print(f"  picture: {summary['picture']}")
@@ -204,6 +214,9 @@ def main(argv=None):
     demo.add_argument("--nodes", type=int, default=25, help="nodes along the strip")
     demo.add_argument("--out", default="results/demo", help="output folder")
     demo.set_defaults(func=_demo)
+    from .cli_fabrics import add_commands
+
+    add_commands(sub)
 
     args = parser.parse_args(argv)
     previous = _on_sigterm_interrupt()

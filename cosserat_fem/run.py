@@ -14,6 +14,7 @@ from .errors import ScenarioError
 from .output import FrameWriter, clear_run, load_checkpoint, save_checkpoint, write_summary
 from .scenarios.build import discretization_name
 from .state import State
+from .units import units_of
 
 __all__ = ["run_scenario", "Progress"]
 
@@ -129,6 +130,8 @@ def run_scenario(
         "scenario": scenario.name,
         "description": scenario.description,
         "source": scenario.source,
+        "units": units_of(scenario.units),
+        **({"fabric": scenario.fabric} if scenario.fabric else {}),
         "nodes": list(shell.grid.shape),
         "dofs": shell.dof_count,
         "discretization": discretization,

@@ -8,6 +8,7 @@ import meshio
 import numpy as np
 import pytest
 from test_cli_demo import png_pixels
+from test_si_scenarios import SI_PINNED
 
 from cosserat_fem.cli import main
 from cosserat_fem.scenarios import builtin_names, load_scenario
@@ -28,7 +29,7 @@ PINNED = {
 
 
 def test_every_builtin_scenario_is_pinned():
-    assert sorted(PINNED) == builtin_names()
+    assert sorted({**PINNED, **SI_PINNED}) == builtin_names()  # the SI ones in test_si_scenarios
 
 
 @pytest.mark.parametrize("name", sorted(PINNED))

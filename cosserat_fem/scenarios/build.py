@@ -17,11 +17,14 @@ from ..errors import CosseratError, ScenarioError
 from ..loads import EdgeLoad, Fluid, Gravity, NormalLoad, PointLoad, SurfaceLoad
 from ..materials import Material
 from ..problem import Problem
+from ..units import DEFAULT_SYSTEM, UNIT_SYSTEMS
 from .schema import Fields, did_you_mean
 
 __all__ = ["Scenario", "load_scenario", "builtin_names", "builtin_text", "discretization_name"]
 
-_TOP = {"scenario", "mesh", "material", "body", "constraints", "loads", "initial", "time", "render"}
+_TOP = {"scenario", "units", "mesh", "material", "body", "constraints", "loads", "initial", "time", "render"}
+_MATERIAL_KEYS = {"model", "eta", "xi", "phi", "young", "poisson", "thickness", "fabric", "angle"}
+_MATERIAL_KEYS |= {"membrane", "bending", "membrane_coupling"}
 _WHERE = {"all", "disk", "box", "edge", "nodes", "points"}
 _EDGES = ("a1_min", "a1_max", "a2_min", "a2_max")
 MAX_NODES = 4_000_000  # 48 million dofs: far beyond what fits in memory, but refused before trying
@@ -83,6 +86,8 @@ class Scenario:
     render: dict
     source: str = ""
     raw: dict = field(default_factory=dict, repr=False)
+    units: str = DEFAULT_SYSTEM
+    fabric: str | None = None
 
     @staticmethod
     def from_dict(data, *, origin=""):
@@ -106,11 +111,19 @@ class Scenario:
                 f"mesh.nodes = {nodes} asks for {nodes[0] * nodes[1]} nodes; at most {MAX_NODES} are allowed"
             )
         origin_ = mesh.vector("origin", 2, default=[0.0, 0.0])
-        material = _material(
-            top.table("material", {"model", "eta", "xi", "phi", "young", "poisson", "thickness"}, required=True)
-        )
+        units = top.table("units", {"system"}).choice("system", tuple(UNIT_SYSTEMS), default=DEFAULT_SYSTEM)
+        mat = top.table("material", _MATERIAL_KEYS, required=True)
+        preset = _fabric(mat, units)
+        material = preset.material(mat.number("angle", default=0.0)) if preset else _material(mat)
         body = top.table("body", {"mass", "damping", "damping_rule"}, required=True)
-        mass = body.number("mass", required=True, low=0.0, low_open=True)
+        if preset is not None and body.has("mass"):
+            raise ScenarioError(
+                f"body.mass: the fabric {preset.name!r} gives the mass (areal density {preset.density:g} kg/m^2 "
+                "times the mesh's area); remove body.mass"
+            )
+        mass = (
+            preset.density * size[0] * size[1] if preset else body.number("mass", required=True, low=0.0, low_open=True)
+        )
         damping = body.number("damping", default=0.0, low=0.0)
         damping_rule = body.choice("damping_rule", ("paper", "constant"), default="paper")
         constraints = [_constraint(f"constraints[{i}]", c) for i, c in enumerate(top.tables("constraints"))]
@@ -184,6 +197,8 @@ class Scenario:
             render,
             origin,
             data,
+            units,
+            preset.name if preset else None,
         )
 
     # ------------------------------------------------------------------------------------------
@@ -264,8 +279,42 @@ def _in_entry(path, make, *args, **kwargs):
 
 
 # ----------------------------------------------------------------------------------------------
+def _fabric(f, units):
+    """The :class:`~cosserat_fem.fabrics.Fabric` of material.fabric, or None; a preset (SI
+    values) in a scenario of the paper's dimensionless units is refused."""
+    if not f.has("fabric"):
+        if f.has("angle") and f.data.get("model") != "orthotropic":
+            raise ScenarioError("material.angle (the weave angle) applies to a fabric or to model = 'orthotropic'")
+        return None
+    from ..fabrics import FABRICS, fabric
+
+    name = f.text("fabric")
+    others = sorted(set(f.data) - {"fabric", "angle"})
+    if others:
+        raise ScenarioError(
+            f"material.fabric = {name!r} sets the whole material; remove material.{others[0]} (or drop the fabric)"
+        )
+    if name not in FABRICS:
+        raise ScenarioError(
+            f"material.fabric = {name!r} is not known{did_you_mean(name, sorted(FABRICS))}; "
+            "list them with: cosserat-fem fabrics"
+        )
+    if units != "SI":
+        raise ScenarioError(
+            f"material.fabric = {name!r} is a measured fabric in SI units (N/m, N m, kg/m^2), but units.system = "
+            f"{units!r} (the paper's dimensionless constants{'; the default without [units]' if units == DEFAULT_SYSTEM else ''}); "
+            'add [units] system = "SI" and give sizes in metres, or use the model constants eta, xi, phi'
+        )
+    return fabric(name)
+
+
 def _material(f):
-    model = f.choice("model", ("simplified", "isotropic"), default="simplified")
+    model = f.choice("model", ("simplified", "isotropic", "orthotropic"), default="simplified")
+    if model == "orthotropic":
+        return _orthotropic(f)
+    for k in ("membrane", "bending", "membrane_coupling"):
+        if f.has(k):
+            raise ScenarioError(f"material.{k} belongs to model = 'orthotropic'")
     try:
         if model == "simplified":
             for k in ("young", "poisson", "thickness"):
@@ -289,6 +338,28 @@ def _material(f):
     except ScenarioError:
         raise
     except CosseratError as exc:
+        raise ScenarioError(f"material: {exc}") from None
+
+
+def _orthotropic(f):
+    from ..orthotropic import OrthotropicMaterial
+
+    for k in ("eta", "xi", "phi", "young", "poisson", "thickness"):
+        if f.has(k):
+            raise ScenarioError(
+                f"material.{k} does not belong to model = 'orthotropic', which takes membrane = [warp, weft, shear], "
+                "bending = [warp, weft, bias], membrane_coupling, angle"
+            )
+    try:
+        return OrthotropicMaterial(
+            f.vector("membrane", 3, required=True),
+            f.vector("bending", 3, required=True),
+            angle=f.number("angle", default=0.0),
+            membrane_coupling=f.number("membrane_coupling", default=0.0),
+        )
+    except CosseratError as exc:
+        if isinstance(exc, ScenarioError):
+            raise
         raise ScenarioError(f"material: {exc}") from None
 
 

@@ -1,0 +1,132 @@
+"""SI scenarios with measured fabrics: they run from the CLI, state their units, and a fabric
+preset is refused where the units do not match."""
+
+import json
+import re
+
+import pytest
+
+from cosserat_fem.cli import main
+from cosserat_fem.errors import ScenarioError
+from cosserat_fem.fabrics import fabric
+from cosserat_fem.orthotropic import OrthotropicMaterial
+from cosserat_fem.scenarios import builtin_names, builtin_text, load_scenario
+from cosserat_fem.scenarios.build import Scenario
+
+try:
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover
+    import tomli as tomllib
+
+# Regression values at a reduced grid and a short time (7 x 7 nodes, 5 steps of the scenario's
+# dt: the stiff SI runs are slow today, issue 15), measured with this code when the scenarios
+# were written: (nodes, t_end [s], a position metric and its value [m], elastic energy [J]). The
+# curtain moves in y and +z (lowest point z stays 0): its centroid's z, pushed by the breeze.
+SI_PINNED = {
+    "tablecloth-si": ("7x7", 0.05, "lowest_point", -0.013411578988546533, 0.0008323986120604425),
+    "curtain": ("7x7", 0.05, "centroid_z", 8.380824436653796e-05, 5.812877920800386e-06),
+    "flag-si": ("7x7", 0.025, "lowest_point", -0.00016590341741677542, 0.00013458264335256697),
+}
+
+
+@pytest.mark.parametrize("name", sorted(SI_PINNED))
+def test_si_scenario_runs_from_the_cli(name, tmp_path, capsys):
+    nodes, t_end, metric, value, elastic = SI_PINNED[name]
+    assert main(["run", name, "--nodes", nodes, "--t-end", str(t_end), "--out", str(tmp_path), "--no-render"]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"lowest point z = \S+ m; area \S+ m\^2", out), out
+    assert "units: SI" in out
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "finished"
+    assert summary["units"]["system"] == "SI" and summary["units"]["length"] == "m"
+    scenario = load_scenario(name)
+    assert summary["fabric"] == scenario.fabric
+    # the mass is the preset's areal density times the cloth's area
+    f = fabric(scenario.fabric)
+    assert scenario.mass == pytest.approx(f.density * scenario.size[0] * scenario.size[1])
+    assert isinstance(scenario.material, OrthotropicMaterial)
+    m = summary["metrics"]
+    measured = m["centroid"][2] if metric == "centroid_z" else m[metric]
+    assert measured == pytest.approx(value, rel=1e-5, abs=1e-12)
+    assert m["elastic_energy"] == pytest.approx(elastic, rel=1e-5)
+
+
+def test_paper_scenarios_say_paper_units(tmp_path):
+    for name in builtin_names():
+        system = tomllib.loads(builtin_text(name)).get("units", {}).get("system")
+        assert system in ("SI", "paper"), name
+        assert (system == "SI") == (name in SI_PINNED), name
+    assert load_scenario("tablecloth").units == "paper"
+
+
+def test_tablecloth_si_is_the_issue_s_cloth():
+    s = load_scenario("tablecloth-si")
+    assert s.size == [1.4, 1.4] and s.nodes == [41, 41] and s.fabric == "cotton-broadcloth"
+    disk = tomllib.loads(builtin_text("tablecloth-si"))["constraints"][0]["where"]["disk"]
+    assert disk["radius"] == pytest.approx(0.45)  # a 0.9 m round table
+
+
+def _si(edit=None, drop=None):
+    data = tomllib.loads(builtin_text("tablecloth-si"))
+    if drop:
+        section, key = drop
+        if key:
+            del data[section][key]
+        else:
+            data.pop(section)
+    for (section, key), value in (edit or {}).items():
+        data.setdefault(section, {})[key] = value
+    return data
+
+
+@pytest.mark.parametrize(
+    "edit, drop, message",
+    [
+        ({("units", "system"): "paper"}, None, r"material.fabric = 'cotton-broadcloth' .* but units.system = 'paper'"),
+        (None, ("units", None), r"units.system = 'paper' \(the paper's dimensionless constants; the default"),
+        ({("material", "fabric"): "cotton-broadclth"}, None, r"did you mean 'cotton-broadcloth'"),
+        ({("units", "system"): "si"}, None, r"units.system = 'si' is not allowed; choose one of 'SI', 'paper'"),
+        ({("body", "mass"): 0.3}, None, r"body.mass: the fabric 'cotton-broadcloth' gives the mass"),
+        ({("material", "eta"): 1.0}, None, r"remove material.eta"),
+        ({("material", "angle"): float("nan")}, None, r"material.angle must be finite"),
+    ],
+)
+def test_fabric_and_unit_errors_name_both(edit, drop, message):
+    with pytest.raises(ScenarioError, match=message):
+        Scenario.from_dict(_si(edit, drop))
+
+
+def test_orthotropic_model_in_toml_and_angle_rules():
+    data = tomllib.loads(builtin_text("flag"))
+    data["material"] = {"model": "orthotropic", "membrane": [1.0, 0.5, 0.2], "bending": [1e-3, 5e-4, 8e-4], "angle": 45}
+    s = Scenario.from_dict(data)
+    assert isinstance(s.material, OrthotropicMaterial) and s.material.angle == 45.0
+    data["material"] = {"eta": 0.8, "xi": 1e-3, "angle": 30}
+    with pytest.raises(ScenarioError, match="material.angle"):
+        Scenario.from_dict(data)
+    data["material"] = {"model": "orthotropic", "membrane": [1.0, 0.5, 0.2], "bending": [1e-3, 5e-4, 1e-5]}
+    with pytest.raises(ScenarioError, match="bias bending rigidity"):
+        Scenario.from_dict(data)
+
+
+def test_fabrics_command_lists_values_and_sources(capsys):
+    assert main(["fabrics"]) == 0
+    out = capsys.readouterr().out
+    for name in ("cotton-broadcloth", "gray-interlock", "11oz-black-denim", "feng-2022-median"):
+        assert f"{name}:" in out
+    assert "Wang, O'Brien & Ramamoorthi 2011" in out and "Matsudaira et al. 2015" in out
+    assert "N/m" in out and "N m" in out and "kg/m^2" in out
+    assert main(["fabrics", "cotton-broadclth"]) == 2
+    assert "did you mean 'cotton-broadcloth'" in capsys.readouterr().err
+
+
+def test_calibrate_command(capsys):
+    assert main(["calibrate", "cantilever", "--overhang", "0.05", "--angle", "41.5", "--areal-density", "0.15"]) == 0
+    out = capsys.readouterr().out
+    D = float(re.search(r"D = (\S+) N m \(exact", out).group(1))
+    assert D == pytest.approx(0.15 * 9.80665 * 0.05**3 / 8.0042, rel=1e-4)
+    assert re.search(r"Peirce 1930: D = \S+ N m \(\+5.75 %", out)
+    for angle, message in (("90", r"outside \(0, 90\)"), ("89.9", "cannot be reached")):
+        assert main(["calibrate", "cantilever", "--overhang", "0.05", "--angle", angle, "--areal-density", "0.15"]) == 2
+        err = capsys.readouterr().err
+        assert re.search(message, err) and "Traceback" not in err and len(err.strip().splitlines()) == 1
