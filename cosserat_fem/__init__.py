@@ -16,6 +16,7 @@ from .fem.shell import Shell
 from .geometry import SurfaceGeometry
 from .loads import EdgeLoad, EdgeMoment, Fluid, Gravity, NormalLoad, PointLoad, SurfaceLoad
 from .materials import Material, MixedMaterial
+from .orthotropic import OrthotropicMaterial
 from .problem import Problem
 from .state import SolveRecord, State
 from .threads import configure_threads
@@ -39,6 +40,7 @@ __all__ = [
     "MaterialError",
     "MeshError",
     "MixedMaterial",
+    "OrthotropicMaterial",
     "Pin",
     "PointLoad",
     "Problem",

@@ -128,6 +128,24 @@ class OrthotropicMaterial:
         c2, s2 = np.cos(np.radians(alpha)) ** 2, np.sin(np.radians(alpha)) ** 2
         return bw * c2 * c2 + bf * s2 * s2 + (4.0 * bb - bw - bf) * c2 * s2
 
+    def simplified_constants(self):
+        """(eta, xi) of the paper's simplified model (eq. 29-30) with the same energy on an
+        orthonormal rest parametrisation: eta = (C_w / 6, C_s, C_f / 6), xi = (B_w / 6, D_t,
+        B_f / 6). Exact only for a weave along a1 (angle 0, or 90 with warp and weft swapped)
+        and no warp-weft coupling, which that model lacks; refused otherwise."""
+        if self.membrane_coupling != 0.0:
+            raise MaterialError("the simplified model has no warp-weft coupling: membrane_coupling must be 0")
+        turns = self.angle / 90.0
+        if abs(turns - round(turns)) > 1e-12:
+            raise MaterialError(
+                f"the simplified model has no bias: angle = {self.angle:g} deg is not a multiple of 90 deg"
+            )
+        cw, cf, cs = self.membrane
+        bw, bf, _ = self.bending
+        if round(turns) % 2:
+            cw, cf, bw, bf = cf, cw, bf, bw
+        return (cw / 6.0, cs, cf / 6.0), (bw / 6.0, self.twist, bf / 6.0)
+
     def frame_forms(self):
         """(Qm, Qb): the 3 x 3 forms in (e_ww, e_wf, e_ff) and (k_ww, k_wf, k_ff)."""
         cw, cf, cs = self.membrane

@@ -46,7 +46,7 @@ def test_elastica_shape_balances_the_moments():
     x = xy[:, 0]
     moment = np.array([np.trapezoid(x[i:] - x[i], s[i:]) for i in range(s.size)])
     inner = slice(50, -50)
-    assert np.abs(curvature[inner] - a * moment[inner]).max() < 2e-3 * a * moment.max()
+    assert np.abs(curvature[inner] - a * moment[inner]).max() < 1e-5 * a * moment.max()  # measured 1.2e-6
 
 
 def test_chord_angle_is_monotonic_in_the_load():

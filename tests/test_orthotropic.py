@@ -155,3 +155,18 @@ def test_gradient_and_hessian_match_finite_differences_fd(rng):
 def test_bad_constants_are_refused(kwargs, culprit):
     with pytest.raises(MaterialError, match=culprit):
         OrthotropicMaterial(**kwargs)
+
+
+@pytest.mark.parametrize("angle", [0.0, 90.0])
+def test_simplified_constants_give_the_same_energy(angle, rng):
+    """On an orthonormal rest parametrisation, a weave along a1 (or a2) is the paper's simplified
+    model with eta = (C_w/6, C_s, C_f/6), xi = (B_w/6, D_t, B_f/6) (docs/fabrics.md)."""
+    fab = OrthotropicMaterial(FABRIC["membrane"], FABRIC["bending"], angle=angle)
+    eta, xi = fab.simplified_constants()
+    simple = Material(eta, xi)
+    G = np.diag([1.0, 1.0])[None]
+    assert np.allclose(simple.quadratic_form(G), fab.quadratic_form(G), rtol=1e-14, atol=1e-14 * 900)
+    with pytest.raises(MaterialError, match="no bias"):
+        fab.rotated(30.0).simplified_constants()
+    with pytest.raises(MaterialError, match="coupling"):
+        OrthotropicMaterial(**FABRIC).simplified_constants()
