@@ -131,7 +131,7 @@ def _list(args):
 
     for name in builtin_names():
         s = load_scenario(name)
-        print(f"{name:20s} {s.description}")
+        print(f"{name:20s} {s.units:5s} {s.description}")
     return 0
 
 

@@ -4,7 +4,7 @@ at any angle, frame invariance, and exact gradient and Hessian on the FEM and FD
 import numpy as np
 import pytest
 
-from cosserat_fem import Material, MaterialError, Shell, rectangle
+from cosserat_fem import EdgeMoment, Material, MaterialError, Pin, Problem, Shell, rectangle
 from cosserat_fem.fd import FDShell
 from cosserat_fem.orthotropic import OrthotropicMaterial
 
@@ -170,3 +170,45 @@ def test_simplified_constants_give_the_same_energy(angle, rng):
         fab.rotated(30.0).simplified_constants()
     with pytest.raises(MaterialError, match="coupling"):
         OrthotropicMaterial(**FABRIC).simplified_constants()
+
+
+@pytest.mark.parametrize("angle", [0.0, 30.0, 45.0, 90.0, -60.0])
+def test_bias_cut_strip_under_end_moments_bends_and_twists_as_predicted(angle):
+    """A free strip (L x b along a1, its warp at ``angle``) under equal and opposite end moments
+    M per width: the exact (linear) state is uniform, with M_11 = M and M_22 = M_12 = 0, so its
+    curvatures are the compliance of the rotated weave. In the weave frame k_ww = M_ww / B_w,
+    k_ff = M_ff / B_f, k_wf = M_wf / (2 D_t), with M_ww = M c^2, M_ff = M s^2, M_wf = -M c s:
+
+        k_11 = M (c^4 / B_w + s^4 / B_f + c^2 s^2 / D_t)
+        k_22 = M c^2 s^2 (1 / B_w + 1 / B_f - 1 / D_t)
+        k_12 = M c s (c^2 / B_w - s^2 / B_f - (c^2 - s^2) / (2 D_t))
+
+    (a bias strip twists and curls across). Quadratic displacements are exact on cubic Hermite
+    elements; M is small enough that b^2 k sqrt(C / D) < 0.01 (no stretching of the anticlastic
+    shape), so the FEM reproduces these to 1e-5 (measured 1e-6)."""
+    L, b, M = 0.1, 0.03, 1e-8
+    fab = OrthotropicMaterial((1e3, 1e3, 300.0), (2.0e-5, 0.8e-5, 1.1e-5), angle=angle)
+    bw, bf, _ = fab.bending
+    dt = fab.twist
+    c, s = np.cos(np.radians(angle)), np.sin(np.radians(angle))
+    k11 = M * (c**4 / bw + s**4 / bf + c * c * s * s / dt)
+    k22 = M * c * c * s * s * (1 / bw + 1 / bf - 1 / dt)
+    k12 = M * c * s * (c * c / bw - s * s / bf - (c * c - s * s) / (2 * dt))
+    shell = Shell(rectangle((0, L), (0, b), nodes=(9, 5)), fab)
+
+    def at(p1, p2):
+        return lambda a1, a2: np.isclose(a1, p1) & np.isclose(a2, p2)
+
+    problem = Problem(
+        shell,
+        constraints=[Pin(at(0, b / 2)), Pin(at(L, b / 2), components="yz"), Pin(at(0, 0), components="z")],
+        loads=[
+            EdgeMoment(lambda a1, a2: np.isclose(a1, 0), M, (0, 1, 0)),
+            EdgeMoment(lambda a1, a2: np.isclose(a1, L), M, (0, -1, 0)),
+        ],
+    )
+    state = problem.solve_static(load_steps=1)
+    B = shell.geometry(state, np.array([L / 2, L / 4]), np.array([b / 2, b / 3])).B  # (2, 2, 2)
+    expected = np.array([[k11, k12], [k12, k22]])
+    for Bp in B:
+        assert np.abs(Bp - expected).max() < 1e-5 * abs(k11)
