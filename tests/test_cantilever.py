@@ -121,3 +121,20 @@ def test_cantilever_discretisation_converges():
     rate = np.polyfit(np.log([1 / 4, 1 / 8, 1 / 16]), np.log(errors), 1)[0]
     assert rate > 3.0
     assert errors[1] < 5e-3
+
+
+@pytest.mark.parametrize(
+    "name, angle", [("11oz-black-denim", 0.0), ("11oz-black-denim", 90.0), ("white-dots-on-blk", 0.0)]
+)
+def test_wang_fabric_cantilever_gives_its_warp_and_weft_bending_length(name, angle):
+    """A strip cut along the warp (angle 0) bends with B_w, one cut along the weft (the weave
+    turned by 90 deg) with B_f: the simulated cantilever inverts to (B / W g)^(1/3) within 1 %.
+    Denim's B_f is 1.51 B_w, so the two strips differ by 15 % in bending length. Measured: 0.011 %,
+    0.008 %, 0.040 %."""
+    f = fabric(name)
+    B = f.bending[0] if angle == 0.0 else f.bending[1]
+    c = (B / (f.density * 9.80665)) ** (1 / 3)
+    L = c * load_parameter_for_angle(41.5) ** (1 / 3)
+    strip = HeavyCantilever(f.material(angle), overhang=L, width=0.01, areal_density=f.density, nodes=(13, 2))
+    theta = strip.chord_angle(strip.solve())
+    assert L / load_parameter_for_angle(theta) ** (1 / 3) == pytest.approx(c, rel=1e-2)

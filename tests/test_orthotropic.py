@@ -212,3 +212,21 @@ def test_bias_cut_strip_under_end_moments_bends_and_twists_as_predicted(angle):
     expected = np.array([[k11, k12], [k12, k22]])
     for Bp in B:
         assert np.abs(Bp - expected).max() < 1e-5 * abs(k11)
+
+
+def test_gradient_and_hessian_match_finite_differences_triangles(rng):
+    """The Argyris triangle shell takes the material unchanged too."""
+    from cosserat_fem.fem.trishell import TriShell
+    from cosserat_fem.meshes import polygon
+
+    mesh = polygon([[0, 0], [1.0, 0], [1.0, 0.8], [0.3, 1.0]], size=0.35)
+    shell = TriShell(mesh, OrthotropicMaterial(**FABRIC, angle=50.0), rest=curved_rest)
+    x = shell.rest_dofs + 0.05 * rng.normal(size=shell.dof_count) * shell.dof_scale
+    E, g, H = shell.assemble(x)
+    h = 1e-6
+    for _ in range(3):
+        d = rng.normal(size=shell.dof_count) * shell.dof_scale
+        fd = (shell.energy(x + h * d) - shell.energy(x - h * d)) / (2 * h)
+        assert g @ d == pytest.approx(fd, rel=1e-7)
+        fdg = (shell.gradient(x + h * d) - shell.gradient(x - h * d)) / (2 * h)
+        assert np.abs(H @ d - fdg).max() < 1e-6 * np.abs(fdg).max()
