@@ -97,6 +97,17 @@ class Fabric:
             f"  bending rigidity warp {bw:.4g}, weft {bf:.4g}, bias {bb:.4g} N m",
             f"  source: {self.source}",
         ]
+        if self.membrane_coupling == 0.0:
+            eta, xi = self.material().simplified_constants()
+            lines.append(
+                "  the paper's simplified model (weave along a1, flat sheet parametrised by length): eta = ("
+                + ", ".join(f"{v:.4g}" for v in eta)
+                + ") N/m, xi = ("
+                + ", ".join(f"{v:.4g}" for v in xi)
+                + ") N m"
+            )
+        else:
+            lines.append("  (its warp-weft coupling has no counterpart in the simplified model: orthotropic only)")
         if self.notes:
             lines.append(f"  assumed: {self.notes}")
         return "\n".join(lines)

@@ -44,7 +44,9 @@ def test_elastica_shape_balances_the_moments():
     psi = np.arctan2(np.gradient(xy[:, 1], s), np.gradient(xy[:, 0], s))
     curvature = np.gradient(psi, s)
     x = xy[:, 0]
-    moment = np.array([np.trapezoid(x[i:] - x[i], s[i:]) for i in range(s.size)])
+    dx = x[:, None] - x[None, :]  # x(t) - x(s) for t beyond s, trapezoids over t
+    lever = np.where(np.arange(s.size)[:, None] >= np.arange(s.size)[None, :], dx, 0.0)
+    moment = ((lever[1:] + lever[:-1]) / 2 * np.diff(s)[:, None]).sum(axis=0)
     inner = slice(50, -50)
     assert np.abs(curvature[inner] - a * moment[inner]).max() < 1e-5 * a * moment.max()  # measured 1.2e-6
 
