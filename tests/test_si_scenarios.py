@@ -130,3 +130,11 @@ def test_calibrate_command(capsys):
         assert main(["calibrate", "cantilever", "--overhang", "0.05", "--angle", angle, "--areal-density", "0.15"]) == 2
         err = capsys.readouterr().err
         assert re.search(message, err) and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_paper_scenario_prints_bare_numbers_and_says_so(tmp_path, capsys):
+    assert main(["run", "flag", "--nodes", "4x4", "--t-end", "0.1", "--out", str(tmp_path), "--no-render"]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"lowest point z = \S+; area \S+ \(rest \S+\); units: paper", out), out
+    units = json.loads((tmp_path / "summary.json").read_text())["units"]
+    assert units["system"] == "paper" and "no units" in units["note"]
