@@ -11,13 +11,14 @@ Sources:
   measurement", ACM Trans. Graph. 30(4), 71: ten fabrics, as distributed with ARCSim
   (``materials/*.json``: ``density`` kg/m^2; ``stretching`` 6 x 4, row 0 the stiffness at zero
   strain (k0 warp, k1 warp-weft coupling, k2 weft, k3 shear), rows 1-5 at 1/6 strain by direction;
-  ``bending`` 3 x 5, rows the bending directions 0, 45 and 90 deg from the warp, columns
-  increasing curvature, N m). ARCSim doubles the stretching entries and clamps negative ones to
+  ``bending`` 3 x 5, rows the bending directions 0, 45 and 90 deg from the warp, columns at half
+  the curvature 0, 5, 10, 15, 20 1/m (dde.cpp: "samples are per 0.05 cm^-1"), N m). ARCSim doubles the stretching entries and clamps negative ones to
   zero before using them in E = A/2 (k0 G00^2 + k2 G11^2 + 2 k1 G00 G11 + k3 G01^2) with G the
   Green strain; its zero-strain stiffness therefore maps onto ours as C_w = 2 k0, C_f = 2 k2,
   C_wf = 2 max(k1, 0), C_s = k3 / 2 (per engineering shear angle 2 G01). We take row 0 (the
   linear, small-strain stiffness: these fabrics stiffen with strain, which a linear model cannot
-  follow) and the first bending column (the smallest curvature).
+  follow) and the first bending column (zero curvature). ARCSim turns these into the stiffness of
+  its discrete hinge energy with factors of its own; we use them as rigidities per width.
 - Matsudaira et al. 2015, J. Textile Eng. 61(6) (second-hand, via ``FABRICS.md``): KES bending
   rigidity B and weight W of a cotton broadcloth and a polyester tropical.
 - Penava et al. 2014 (second-hand, via ``FABRICS.md``): a woven cotton with E_x = 32.6 MPa,
