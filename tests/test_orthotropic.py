@@ -230,3 +230,22 @@ def test_gradient_and_hessian_match_finite_differences_triangles(rng):
         assert g @ d == pytest.approx(fd, rel=1e-7)
         fdg = (shell.gradient(x + h * d) - shell.gradient(x - h * d)) / (2 * h)
         assert np.abs(H @ d - fdg).max() < 1e-6 * np.abs(fdg).max()
+
+
+@pytest.mark.parametrize("angle, alpha", [(0.0, 0.0), (30.0, 0.0), (45.0, 10.0), (-60.0, 75.0), (90.0, 20.0)])
+def test_uniaxial_strain_at_any_angle(angle, alpha):
+    """The stretch term rotates with the weave too: a strain e along the direction at ``alpha``
+    from a1 (e_ij = e u_i u_j, G0 = I) stores, with beta = alpha - angle from the warp,
+    e^2 (C_w c^4 / 2 + C_wf c^2 s^2 + C_f s^4 / 2 + 2 C_s c^2 s^2)."""
+    fab = OrthotropicMaterial(**FABRIC, angle=angle)
+    u = np.array([np.cos(np.radians(alpha)), np.sin(np.radians(alpha))])
+    e = 0.03
+    s = np.zeros(6)
+    s[:3] = e * np.array([u[0] * u[0], u[0] * u[1], u[1] * u[1]])
+    W = s @ fab.quadratic_form(np.eye(2)[None])[0] @ s
+    cw, cf, cs = FABRIC["membrane"]
+    cwf = FABRIC["membrane_coupling"]
+    c2, s2 = np.cos(np.radians(alpha - angle)) ** 2, np.sin(np.radians(alpha - angle)) ** 2
+    assert W == pytest.approx(
+        e * e * (cw * c2 * c2 / 2 + cwf * c2 * s2 + cf * s2 * s2 / 2 + 2 * cs * c2 * s2), rel=1e-13
+    )
