@@ -104,7 +104,7 @@ def _run(args):
     elif "resumed_from" in summary:
         print(f"  resumed from t = {summary['resumed_from']:g}")
     print(
-        f"  {summary['nodes'][0]} x {summary['nodes'][1]} nodes, {summary['dofs']} dofs, {summary['mode']}, "
+        f"  {' x '.join(str(n) for n in summary['nodes'])} nodes, {summary['dofs']} dofs, {summary['mode']}, "
         f"{summary['wall_seconds']:.1f} s wall"
     )
     if "energies" in summary:

@@ -61,25 +61,33 @@ def atomic_write_text(path, text):
 
 
 def frame_data(shell, state, per_element=2):
-    """Points (m, 3), quads (c, 4) and point data of a state on a refined sample grid.
+    """Points (m, 3), quads (c, 4) (triangles (c, 3) on a triangle mesh) and point data of a
+    state on a refined sample grid.
 
     Point data: displacement [L], velocity [L/T], mean_curvature and gaussian_curvature
     [1/L, 1/L^2], energy_density (W per unit rest area), codazzi (norm of the two
     Mainardi-Codazzi residuals).
     """
-    A1, A2 = sample_grid(shell, per_element)
+    if hasattr(shell.grid, "sample"):  # a triangle mesh: refined triangles instead of quads
+        A1, A2, cells = shell.grid.sample(per_element)
+    else:
+        A1, A2 = sample_grid(shell, per_element)
+        cells = None
     fields = sampled_fields(shell, state, A1, A2)
     r = fields.pop("r")
     rest = shell.evaluate(shell.rest_dofs, A1, A2)
-    m1, m2 = A1.shape
     data = {"displacement": (r - rest).reshape(-1, 3)}
     data.update({k: v.ravel() for k, v in fields.items()})
     if state.velocity is not None:
         P = shell.point_operator(A1.ravel(), A2.ravel())
         data["velocity"] = (P @ state.velocity).reshape(-1, 3)
-    idx = np.arange(m1 * m2).reshape(m1, m2)
-    quads = np.column_stack([idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()])
-    return r.reshape(-1, 3), quads, {k: np.nan_to_num(v) for k, v in data.items()}
+    if cells is None:
+        m1, m2 = A1.shape
+        idx = np.arange(m1 * m2).reshape(m1, m2)
+        cells = np.column_stack(
+            [idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()]
+        )
+    return r.reshape(-1, 3), cells, {k: np.nan_to_num(v) for k, v in data.items()}
 
 
 class FrameWriter:
@@ -108,7 +116,8 @@ class FrameWriter:
         name = f"frames/frame_{index:05d}.vtu"
         target = self.folder / name
         tmp = target.with_name(f".{target.name}.tmp.vtu")
-        meshio.write(str(tmp), meshio.Mesh(points, [("quad", quads)], point_data=data), binary=True)
+        kind = "quad" if quads.shape[1] == 4 else "triangle"  # a triangle mesh's frames are triangles
+        meshio.write(str(tmp), meshio.Mesh(points, [(kind, quads)], point_data=data), binary=True)
         with open(tmp, "rb") as f:
             os.fsync(f.fileno())
         os.replace(tmp, target)

@@ -30,6 +30,16 @@ def surface_mesh(shell, state, *, per_element=4):
     """A pyvista StructuredGrid of the surface with point data ``mean_curvature``,
     ``gaussian_curvature`` and ``displacement`` (from the rest state)."""
     pv = import_pyvista()
+    if hasattr(shell.grid, "sample"):  # a triangle mesh: a PolyData of refined triangles
+        a1, a2, cells = shell.grid.sample(per_element)
+        fields = sampled_fields(shell, state, a1, a2)
+        r = fields["r"]
+        faces = np.column_stack([np.full(cells.shape[0], 3), cells]).ravel()
+        mesh = pv.PolyData(r, faces)
+        for key in ("mean_curvature", "gaussian_curvature"):
+            mesh.point_data[key] = fields[key]
+        mesh.point_data["displacement"] = r - shell.evaluate(shell.rest_dofs, a1, a2)
+        return mesh
     A1, A2 = sample_grid(shell, per_element)
     fields = sampled_fields(shell, state, A1, A2)
     r = fields["r"]

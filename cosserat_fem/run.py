@@ -212,7 +212,8 @@ def run_scenario(
     if render:
         from .render import render_mesh
 
-        title = f"{scenario.name} ({shell.grid.shape[0]} x {shell.grid.shape[1]}, {summary['discretization']})"
+        size = " x ".join(str(n) for n in shell.grid.shape) + (" nodes" if len(shell.grid.shape) == 1 else "")
+        title = f"{scenario.name} ({size}, {summary['discretization']})"
         render_mesh(
             read_frame(out),
             out / "final.png",

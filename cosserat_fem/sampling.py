@@ -52,7 +52,10 @@ def sampled_fields(shell, state, A1, A2):
     """
     A1, A2 = np.broadcast_arrays(np.asarray(A1, dtype=float), np.asarray(A2, dtype=float))
     dofs = getattr(state, "dofs", state)
-    e1, e2 = _offsets(A1, shell.grid.a1), _offsets(A2, shell.grid.a2)
+    if hasattr(shell.grid, "a1"):
+        e1, e2 = _offsets(A1, shell.grid.a1), _offsets(A2, shell.grid.a2)
+    else:  # a triangle mesh: the fields of the element the point locator picks
+        e1 = e2 = np.zeros_like(A1)
     geo = shell.geometry(state, A1, A2)
     out = {"r": geo.r}
     acc = {"mean_curvature": 0.0, "gaussian_curvature": 0.0, "energy_density": 0.0, "codazzi": 0.0}

@@ -269,6 +269,38 @@ class TriMesh:
         xi = np.clip(xi, 0.0, 1.0)
         return e.reshape(a1.shape), xi[:, 0].reshape(a1.shape), xi[:, 1].reshape(a1.shape)
 
+    def sample(self, per_element=2):
+        """Points refining every triangle ``per_element`` times and the small triangles between
+        them: (a1 (p,), a2 (p,), cells (c, 3)); the nodes are among the points, shared points
+        appear once. Output files and renders use it as ``Grid.refined`` is used on grids."""
+        k = int(per_element)
+        i, j = np.meshgrid(np.arange(k + 1), np.arange(k + 1), indexing="ij")
+        keep = (i + j) <= k
+        xi, eta = i[keep] / k, j[keep] / k  # (s,)
+        local = -np.ones((k + 1, k + 1), dtype=int)
+        local[i[keep], j[keep]] = np.arange(xi.size)
+        cells = []
+        for a in range(k):
+            for b in range(k - a):
+                cells.append((local[a, b], local[a + 1, b], local[a, b + 1]))
+                if a + b < k - 1:
+                    cells.append((local[a + 1, b], local[a + 1, b + 1], local[a, b + 1]))
+        cells = np.array(cells)
+        v = self.element_vertices()
+        x = (
+            v[:, None, 0]
+            + xi[None, :, None] * (v[:, None, 1] - v[:, None, 0])
+            + eta[None, :, None] * (v[:, None, 2] - v[:, None, 0])
+        )
+        x = x.reshape(-1, 2)
+        # points shared by neighbouring triangles coincide up to round-off: merge them
+        scale = float(np.ptp(self.points, axis=0).max()) or 1.0
+        key = np.round((x - self.points.min(axis=0)) / (1e-9 * scale)).astype(np.int64)
+        _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+        inverse = inverse.ravel()
+        all_cells = (cells[None, :, :] + xi.size * np.arange(self.element_count)[:, None, None]).reshape(-1, 3)
+        return x[first, 0], x[first, 1], inverse[all_cells]
+
     def select(self, where, *, what="selection"):
         """Bool mask (node_count,) of the nodes selected by ``where``: a callable (a1, a2) -> bool
         array evaluated at the nodes, "boundary" (or {"boundary": True}) for every boundary

@@ -18,6 +18,7 @@ from ..loads import EdgeLoad, Fluid, Gravity, NormalLoad, PointLoad, SurfaceLoad
 from ..materials import Material
 from ..problem import Problem
 from ..units import DEFAULT_SYSTEM, UNIT_SYSTEMS
+from .meshspec import make_triangle_mesh, triangle_mesh_spec
 from .schema import Fields, did_you_mean
 
 __all__ = ["Scenario", "load_scenario", "builtin_names", "builtin_text", "discretization_name"]
@@ -25,7 +26,7 @@ __all__ = ["Scenario", "load_scenario", "builtin_names", "builtin_text", "discre
 _TOP = {"scenario", "units", "mesh", "material", "body", "constraints", "loads", "initial", "time", "render"}
 _MATERIAL_KEYS = {"model", "eta", "xi", "phi", "young", "poisson", "thickness", "fabric", "angle"}
 _MATERIAL_KEYS |= {"membrane", "bending", "membrane_coupling"}
-_WHERE = {"all", "disk", "box", "edge", "nodes", "points"}
+_WHERE = {"all", "disk", "box", "edge", "nodes", "points", "boundary"}
 _EDGES = ("a1_min", "a1_max", "a2_min", "a2_max")
 MAX_NODES = 4_000_000  # 48 million dofs: far beyond what fits in memory, but refused before trying
 
@@ -88,6 +89,7 @@ class Scenario:
     raw: dict = field(default_factory=dict, repr=False)
     units: str = DEFAULT_SYSTEM
     fabric: str | None = None
+    triangles: dict | None = None  # the triangle mesh of mesh.file / mesh.shape (meshspec.py)
 
     @staticmethod
     def from_dict(data, *, origin=""):
@@ -101,16 +103,19 @@ class Scenario:
         description = meta.text("description", default="")
         meta.number("figure", integer=True, low=1)
         meta.text("notes")
-        mesh = top.table("mesh", {"size", "nodes", "origin"}, required=True)
-        size = mesh.vector("size", 2, required=True, positive=True)
-        nodes = mesh.vector("nodes", 2, required=True, integer=True)
-        if min(nodes) < 2:
-            raise ScenarioError(f"mesh.nodes must be at least [2, 2], got {nodes}")
-        if nodes[0] * nodes[1] > MAX_NODES:
-            raise ScenarioError(
-                f"mesh.nodes = {nodes} asks for {nodes[0] * nodes[1]} nodes; at most {MAX_NODES} are allowed"
-            )
-        origin_ = mesh.vector("origin", 2, default=[0.0, 0.0])
+        mesh = top.table("mesh", {"size", "nodes", "origin", "file", "shape"}, required=True)
+        triangles = triangle_mesh_spec(mesh, origin)  # None: a rectangle grid
+        size = nodes = origin_ = None
+        if triangles is None:
+            size = mesh.vector("size", 2, required=True, positive=True)
+            nodes = mesh.vector("nodes", 2, required=True, integer=True)
+            if min(nodes) < 2:
+                raise ScenarioError(f"mesh.nodes must be at least [2, 2], got {nodes}")
+            if nodes[0] * nodes[1] > MAX_NODES:
+                raise ScenarioError(
+                    f"mesh.nodes = {nodes} asks for {nodes[0] * nodes[1]} nodes; at most {MAX_NODES} are allowed"
+                )
+            origin_ = mesh.vector("origin", 2, default=[0.0, 0.0])
         units = top.table("units", {"system"}).choice("system", tuple(UNIT_SYSTEMS), default=DEFAULT_SYSTEM)
         mat = top.table("material", _MATERIAL_KEYS, required=True)
         preset = _fabric(mat, units)
@@ -122,7 +127,9 @@ class Scenario:
                 "times the mesh's area); remove body.mass"
             )
         mass = (
-            preset.density * size[0] * size[1] if preset else body.number("mass", required=True, low=0.0, low_open=True)
+            preset.density * (size[0] * size[1] if triangles is None else make_triangle_mesh(triangles).area())
+            if preset
+            else body.number("mass", required=True, low=0.0, low_open=True)
         )
         damping = body.number("damping", default=0.0, low=0.0)
         damping_rule = body.choice("damping_rule", ("paper", "constant"), default="paper")
@@ -199,11 +206,19 @@ class Scenario:
             data,
             units,
             preset.name if preset else None,
+            triangles=triangles,
         )
 
     # ------------------------------------------------------------------------------------------
     def mesh(self, nodes=None):
-        """The grid, with the scenario's node counts or ``nodes`` = (n1, n2)."""
+        """The grid, with the scenario's node counts or ``nodes`` = (n1, n2); or the triangle
+        mesh of mesh.file / mesh.shape."""
+        if self.triangles is not None:
+            if nodes is not None:
+                raise ScenarioError(
+                    "--nodes sets a rectangle grid; this scenario's mesh is a triangle mesh (mesh.file or mesh.shape)"
+                )
+            return make_triangle_mesh(self.triangles)
         n = self.nodes if nodes is None else list(nodes)
         if len(n) == 2 and all(isinstance(k, numbers.Integral) for k in n) and n[0] * n[1] > MAX_NODES:
             raise ScenarioError(f"mesh.nodes = {n} asks for {n[0] * n[1]} nodes; at most {MAX_NODES} are allowed")
@@ -216,7 +231,15 @@ class Scenario:
         names them ``constraints[i]``, ``loads[i]``)."""
         variant = discretization_variant(discretization)
         grid = self.mesh(nodes)
-        if discretization == "fem":
+        if self.triangles is not None:
+            if discretization != "fem":
+                raise ScenarioError(
+                    "the finite-difference reference runs on rectangle grids only; use --discretization fem"
+                )
+            from ..fem.trishell import TriShell
+
+            shell = TriShell(grid, self.material, mass=self.mass, damping=self.damping)
+        elif discretization == "fem":
             from ..fem.shell import Shell
 
             shell = Shell(grid, self.material, mass=self.mass, damping=self.damping)
@@ -230,7 +253,10 @@ class Scenario:
         x0 = shell.rest_dofs.copy()
         if self.perturbation:
             p = self.perturbation
-            (o1, o2), (s1, s2) = self.origin, self.size
+            if self.triangles is None:
+                (o1, o2), (s1, s2) = self.origin, self.size
+            else:  # the bounding box of the triangle mesh
+                (o1, o2), (s1, s2) = grid.points.min(axis=0), np.ptp(grid.points, axis=0)
             m1, m2 = p["modes"]
             c = "xyz".index(p["component"])
 
@@ -370,6 +396,16 @@ def _where(path, spec):
     if len(kinds) != 1:
         raise ScenarioError(f"{path} must have exactly one of {', '.join(sorted(_WHERE))}, got {sorted(spec)}")
     kind = kinds[0]
+    if kind == "boundary":  # the whole boundary of any mesh
+        f.choice("boundary", (True,))
+
+        def boundary(grid):
+            if hasattr(grid, "select"):
+                return "boundary"
+            lo1, hi1, lo2, hi2 = grid.a1[0], grid.a1[-1], grid.a2[0], grid.a2[-1]
+            return lambda a1, a2: np.isclose(a1, lo1) | np.isclose(a1, hi1) | np.isclose(a2, lo2) | np.isclose(a2, hi2)
+
+        return boundary
     if kind == "all":
         f.choice("all", (True,))
         return lambda grid: lambda a1, a2: np.ones(a1.shape, dtype=bool)
@@ -390,6 +426,11 @@ def _where(path, spec):
                 raise ScenarioError(f"{path}.edge = {e!r} is not allowed; choose from {', '.join(_EDGES)}")
 
         def edge(grid):
+            if not hasattr(grid, "a1"):
+                raise ScenarioError(
+                    f"{path}.edge names the sides of a rectangle grid; on a triangle mesh use boundary = true or a box"
+                )
+
             def sel(a1, a2):
                 m = np.zeros(a1.shape, dtype=bool)
                 for e in edges:
@@ -402,10 +443,19 @@ def _where(path, spec):
         return edge
     if kind == "nodes":
         kl = _pairs(f"{path}.nodes", spec["nodes"], "[k, l] pairs of node indices", integer=True)
-        return lambda grid: kl
+
+        def indices(grid):
+            if not hasattr(grid, "a1"):
+                raise ScenarioError(f"{path}.nodes takes [k, l] grid indices; on a triangle mesh use points or a box")
+            return kl
+
+        return indices
     pts = _pairs(f"{path}.points", spec["points"], "[a1, a2] pairs of parametric points")
 
     def nearest(grid):
+        if not hasattr(grid, "a1"):  # a triangle mesh: the nearest node of each point
+            x = grid.points
+            return [int(np.argmin((x[:, 0] - a1) ** 2 + (x[:, 1] - a2) ** 2)) for a1, a2 in pts]
         out = []
         for a1, a2 in pts:
             for name, v, axis in (("a1", a1, grid.a1), ("a2", a2, grid.a2)):

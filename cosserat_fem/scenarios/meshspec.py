@@ -1,0 +1,98 @@
+"""The ``[mesh]`` table of a scenario when it names a triangle mesh: ``file = "..."`` (any 2-D
+mesh meshio reads, relative to the scenario file) or ``shape = { disk = { radius = R }, size = h }``
+(also ``annulus = { inner, outer }``, ``polygon = { corners, holes }``,
+``rectangle_with_hole = { a1, a2, center, radius }``; disks and rings take ``center``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import CosseratError, ScenarioError
+from .schema import Fields
+
+__all__ = ["triangle_mesh_spec", "make_triangle_mesh"]
+
+SHAPES = {
+    "disk": {"radius", "center"},
+    "annulus": {"inner", "outer", "center"},
+    "polygon": {"corners", "holes"},
+    "rectangle_with_hole": {"a1", "a2", "center", "radius"},
+}
+
+
+def _points(path, value, least):
+    if not (
+        isinstance(value, list) and len(value) >= least and all(isinstance(p, list) and len(p) == 2 for p in value)
+    ):
+        raise ScenarioError(f"{path} must be a list of at least {least} [a1, a2] pairs, got {value!r}")
+    f = Fields(path, {str(i): p for i, p in enumerate(value)}, {str(i) for i in range(len(value))})
+    return [f.vector(str(i), 2) for i in range(len(value))]
+
+
+def triangle_mesh_spec(mesh, origin=""):
+    """A checked description of the triangle mesh that the ``[mesh]`` table (a
+    :class:`~cosserat_fem.scenarios.schema.Fields`) names, or None for a rectangle grid."""
+    if not (mesh.has("file") or mesh.has("shape")):
+        return None
+    if mesh.has("file") and mesh.has("shape"):
+        raise ScenarioError("mesh: give either mesh.file or mesh.shape, not both")
+    mixed = [k for k in ("size", "nodes", "origin") if mesh.has(k)]
+    if mixed:
+        raise ScenarioError(
+            f"mesh.{mixed[0]} belongs to rectangle grids; a triangle mesh (mesh.file or mesh.shape) sets its own nodes"
+        )
+    if mesh.has("file"):
+        name = mesh.text("file")
+        path = Path(name)
+        if not path.is_absolute() and origin and Path(origin).parent.is_dir():
+            path = Path(origin).parent / path
+        return {"file": str(path)}
+    shape = mesh.table("shape", set(SHAPES) | {"size"})
+    kinds = [k for k in SHAPES if shape.has(k)]
+    if len(kinds) != 1:
+        raise ScenarioError(
+            f"mesh.shape must have exactly one of {', '.join(sorted(SHAPES))} (and size), got {sorted(shape.data)}"
+        )
+    kind = kinds[0]
+    size = shape.number("size", required=True, low=0.0, low_open=True)
+    f = shape.table(kind, SHAPES[kind])
+    p = f"mesh.shape.{kind}"
+    if kind == "disk":
+        args = {
+            "radius": f.number("radius", required=True, low=0.0, low_open=True),
+            "center": f.vector("center", 2, default=[0.0, 0.0]),
+        }
+    elif kind == "annulus":
+        args = {
+            "inner": f.number("inner", required=True, low=0.0, low_open=True),
+            "outer": f.number("outer", required=True, low=0.0, low_open=True),
+            "center": f.vector("center", 2, default=[0.0, 0.0]),
+        }
+    elif kind == "polygon":
+        holes = f.data.get("holes", [])
+        if not isinstance(holes, list):
+            raise ScenarioError(f"{p}.holes must be a list of polygons, got {holes!r}")
+        args = {
+            "vertices": _points(f"{p}.corners", f.data["corners"] if f.has("corners") else None, 3),
+            "holes": [_points(f"{p}.holes[{i}]", h, 3) for i, h in enumerate(holes)],
+        }
+    else:
+        args = {
+            "a1_range": f.vector("a1", 2, required=True),
+            "a2_range": f.vector("a2", 2, required=True),
+            "center": f.vector("center", 2, required=True),
+            "radius": f.number("radius", required=True, low=0.0, low_open=True),
+        }
+    return {"shape": kind, "size": size, "args": args}
+
+
+def make_triangle_mesh(spec):
+    """The :class:`~cosserat_fem.trimesh.TriMesh` of a :func:`triangle_mesh_spec`."""
+    from .. import meshes
+
+    try:
+        if "file" in spec:
+            return meshes.read_mesh(spec["file"])
+        return getattr(meshes, spec["shape"])(**spec["args"], size=spec["size"])
+    except CosseratError as exc:
+        raise ScenarioError(f"mesh: {exc}") from None
