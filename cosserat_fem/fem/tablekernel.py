@@ -5,8 +5,11 @@ derivatives (r_1, r_2, r_11, r_12, r_22 factors) of its local basis functions at
 points, their values, the quadrature weights in the parameter plane and the global dofs of the
 local ones. Everything else here is the same strain and material code as on the rectangles
 (:mod:`cosserat_fem.strain`, ``material.quadratic_form``): this kernel does not know the element.
-It is written plainly (batched einsum per chunk of elements), not tuned like the rectangles'
-:mod:`cosserat_fem.fem.kernel`.
+Per chunk of elements it runs batched matrix products in layouts prepared once (the derivative
+tables as (n, nq 5, k) and (n, k, 5 nq)), adds the element matrices with one bincount on the
+slice of the CSR data the chunk touches, and runs the chunks on the kernel threads
+(:func:`cosserat_fem.threads.ordered_map`), adding their results in chunk order (the same
+result on any number of threads).
 
 Local dofs of an element are (local function j, component c), flattened as 3 j + c, and the
 global dof of that pair is ``element_dofs[e, 3 j + c]``.
@@ -21,6 +24,7 @@ import scipy.sparse as sp
 
 from ..errors import MeshError
 from ..strain import curvature, metric, strain_jacobian, strain_second_variation, strains
+from ..threads import ordered_map
 
 __all__ = ["ElementTables", "TableKernel"]
 
@@ -73,16 +77,30 @@ class TableKernel:
         self.Q = material.quadratic_form(Ginv)
         self.dA0 = np.sqrt(det) * tables.weights.ravel()  # (n nq,) rest area weights
         self.rest_area = float(self.dA0.sum())
-        # CSR pattern of the element matrices: position of every (e, row, col) entry
-        dofs = tables.element_dofs
-        m = dofs.shape[1]
-        rows = np.repeat(dofs, m, axis=1).ravel()
-        cols = np.tile(dofs, (1, m)).ravel()
-        key = rows.astype(np.int64) * tables.dof_count + cols
-        uniq, self._position = np.unique(key, return_inverse=True)
-        self._indices = (uniq % tables.dof_count).astype(np.int32)
-        self._indptr = np.searchsorted(uniq // tables.dof_count, np.arange(tables.dof_count + 1)).astype(np.int32)
+        # CSR pattern of the element matrices, entries in the layout of the element product:
+        # K[e, j, a, b, l] couples the local dofs (j, a) and (l, b)
+        dofs = tables.element_dofs.reshape(n, k, 3)
+        N = tables.dof_count
+        row = dofs[:, :, :, None, None].astype(np.int64)
+        col = dofs.transpose(0, 2, 1)[:, None, None, :, :]
+        key = (row * N + col).reshape(n, -1)
+        uniq, position = np.unique(key, return_inverse=True)
+        position = position.reshape(n, -1)
+        self._indices = (uniq % N).astype(np.int32)
+        self._indptr = np.searchsorted(uniq // N, np.arange(N + 1)).astype(np.int32)
         self._nnz = uniq.size
+        self._plans = []  # per chunk: (start, stop, offsets) of its entries in the CSR data
+        for c in self.chunks:
+            pos = position[c].ravel()
+            start, stop = int(pos.min()), int(pos.max()) + 1
+            self._plans.append((start, stop, (pos - start).astype(np.intp)))
+
+    def _layouts(self, chunk):
+        """The chunk's derivative tables as (n, nq 5, k) (rows (q, x)) and (n, k, 5 nq)."""
+        D = self.t.derivatives[chunk]  # (n, 5, k, nq)
+        n = D.shape[0]
+        Dq = np.ascontiguousarray(D.transpose(0, 3, 1, 2)).reshape(n, self.nq * 5, self.k)
+        return Dq, np.ascontiguousarray(np.swapaxes(Dq, 1, 2))
 
     # ----------------------------------------------------------------------------------------
     def _rows(self, chunk):
@@ -94,8 +112,8 @@ class TableKernel:
 
     def derivative_vectors(self, dofs, chunk):
         """(r_1, r_2, r_11, r_12, r_22) at the quadrature points of a chunk, (n nq, 5, 3)."""
-        c = self.local(dofs, chunk)
-        return np.einsum("ejc,exjq->eqxc", c, self.t.derivatives[chunk], optimize=True).reshape(-1, 5, 3)
+        Dq, _ = self._layouts(chunk)
+        return np.matmul(Dq, self.local(dofs, chunk)).reshape(-1, 5, 3)
 
     def energy(self, dofs):
         total = 0.0
@@ -122,37 +140,47 @@ class TableKernel:
         """(E, dE/ddofs, tangent CSR or None when kind is None)."""
         if kind not in (None, "exact", "gauss-newton", "projected"):
             raise MeshError(f"kind must be 'exact', 'gauss-newton', 'projected' (or None: no tangent), got {kind!r}")
-        energy = 0.0
-        g = np.zeros(self.t.dof_count)
-        data = None if kind is None else np.zeros(self._nnz)
-        m = 3 * self.k
-        for chunk in self.chunks:
+        dofs = np.asarray(dofs, dtype=float)
+
+        def chunk_terms(i):
+            chunk = self.chunks[i]
             n = chunk.stop - chunk.start
             r = self._rows(chunk)
-            D = self.t.derivatives[chunk]  # (n, 5, k, nq)
-            q = self.derivative_vectors(dofs, chunk)
+            Dq, Dt = self._layouts(chunk)
+            q = np.matmul(Dq, self.local(dofs, chunk)).reshape(-1, 5, 3)
             s, ds = strain_jacobian(q, self.G0[r], self.B0[r])
             Q2 = 2.0 * self.Q[r]
             sigma = np.einsum("nij,nj->ni", Q2, s)
             dA0 = self.dA0[r]
-            energy += 0.5 * np.einsum("ni,ni->n", s, sigma) @ dA0
+            energy = 0.5 * np.einsum("ni,ni->n", s, sigma) @ dA0
             sigma *= dA0[:, None]
-            gq = np.einsum("nm,nmv->nv", sigma, ds).reshape(n, self.nq, 5, 3)
-            ge = np.einsum("eqxc,exjq->ejc", gq, D, optimize=True).reshape(n, m)
-            g += np.bincount(self.t.element_dofs[chunk].ravel(), weights=ge.ravel(), minlength=self.t.dof_count)
+            gq = np.matmul(sigma[:, None, :], ds).reshape(n, self.nq * 5, 3)  # rows (q, x)
+            ge = np.matmul(Dt, gq).reshape(n, 3 * self.k)
             if kind is None:
-                continue
-            H = np.einsum("nmv,nmw->nvw", ds, np.einsum("nml,nlw->nmw", Q2 * dA0[:, None, None], ds))
+                return energy, ge, None
+            H = np.matmul(np.swapaxes(ds, 1, 2), np.matmul(Q2 * dA0[:, None, None], ds))
             if kind != "gauss-newton":
                 H += strain_second_variation(q, sigma)
             if kind == "projected":
                 lam, V = np.linalg.eigh(H)
-                H = np.einsum("nij,nj,nkj->nik", V, np.maximum(lam, 0.0), V)
-            H = H.reshape(n, self.nq, 5, 3, 5, 3)  # e, q, x, a, y, b
-            A = np.einsum("eqxayb,eylq->eqxabl", H, D, optimize=True)
-            K = np.einsum("exjq,eqxabl->ejalb", D, A, optimize=True).reshape(n, m * m)
-            pos = self._position[chunk.start * m * m : chunk.stop * m * m]
-            data += np.bincount(pos, weights=K.ravel(), minlength=self._nnz)
+                H = np.matmul(V * np.maximum(lam, 0.0)[:, None, :], np.swapaxes(V, 1, 2))
+            # H[(x, a), (y, b)] -> [(x, a, b), y]; A = H D over y; K = D^T A over (q, x)
+            H = np.ascontiguousarray(H.reshape(-1, 5, 3, 5, 3).transpose(0, 1, 2, 4, 3)).reshape(-1, 45, 5)
+            A = np.matmul(H, Dq.reshape(-1, 5, self.k))  # (n nq, 45, k): (x, a, b) x l
+            K = np.matmul(Dt, A.reshape(n, self.nq * 5, 9 * self.k))  # (n, k, 9 k): j x (a, b, l)
+            start, stop, offsets = self._plans[i]
+            return energy, ge, (start, np.bincount(offsets, weights=K.ravel(), minlength=stop - start))
+
+        energy = 0.0
+        parts = []
+        data = None if kind is None else np.zeros(self._nnz)
+        for e, ge, sums in ordered_map(chunk_terms, range(len(self.chunks))):
+            energy += e
+            parts.append(ge)
+            if sums is not None:
+                start, values = sums
+                data[start : start + values.size] += values
+        g = np.bincount(self.t.element_dofs.ravel(), weights=np.concatenate(parts).ravel(), minlength=self.t.dof_count)
         if data is None:
             return float(energy), g, None
         A = sp.csr_matrix((data, self._indices, self._indptr), shape=(self.t.dof_count,) * 2)
@@ -164,14 +192,13 @@ class TableKernel:
         CSR (dof_count, dof_count)."""
         D = np.asarray(D, dtype=float)
         data = np.zeros(self._nnz)
-        m = 3 * self.k
         for chunk in self.chunks:
             n = chunk.stop - chunk.start
             N = self.t.values[chunk]  # (n, k, nq)
             Dq = D[self._rows(chunk)].reshape(n, self.nq, 3, 3)
-            K = np.einsum("ejq,eqab,elq->ejalb", N, Dq, N, optimize=True).reshape(n, m * m)
-            pos = self._position[chunk.start * m * m : chunk.stop * m * m]
-            data += np.bincount(pos, weights=K.ravel(), minlength=self._nnz)
+            K = np.einsum("ejq,eqab,elq->ejabl", N, Dq, N, optimize=True)
+            start, stop, offsets = self._plans[self.chunks.index(chunk)]
+            data[start:stop] += np.bincount(offsets, weights=K.ravel(), minlength=stop - start)
         A = sp.csr_matrix((data, self._indices, self._indptr), shape=(self.t.dof_count,) * 2)
         A.has_sorted_indices = True
         return A
