@@ -1,7 +1,7 @@
 """cosserat-fem: elastically deformable surfaces with the elastic Cosserat surface model on C1
 (Hermite) finite elements, with a finite-difference reference of the original scheme."""
 
-from .constraints import Clamp, Pin
+from .constraints import Clamp, Pin, Symmetry
 from .domain import Grid, grid, rectangle
 from .errors import (
     ConstraintError,
@@ -27,6 +27,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Clamp",
+    "Symmetry",
     "ConstraintError",
     "CosseratError",
     "EdgeLoad",

@@ -12,7 +12,7 @@ import numpy as np
 from .errors import ConstraintError, RigidMotionError
 from .selection import select_nodes
 
-__all__ = ["Clamp", "Pin", "rigid_motions", "free_rigid_motions", "check_supports"]
+__all__ = ["Clamp", "Pin", "Symmetry", "rigid_motions", "free_rigid_motions", "check_supports"]
 
 
 def _components(components):
@@ -52,6 +52,52 @@ class Clamp:
 
     def __repr__(self):
         return f"Clamp(where={self.where!r})"
+
+
+class Symmetry:
+    """A symmetry plane through the selected nodes (quarter and half models): the displacement
+    normal to the plane and the slopes of the surface across it vanish.
+
+    where: callable (a1, a2) -> bool array, node indices, or "boundary" (triangle meshes); the
+    selected nodes must lie on a line of the boundary of Omega that the rest shape maps into
+    the plane. normal: "x", "y" or "z" (or an axis-aligned 3-vector), the plane's normal; the
+    plane is the one the selected rest nodes lie in (they are refused if they do not).
+    """
+
+    def __init__(self, where, normal):
+        self.where = where
+        if isinstance(normal, str) and normal in ("x", "y", "z"):
+            self.component = "xyz".index(normal)
+        else:
+            try:
+                n = np.asarray(normal, dtype=float).reshape(3)
+            except (TypeError, ValueError):
+                raise ConstraintError(f"Symmetry: normal must be 'x', 'y', 'z' or a 3-vector, got {normal!r}") from None
+            axis = np.flatnonzero(n)
+            if axis.size != 1 or not np.all(np.isfinite(n)):
+                raise ConstraintError(
+                    f"Symmetry: normal must be along x, y or z (symmetry planes of the coordinate axes), got {normal!r}"
+                )
+            self.component = int(axis[0])
+
+    def dofs(self, shell):
+        mask = select_nodes(shell.grid, self.where, what="Symmetry")
+        if not hasattr(shell, "symmetry_dofs"):
+            raise ConstraintError(f"Symmetry is not available on {type(shell).__name__}")
+        c = self.component
+        x = shell.positions(shell.rest_dofs)
+        on = x[mask, c]
+        size = float(np.ptp(x, axis=0).max()) or 1.0
+        if np.ptp(on) > 1e-9 * size:
+            far = np.flatnonzero(mask)[np.argmax(np.abs(on - np.median(on)))]
+            raise ConstraintError(
+                f"Symmetry: the selected nodes do not lie in one plane {'xyz'[c]} = const: node {int(far)} is at "
+                f"{'xyz'[c]} = {x[far, c]:.6g}, the others near {np.median(on):.6g}; select the nodes of the plane"
+            )
+        return shell.symmetry_dofs(mask, c)
+
+    def __repr__(self):
+        return f"Symmetry(where={self.where!r}, normal={'xyz'[self.component]!r})"
 
 
 _MOTION_NAMES = (

@@ -186,6 +186,19 @@ class Shell:
         parts.append(self.dof_index(np.flatnonzero(run1 | run2), (3,)))
         return np.unique(np.concatenate(parts))
 
+    def symmetry_dofs(self, node_mask, component):
+        """Dofs of a symmetry plane of normal ``component`` (0, 1, 2) through the selected nodes
+        (:class:`~cosserat_fem.constraints.Symmetry`): that component is held as by
+        :meth:`pin_dofs`, and the slopes across the selected grid lines of the other two
+        components (u_1 and u_12 on a line along a2, u_2 and u_12 on a line along a1)."""
+        sel = self._mask_grid(node_mask)
+        run1, run2, _ = _neighbourhood(sel)
+        others = tuple(c for c in range(3) if c != component)
+        parts = [self.pin_dofs(node_mask, (component,))]
+        parts.append(self.dof_index(np.flatnonzero(run2), (1, 3), others))
+        parts.append(self.dof_index(np.flatnonzero(run1), (2, 3), others))
+        return np.unique(np.concatenate(parts))
+
     def _mask_grid(self, node_mask):
         sel = np.asarray(node_mask, dtype=bool)
         if sel.shape != (self.node_count,):

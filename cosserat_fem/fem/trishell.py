@@ -248,6 +248,41 @@ class TriShell:
         parts.append(self.dof_index(np.flatnonzero(into), (4, 5)))
         return np.unique(np.concatenate(parts))
 
+    def symmetry_dofs(self, node_mask, component):
+        """Dofs of a symmetry plane of normal ``component`` (0, 1, 2) through the selected
+        boundary nodes (:class:`~cosserat_fem.constraints.Symmetry`): that component is held
+        along the boundary as by :meth:`pin_dofs`, with its second derivative across (it is odd
+        across the plane); the other two have zero slope across (u_n, u_tn and the midpoint
+        slopes). At a corner the plane's edge must meet the other edge at a right angle."""
+        sel = self._mask(node_mask)
+        out, into, smooth = self._held_runs(sel)
+        m = self.mesh
+        for v in np.flatnonzero(out | into):
+            a = m.points[m.boundary_next[v]] - m.points[v]
+            b = m.points[m.boundary_prev[v]] - m.points[v]
+            cos = abs(a @ b) / (np.linalg.norm(a) * np.linalg.norm(b))
+            if cos > 1e-9:
+                from ..errors import ConstraintError
+
+                raise ConstraintError(
+                    f"Symmetry: the plane's edge meets the boundary at node {int(v)} at "
+                    f"{np.degrees(np.arccos(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)))):.4g} degrees; "
+                    "a symmetry line must meet the other edges at right angles"
+                )
+        c = (component,)
+        others = tuple(k for k in range(3) if k != component)
+        both = m.boundary_edge & sel[m.edges[:, 0]] & sel[m.edges[:, 1]]
+        parts = [
+            self.pin_dofs(node_mask, c),
+            self.dof_index(np.flatnonzero(smooth), (5,), c),
+            self.dof_index(np.flatnonzero(out), (5,), c),  # corner, plane along a: across is b
+            self.dof_index(np.flatnonzero(into), (3,), c),  # corner, plane along b: across is a
+            self.dof_index(np.flatnonzero(smooth | out), (2, 4), others),
+            self.dof_index(np.flatnonzero(into), (1, 4), others),
+            self.edge_dof_index(np.flatnonzero(both), others),
+        ]
+        return np.unique(np.concatenate(parts))
+
     # ----------------------------------------------------------------------------------------
     def point_operator(self, a1, a2, p=0, q=0):
         """Sparse (3 npts, dof_count): dofs -> d^(p+q) r / da1^p da2^q at points (row 3 i + c)."""

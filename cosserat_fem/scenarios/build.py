@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..constraints import Clamp, Pin
+from ..constraints import Clamp, Pin, Symmetry
 from ..domain import rectangle
 from ..errors import CosseratError, ScenarioError
 from ..loads import EdgeLoad, Fluid, Gravity, NormalLoad, PointLoad, SurfaceLoad
@@ -485,8 +485,8 @@ def _pairs(path, value, what, integer=False):
 
 
 def _constraint(path, spec):
-    f = Fields(path, spec, {"type", "where", "components"})
-    kind = f.choice("type", ("pin", "clamp"), required=True)
+    f = Fields(path, spec, {"type", "where", "components", "normal"})
+    kind = f.choice("type", ("pin", "clamp", "symmetry"), required=True)
     where = _where(f"{path}.where", f.data.get("where", None) if f.has("where") else _missing(path, "where"))
     if kind == "pin":
         comps = f.text("components", default="xyz")
@@ -495,6 +495,11 @@ def _constraint(path, spec):
         return lambda grid: Pin(where(grid), components=comps)
     if f.has("components"):
         raise ScenarioError(f"{path}.components applies to type = 'pin' only")
+    if kind == "symmetry":
+        normal = f.choice("normal", ("x", "y", "z"), required=True)
+        return lambda grid: Symmetry(where(grid), normal)
+    if f.has("normal"):
+        raise ScenarioError(f"{path}.normal applies to type = 'symmetry' only")
     return lambda grid: Clamp(where(grid))
 
 
