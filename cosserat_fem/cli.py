@@ -1,4 +1,5 @@
-"""The ``cosserat-fem`` command line: run, list, show and render scenarios, and a static demo."""
+"""The ``cosserat-fem`` command line: run, list, show and render scenarios, a static demo, and
+sweeps, calibrations and their plots (cosserat_fem/study/cli.py)."""
 
 from __future__ import annotations
 
@@ -215,6 +216,10 @@ def main(argv=None):
     demo.add_argument("--out", default="results/demo", help="output folder")
     demo.set_defaults(func=_demo)
     from .cli_fabrics import add_commands
+
+    add_commands(sub)
+
+    from .study.cli import add_commands  # sweep, calibrate, plot of a sweep folder
 
     add_commands(sub)
 

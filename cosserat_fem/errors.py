@@ -15,6 +15,7 @@ __all__ = [
     "SolverError",
     "ScenarioError",
     "RigidMotionError",
+    "StudyError",
 ]
 
 
@@ -51,3 +52,8 @@ class RigidMotionError(ConstraintError, SolverError):
 
     A :class:`ConstraintError` (the constraints are at fault) that is also a :class:`SolverError`
     (the static solve cannot start)."""
+
+
+class StudyError(CosseratError):
+    """A sweep or calibration is malformed (an unknown field, an empty sweep, a sweep folder of
+    another study) or cannot run (an unreachable scheduler)."""

@@ -1,0 +1,170 @@
+"""The study commands of ``cosserat-fem``: ``sweep``, ``calibrate``, and ``plot`` of a sweep
+folder. :func:`add_commands` adds them to the main parser; the study package itself is
+imported only when one runs (it needs the ``study`` extra)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+__all__ = ["add_commands", "plot_folder"]
+
+
+def _positive_int(text):
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"takes a whole number >= 1, got {text!r}")
+    return n
+
+
+def _run_options(p):
+    p.add_argument("--out", required=True, help="the sweep (or calibration) folder")
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="an existing Dask scheduler, tcp://HOST:PORT or tls://HOST:PORT (default: DASK_SCHEDULER_ADDRESS, "
+        "else a local cluster on 127.0.0.1)",
+    )
+    p.add_argument(
+        "--workers", type=_positive_int, default=None, help="local cluster: worker processes (default: the CPUs)"
+    )
+    p.add_argument("--threads", type=_positive_int, default=None, help="cores per run (default: the CPUs / workers)")
+    p.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for --scheduler (default 10)")
+    p.add_argument("--static", action="store_true", help="solve each point for its rest state")
+    p.add_argument("--t-end", type=float, default=None, help="simulated duration of every point")
+    p.add_argument("--dt", type=float, default=None, help="time step of every point")
+    p.add_argument("--discretization", default="fem", help="fem (default) or fd[:VARIANT]")
+    p.add_argument(
+        "--checkpoint-every", type=int, default=50, metavar="N", help="checkpoint every N steps (default 50)"
+    )
+    p.add_argument("--overwrite", action="store_true", help="replace a folder made by another sweep definition")
+
+
+def add_commands(sub):
+    """Add ``sweep``, ``calibrate`` and ``plot`` to the subparsers ``sub``."""
+    sw = sub.add_parser("sweep", help="run a scenario over a grid (or zip) of parameter values, on Dask")
+    sw.add_argument("scenario", help="a built-in name or a TOML file")
+    sw.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=V1,V2,...",
+        help="a scenario field and its values, e.g. material.xi=0.5,1,2 or mesh.nodes=21x21,31x31 (repeatable)",
+    )
+    how = sw.add_mutually_exclusive_group()
+    how.add_argument("--grid", dest="mode", action="store_const", const="grid", help="every combination (default)")
+    how.add_argument("--zip", dest="mode", action="store_const", const="zip", help="the i-th values together")
+    sw.add_argument("--render", action="store_true", help="write each point's final.png")
+    sw.add_argument("--retry-failed", action="store_true", help="run the points recorded as failed again")
+    _run_options(sw)
+    sw.set_defaults(func=_sweep, mode="grid")
+
+    cal = sub.add_parser("calibrate", help="find the value of one field that reproduces a measured metric")
+    cal.add_argument("scenario", help="a built-in name or a TOML file ('drape': the drape test, issue 17)")
+    cal.add_argument("--vary", required=True, metavar="FIELD=LOW,HIGH", help="the field and its bounds")
+    cal.add_argument("--metric", required=True, help="a sweep metric, e.g. lowest_point")
+    cal.add_argument("--target", required=True, type=float, help="the measured value of the metric")
+    cal.add_argument("--log", action="store_true", help="search in log(value) (bounds > 0)")
+    cal.add_argument("--rtol", type=float, default=1e-3, help="relative width of the final bracket (default 1e-3)")
+    cal.add_argument("--max-rounds", type=_positive_int, default=10, help="rounds of evaluations (default 10)")
+    cal.add_argument("--per-round", type=_positive_int, default=None, help="evaluations per round (default: workers)")
+    cal.add_argument("--measured-dc", type=float, default=None, help="(drape) the measured drape coefficient")
+    cal.add_argument("--fabric", default=None, help="(drape) a fabric preset")
+    _run_options(cal)
+    cal.set_defaults(func=_calibrate)
+
+    plot = sub.add_parser("plot", help="plot a metric of a sweep folder against a swept field (PNG)")
+    plot.add_argument("folder")
+    plot.add_argument("--x", required=True, help="a swept field, e.g. material.xi")
+    plot.add_argument("--y", required=True, help="a metric, e.g. lowest_point")
+    plot.add_argument("--out", default=None, help="PNG path (default FOLDER/Y_vs_X.png)")
+    plot.set_defaults(func=plot_folder)
+
+
+def _run_kwargs(args):
+    return {
+        "scheduler": args.scheduler,
+        "workers": args.workers,
+        "threads": args.threads,
+        "timeout": args.timeout,
+        "static": True if args.static else None,
+        "t_end": args.t_end,
+        "dt": args.dt,
+        "discretization": args.discretization,
+        "checkpoint_every": args.checkpoint_every,
+        "overwrite": args.overwrite,
+    }
+
+
+def _sweep(args):
+    from ..errors import StudyError
+    from . import parse_set, sweep
+
+    if not args.set:
+        raise StudyError("an empty sweep: give at least one --set FIELD=V1,V2,... (e.g. --set material.xi=0.5,1,2)")
+    parameters = [parse_set(text) for text in args.set]
+    result = sweep(
+        args.scenario,
+        parameters,
+        out=args.out,
+        mode=args.mode,
+        render=args.render,
+        retry_failed=args.retry_failed,
+        stream=sys.stdout,
+        **_run_kwargs(args),
+    )
+    failed = result.failed
+    print(
+        f"{len(result.table)} points: {len(result.computed)} run now, {len(result.reused)} already done, "
+        f"{len(failed)} failed{' (' + ', '.join(map(str, failed)) + ')' if failed else ''}"
+    )
+    print(f"  table: {result.folder}/results.parquet, {result.folder}/results.csv")
+    return 1 if failed else 0
+
+
+def _calibrate(args):
+    from ..errors import StudyError
+    from . import calibrate
+
+    if args.scenario == "drape" or args.measured_dc is not None or args.fabric is not None:
+        raise StudyError(
+            "calibrate drape (--measured-dc, --fabric) needs the drape test and its drape coefficient (issue 17), "
+            "which does not exist yet; calibrate a scenario against a metric it has: --metric lowest_point --target Z"
+        )
+    field, sep, bounds = args.vary.partition("=")
+    try:
+        lo, hi = (float(v) for v in bounds.split(","))
+    except ValueError:
+        raise StudyError(f"--vary takes FIELD=LOW,HIGH (e.g. material.xi=0.05,0.5), got {args.vary!r}") from None
+    result = calibrate(
+        args.scenario,
+        field.strip(),
+        (lo, hi),
+        args.metric,
+        args.target,
+        out=args.out,
+        per_round=args.per_round,
+        rtol=args.rtol,
+        max_rounds=args.max_rounds,
+        scale="log" if args.log else "linear",
+        stream=sys.stdout,
+        **_run_kwargs(args),
+    )
+    print(result.summary())
+    for e in result.evaluations:
+        print(
+            f"  round {e['round']}: {result.field} = {e['value']:.6g} -> {result.metric} = {e['metric']:.6g} ({e['status']})"
+        )
+    return 0 if result.converged else 1
+
+
+def plot_folder(args):
+    """``cosserat-fem plot FOLDER``: a sweep folder's plot (a run folder's is another command's)."""
+    from . import plot_sweep
+
+    print(f"picture: {plot_sweep(args.folder, args.x, args.y, args.out)}")
+    return 0

@@ -1,0 +1,145 @@
+"""Where the points run: a Dask client for a LocalCluster on this machine (bound to 127.0.0.1,
+one run per worker process, threads shared out so that the workers do not oversubscribe the
+cores), or for an existing scheduler (``tcp://`` or ``tls://`` with distributed's Security).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from contextlib import contextmanager
+
+from ..errors import StudyError
+from .worker import worker_environment
+
+__all__ = ["client_for", "local_cluster", "machine_cpus", "scheduler_address"]
+
+_SCHEMES = ("tcp://", "tls://", "ucx://", "ws://", "wss://", "inproc://")
+
+
+def machine_cpus():
+    """The CPUs this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
+def _import_distributed():
+    try:
+        import distributed
+    except ImportError:
+        raise StudyError(
+            "sweeps run on Dask: install the 'study' extra (pip install 'cosserat-fem[study]', "
+            "or bash scripts/install.sh test)"
+        ) from None
+    return distributed
+
+
+def local_cluster(workers=None, threads=None, *, points=None):
+    """A LocalCluster of ``workers`` processes (default: the CPUs, at most ``points``), each
+    running one point at a time on ``threads`` cores (default: the CPUs / workers), its
+    scheduler and dashboard on 127.0.0.1 only. Returns (cluster, threads)."""
+    distributed = _import_distributed()
+    cpus = machine_cpus()
+    for name, value in (("workers", workers), ("threads", threads)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+            raise StudyError(f"{name} must be a whole number >= 1, got {value!r}")
+    if workers is None:
+        workers = max(1, min(cpus, points or cpus))
+    if threads is None:
+        threads = max(1, cpus // workers)
+    cluster = distributed.LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address="127.0.0.1:0",
+        silence_logs=logging.ERROR,
+        env=worker_environment(threads),
+    )
+    return cluster, threads
+
+
+def scheduler_address(scheduler):
+    """The scheduler to use: ``scheduler`` (an address string), else DASK_SCHEDULER_ADDRESS,
+    else None (a LocalCluster)."""
+    if scheduler is None:
+        scheduler = os.environ.get("DASK_SCHEDULER_ADDRESS", "").strip() or None
+    if scheduler is None or not isinstance(scheduler, str):
+        return scheduler
+    if not scheduler.startswith(_SCHEMES):
+        raise StudyError(
+            f"scheduler address {scheduler!r} has no protocol; give tcp://HOST:PORT (or tls://HOST:PORT "
+            "with certificates in the Dask configuration)"
+        )
+    return scheduler
+
+
+def _security(address, security):
+    if security is not None or not address.startswith(("tls://", "wss://")):
+        return security
+    from distributed.security import Security
+
+    sec = Security()  # the certificates of the Dask configuration (distributed.comm.tls.*)
+    if not (sec.tls_ca_file and sec.tls_client_cert):
+        raise StudyError(
+            f"scheduler {address!r} is TLS: set distributed.comm.tls.ca-file and distributed.comm.tls.client.cert "
+            "(and .key) in the Dask configuration (e.g. DASK_DISTRIBUTED__COMM__TLS__CA_FILE=...), or pass "
+            "security=distributed.security.Security(...)"
+        )
+    return sec
+
+
+@contextmanager
+def client_for(scheduler=None, *, workers=None, threads=None, points=None, timeout=10.0, security=None):
+    """A ``(client, threads, dashboard)`` for the sweep: ``scheduler`` a distributed Client
+    (used as is, not closed), an address, or None (DASK_SCHEDULER_ADDRESS, else a LocalCluster
+    closed at the end). ``threads``: each run's thread count (None: decided per worker host).
+    An address not reachable within ``timeout`` seconds is a :class:`StudyError` naming it."""
+    distributed = _import_distributed()
+    if isinstance(scheduler, distributed.Client):
+        yield scheduler, threads, _dashboard(scheduler)
+        return
+    address = scheduler_address(scheduler)
+    if address is None:
+        cluster, threads = local_cluster(workers, threads, points=points)
+        try:
+            with distributed.Client(cluster) as client:
+                yield client, threads, _dashboard(client)
+        finally:
+            cluster.close()
+        return
+    if workers is not None:
+        raise StudyError("workers applies to a local cluster; an existing scheduler has the workers it has")
+    try:
+        client = distributed.Client(address, timeout=timeout, security=_security(address, security))
+    except (OSError, TimeoutError) as exc:
+        raise StudyError(
+            f"cannot reach the Dask scheduler at {address!r} within {timeout:g} s ({type(exc).__name__}: {exc}); "
+            "check the address and that the scheduler runs, or leave --scheduler (and DASK_SCHEDULER_ADDRESS) "
+            "out for a cluster on this machine"
+        ) from None
+    try:
+        yield client, threads, _dashboard(client)
+    finally:
+        client.close()
+
+
+def _dashboard(client):
+    """The dashboard's address, or None when the scheduler serves none (bokeh not installed)."""
+    try:
+        if "dashboard" not in client.scheduler_info().get("services", {}):
+            return None
+        return client.dashboard_link
+    except Exception:
+        return None
+
+
+def workers_per_host(client):
+    """{host: number of workers} of the cluster (each shares its host's CPUs)."""
+    counts = {}
+    for address in client.scheduler_info().get("workers", {}):
+        host = address.rsplit(":", 1)[0]
+        counts[host] = counts.get(host, 0) + 1
+    return counts

@@ -1,0 +1,375 @@
+"""Sweeps and calibration on Dask (cosserat_fem/study): the same metrics bit for bit as runs made
+one by one, a worker killed mid-sweep, a second invocation that computes nothing, a failing
+point that does not stop the others, bad input refused by name, and a calibration that recovers
+a known parameter. One LocalCluster of 2 workers serves the module."""
+
+import io
+import json
+import os
+import signal
+import time
+
+import pytest
+
+pytest.importorskip("distributed")
+pytest.importorskip("pandas")
+
+from cosserat_fem.cli import main  # noqa: E402
+from cosserat_fem.errors import StudyError  # noqa: E402
+from cosserat_fem.run import run_scenario  # noqa: E402
+from cosserat_fem.scenarios import load_scenario  # noqa: E402
+from cosserat_fem.study import calibrate, load_table, plot_sweep, sweep  # noqa: E402
+from cosserat_fem.study.spec import apply, parse_values  # noqa: E402
+
+STRIP = """
+[scenario]
+name = "strip"
+[mesh]
+size = [2.0, 1.0]
+nodes = [5, 3]
+[material]
+eta = 10.0
+xi = 0.1
+[body]
+mass = 1.0
+damping = 1.0
+[[constraints]]
+type = "clamp"
+where = { edge = "a1_min" }
+[[loads]]
+type = "gravity"
+g = [0.0, 0.0, -1.0]
+[time]
+t_end = 0.3
+dt = 0.1
+"""
+
+GRID = {"mesh.nodes": ["5x3", "7x3"], "material.xi": [0.05, 0.1, 0.2]}
+
+
+@pytest.fixture(scope="module")
+def strip(tmp_path_factory):
+    path = tmp_path_factory.mktemp("scenario") / "strip.toml"
+    path.write_text(STRIP)
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def client():
+    from distributed import Client
+
+    from cosserat_fem.study.cluster import local_cluster
+
+    cluster, _ = local_cluster(workers=2, threads=1)
+    with Client(cluster) as c:
+        c.wait_for_workers(2)
+        yield c
+    cluster.close()
+
+
+@pytest.fixture(scope="module")
+def grid(strip, client, tmp_path_factory):
+    """The 2 x 3 grid sweep, run once for the tests that read it."""
+    out = tmp_path_factory.mktemp("grid") / "sweep"
+    log = io.StringIO()
+    result = sweep(strip, GRID, out=out, scheduler=client, stream=log, interval=3600)
+    return result, out, log.getvalue()
+
+
+def _summary(folder):
+    return json.loads((folder / "summary.json").read_text())
+
+
+def _stamps(folder):
+    return {p: p.stat().st_mtime_ns for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_grid_sweep_matches_the_runs_made_one_by_one(grid, strip, client, tmp_path):
+    result, out, log = grid
+    assert sorted(result.computed) == list(range(6)) and result.failed == []
+    # one run per worker process, on one core each (2 workers on this 2-core cluster)
+    envs = client.run(lambda: (os.environ.get("COSSERAT_THREADS"), os.environ.get("MKL_NUM_THREADS")))
+    assert set(envs.values()) == {("1", "1")}
+    from threadpoolctl import ThreadpoolController
+
+    from cosserat_fem.study.worker import _thread_limits
+
+    base = load_scenario(strip)
+    table = load_table(out)
+    assert list(table["point"]) == list(range(6))
+    for i, (nodes, xi) in enumerate([(n, x) for n in ([5, 3], [7, 3]) for x in (0.05, 0.1, 0.2)]):
+        raw = apply(apply(base.raw, "mesh.nodes", nodes), "material.xi", xi)
+        from cosserat_fem.scenarios import Scenario
+
+        with _thread_limits(1):  # MKL's results are bit-identical for one thread count (linalg.py)
+            ref = run_scenario(Scenario.from_dict(raw), tmp_path / f"ref{i}", render=False, progress=False)
+        point = _summary(out / "points" / f"{i:04d}")
+        assert point["nodes"] == nodes and point["status"] == "finished"
+        assert point["metrics"] == ref["metrics"]  # every float, bit for bit
+        assert point["energies"] == ref["energies"]
+        row = table.iloc[i]
+        assert (row["mesh.nodes"], row["material.xi"]) == (f"{nodes[0]}x{nodes[1]}", xi)
+        assert row["lowest_point"] == ref["metrics"]["lowest_point"]
+        assert row["elastic_energy"] == ref["metrics"]["elastic_energy"]
+        assert row["kinetic_energy"] == ref["energies"]["kinetic"]
+    assert ThreadpoolController().select(internal_api="mkl").info()[0]["num_threads"] >= 1
+    # the CSV holds the same table; the log has one line per point and the overall progress
+    csv = (out / "results.csv").read_text().splitlines()
+    assert len(csv) == 7 and csv[0].startswith("point,mesh.nodes,material.xi,status")
+    assert sorted(line.split(" (")[0] for line in log.splitlines() if line.startswith("point ")) == [
+        f"point {i}" for i in range(6)
+    ]
+    assert "sweep: 6/6 done, 0 running, 0 failed" in log
+
+
+def test_second_invocation_computes_nothing(grid, strip):
+    result, out, _ = grid
+    before = _stamps(out / "points")
+    start = time.perf_counter()
+    # an unreachable scheduler proves that no cluster is even contacted
+    again = sweep(strip, GRID, out=out, scheduler="tcp://127.0.0.1:9", timeout=0.5, progress=False)
+    assert time.perf_counter() - start < 5
+    assert again.computed == [] and again.reused == list(range(6))
+    assert _stamps(out / "points") == before
+    assert again.table.drop(columns=[]).equals(result.table)
+
+
+def test_a_worker_killed_mid_sweep(strip, client, tmp_path):
+    """Kill the worker process running a point that has written a checkpoint: the point is run
+    again from that checkpoint, the others are not recomputed, every point is there once."""
+    out = tmp_path / "sweep"
+    seen = {}
+
+    def on_point(index, row):
+        if seen:
+            return
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and not seen:
+            for address, keys in client.processing().items():
+                for key in keys:
+                    i = int(key.split("-")[2])
+                    folder = out / "points" / f"{i:04d}"
+                    saved = _summary(folder) if (folder / "summary.json").exists() else {}
+                    if saved.get("status") == "running" and saved.get("t", 0) > 0:  # a checkpoint past t = 0
+                        seen["finished"] = {
+                            j: _stamps(out / "points" / f"{j:04d}")
+                            for j in range(3)
+                            if (out / "points" / f"{j:04d}" / "summary.json").exists()
+                            and _summary(out / "points" / f"{j:04d}")["status"] == "finished"
+                        }
+                        pid = client.run(os.getpid, workers=[address])[address]
+                        os.kill(pid, signal.SIGKILL)
+                        seen["killed"] = i
+                        break
+                if seen:
+                    break
+            time.sleep(0.05)
+
+    result = sweep(
+        strip,
+        {"material.xi": [0.05, 0.1, 0.2]},
+        out=out,
+        scheduler=client,
+        t_end=1.2,
+        checkpoint_every=2,
+        progress=False,
+        on_point=on_point,
+    )
+    assert "killed" in seen, "no point was running with a checkpoint when the first finished"
+    table = result.table
+    assert sorted(table["point"]) == [0, 1, 2] and list(table["status"]) == ["finished"] * 3
+    killed = _summary(out / "points" / f"{seen['killed']:04d}")
+    assert killed["status"] == "finished" and killed["resumed_from"] > 0  # from its checkpoint
+    assert killed["t"] == pytest.approx(1.2)
+    assert seen["finished"], "no point had finished when the worker was killed"
+    for j, stamps in seen["finished"].items():
+        assert _stamps(out / "points" / f"{j:04d}") == stamps  # not recomputed
+    client.wait_for_workers(2, timeout=30)  # the nanny restarts the killed worker
+
+
+def test_a_failing_point_is_recorded_and_the_others_go_on(client, tmp_path):
+    """A pin of one edge in z only leaves in-plane rigid motions free: that point's static
+    solve raises a SolverError (RigidMotionError); the points pinned in x, y, z still run."""
+    pinned = tmp_path / "pinned.toml"
+    pinned.write_text(STRIP.replace('type = "clamp"', 'type = "pin"'))
+    parameters = {"constraints[0].components": ["xyz", "z", "xyz"], "material.xi": [0.1, 0.1, 0.2]}
+    log = io.StringIO()
+    out = tmp_path / "sweep"
+    result = sweep(
+        str(pinned), parameters, mode="zip", out=out, scheduler=client, static=True, stream=log, interval=3600
+    )
+    table = result.table
+    assert list(table["status"]) == ["finished", "failed", "finished"]
+    assert table["error"][1].startswith("RigidMotionError: the constraints leave")
+    assert _summary(out / "points" / "0001")["status"] == "failed"
+    # free to swing about the pinned edge, the strip of length 2 hangs straight down
+    assert -2.05 < table["lowest_point"][0] < -1.95 and -2.05 < table["lowest_point"][2] < -1.95
+    assert "point 1 (constraints[0].components=z, material.xi=0.1): failed: RigidMotionError" in log.getvalue()
+    assert "sweep: 3/3 done, 0 running, 1 failed" in log.getvalue()
+    again = sweep(str(pinned), parameters, mode="zip", out=out, scheduler=client, static=True, progress=False)
+    assert again.computed == [] and again.failed == [1]  # a failure is a result: kept, not retried
+
+
+@pytest.mark.parametrize(
+    "parameters, message",
+    [
+        ({"material.xii": [1, 2]}, "material.xii: unknown key; did you mean 'xi'?"),
+        ({"materal.xi": [1]}, "materal: unknown key; did you mean 'material'?"),
+        ({"material.xi": ["abc"]}, "sweep parameter material.xi = 'abc': material.xi must be a number"),
+        ({"mesh.nodes": [[5, 3], "5x"]}, "mesh.nodes = '5x': mesh.nodes must be a list of 2 numbers"),
+        ({"time.integrator": ["newmrk"]}, "is not allowed (did you mean 'newmark'?)"),
+        ({"loads[2].g": [[0, 0, 1]]}, "loads[2].g: the scenario has 1 [[loads]] entries"),
+        ({}, "an empty sweep"),
+        ({"material.xi": []}, "an empty sweep: material.xi has no values"),
+    ],
+)
+def test_bad_parameters_are_refused_by_name(strip, tmp_path, parameters, message):
+    with pytest.raises(StudyError) as err:
+        sweep(strip, parameters, out=tmp_path / "sweep", progress=False)
+    assert message in str(err.value)
+    assert not (tmp_path / "sweep").exists()  # refused before the folder is touched
+
+
+def test_zip_lengths_and_cli_values(strip, tmp_path, capsys):
+    with pytest.raises(StudyError, match="same number of values for every field, got material.xi: 2, mesh.nodes: 1"):
+        sweep(strip, {"material.xi": [1, 2], "mesh.nodes": ["5x3"]}, mode="zip", out=tmp_path / "s")
+    assert parse_values("0.5,1,2") == [0.5, 1, 2]
+    assert parse_values("21x21, 31x31") == [[21, 21], [31, 31]]
+    assert parse_values("[0, 0, -9.8],[0,0,-1]") == [[0, 0, -9.8], [0, 0, -1]]
+    assert parse_values("newmark,true") == ["newmark", True]
+    assert main(["sweep", strip, "--set", "material.xi", "--out", str(tmp_path / "c")]) == 2
+    assert "--set takes FIELD=V1,V2,..." in capsys.readouterr().err
+    assert main(["sweep", strip, "--out", str(tmp_path / "c")]) == 2
+    assert "an empty sweep" in capsys.readouterr().err
+
+
+def test_unreachable_scheduler_is_named_within_its_timeout(strip, tmp_path, monkeypatch):
+    start = time.perf_counter()
+    with pytest.raises(StudyError, match=r"cannot reach the Dask scheduler at 'tcp://127.0.0.1:9' within 1 s"):
+        sweep(strip, {"material.xi": [1]}, out=tmp_path / "a", scheduler="tcp://127.0.0.1:9", timeout=1, progress=False)
+    assert time.perf_counter() - start < 15
+    monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", "tcp://127.0.0.1:9")
+    with pytest.raises(StudyError, match="tcp://127.0.0.1:9"):
+        sweep(strip, {"material.xi": [1]}, out=tmp_path / "b", timeout=1, progress=False)
+    with pytest.raises(StudyError, match="has no protocol; give tcp://HOST:PORT"):
+        sweep(strip, {"material.xi": [1]}, out=tmp_path / "c", scheduler="127.0.0.1:9", progress=False)
+
+
+def test_a_folder_of_another_sweep_is_refused_unless_overwrite(grid, strip, tmp_path):
+    _, out, _ = grid
+    with pytest.raises(StudyError, match="was made by a different set of parameters .*use --overwrite"):
+        sweep(strip, {"material.xi": [0.3]}, out=out, progress=False)
+    other = tmp_path / "other.toml"
+    other.write_text(STRIP.replace("eta = 10.0", "eta = 11.0"))
+    with pytest.raises(StudyError, match="different scenario .*contents changed"):
+        sweep(str(other), GRID, out=out, progress=False)
+    with pytest.raises(StudyError, match="different run settings"):
+        sweep(strip, GRID, out=out, static=True, progress=False)
+    (tmp_path / "notes").mkdir()
+    (tmp_path / "notes" / "a.txt").write_text("mine")
+    with pytest.raises(StudyError, match="not a sweep folder"):
+        sweep(strip, GRID, out=tmp_path / "notes", progress=False, overwrite=True)
+    assert (tmp_path / "notes" / "a.txt").read_text() == "mine"
+
+
+def test_overwrite_replaces_a_sweep(strip, client, tmp_path):
+    out = tmp_path / "sweep"
+    sweep(strip, {"material.xi": [0.1]}, out=out, scheduler=client, progress=False, static=True)
+    result = sweep(
+        strip, {"material.xi": [0.2, 0.4]}, out=out, scheduler=client, progress=False, static=True, overwrite=True
+    )
+    assert sorted(result.computed) == [0, 1] and len(load_table(out)) == 2
+
+
+def test_plot_of_a_sweep(grid, tmp_path, capsys):
+    _, out, _ = grid
+    png = plot_sweep(out, "material.xi", "lowest_point", tmp_path / "p.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    assert main(["plot", str(out), "--x", "mesh.nodes", "--y", "elastic_energy"]) == 0
+    assert (out / "elastic_energy_vs_mesh.nodes.png").exists()
+    assert main(["plot", str(out), "--x", "material.xi", "--y", "lowest_pont"]) == 2
+    assert "did you mean 'lowest_point'?" in capsys.readouterr().err
+    assert main(["plot", str(out), "--x", "material.eta", "--y", "area"]) == 2
+    assert "not a swept field" in capsys.readouterr().err
+    with pytest.raises(StudyError, match="not a sweep folder"):
+        plot_sweep(tmp_path, "material.xi", "area")
+
+
+def test_calibration_recovers_a_known_xi(strip, client, tmp_path):
+    """The lowest point of the static hanging strip at xi = 0.137 is the 'measurement'; the
+    search over [0.05, 0.5] brackets and recovers that xi."""
+    truth = 0.137
+    base = load_scenario(strip)
+    from cosserat_fem.scenarios import Scenario
+
+    ref = run_scenario(
+        Scenario.from_dict(apply(base.raw, "material.xi", truth)),
+        tmp_path / "truth",
+        static=True,
+        render=False,
+        progress=False,
+    )
+    target = ref["metrics"]["lowest_point"]
+    fit = calibrate(
+        strip,
+        "material.xi",
+        (0.05, 0.5),
+        "lowest_point",
+        target,
+        out=tmp_path / "cal",
+        scheduler=client,
+        static=True,
+        scale="log",
+        rtol=2e-3,
+        progress=False,
+    )
+    assert fit.converged and fit.monotone
+    assert fit.bracket[0] <= truth <= fit.bracket[1]
+    assert abs(fit.value / truth - 1) < 2e-3
+    assert len(fit.evaluations) == 2 * fit.rounds <= 16
+    # started again: every evaluation is read back, none is recomputed
+    again = calibrate(
+        strip,
+        "material.xi",
+        (0.05, 0.5),
+        "lowest_point",
+        target,
+        out=tmp_path / "cal",
+        scheduler=client,
+        static=True,
+        scale="log",
+        rtol=2e-3,
+        progress=False,
+    )
+    assert again.value == fit.value and again.evaluations == fit.evaluations
+    with pytest.raises(StudyError, match="the target 5 is outside: widen the bounds"):
+        calibrate(
+            strip,
+            "material.xi",
+            (0.05, 0.5),
+            "lowest_point",
+            5.0,
+            out=tmp_path / "c2",
+            scheduler=client,
+            static=True,
+            progress=False,
+        )
+    with pytest.raises(StudyError, match="did you mean 'lowest_point'"):
+        calibrate(strip, "material.xi", (0.05, 0.5), "lowest", 5.0, out=tmp_path / "c3", scheduler=client)
+    assert (
+        main(
+            [
+                "calibrate",
+                "drape",
+                "--vary",
+                "material.xi=0.1,1",
+                "--metric",
+                "drape_coefficient",
+                "--target",
+                "0.6",
+                "--out",
+                str(tmp_path / "d"),
+            ]
+        )
+        == 2
+    )
