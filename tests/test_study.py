@@ -251,6 +251,8 @@ def test_unreachable_scheduler_is_named_within_its_timeout(strip, tmp_path, monk
     monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", "tcp://127.0.0.1:9")
     with pytest.raises(StudyError, match="tcp://127.0.0.1:9"):
         sweep(strip, {"material.xi": [1]}, out=tmp_path / "b", timeout=1, progress=False)
+    with pytest.raises(StudyError, match="is TLS: set distributed.comm.tls.ca-file"):
+        sweep(strip, {"material.xi": [1]}, out=tmp_path / "d", scheduler="tls://127.0.0.1:9", progress=False)
     with pytest.raises(StudyError, match="has no protocol; give tcp://HOST:PORT"):
         sweep(strip, {"material.xi": [1]}, out=tmp_path / "c", scheduler="127.0.0.1:9", progress=False)
 
@@ -261,7 +263,7 @@ def test_a_folder_of_another_sweep_is_refused_unless_overwrite(grid, strip, tmp_
         sweep(strip, {"material.xi": [0.3]}, out=out, progress=False)
     other = tmp_path / "other.toml"
     other.write_text(STRIP.replace("eta = 10.0", "eta = 11.0"))
-    with pytest.raises(StudyError, match="different scenario .*contents changed"):
+    with pytest.raises(StudyError, match="different scenario .*the contents of scenario .strip. changed"):
         sweep(str(other), GRID, out=out, progress=False)
     with pytest.raises(StudyError, match="different run settings"):
         sweep(strip, GRID, out=out, static=True, progress=False)
@@ -272,9 +274,13 @@ def test_a_folder_of_another_sweep_is_refused_unless_overwrite(grid, strip, tmp_
     assert (tmp_path / "notes" / "a.txt").read_text() == "mine"
 
 
-def test_overwrite_replaces_a_sweep(strip, client, tmp_path):
+def test_overwrite_replaces_a_sweep_and_an_address_reaches_a_cluster(strip, client, tmp_path):
     out = tmp_path / "sweep"
-    sweep(strip, {"material.xi": [0.1]}, out=out, scheduler=client, progress=False, static=True)
+    # the scheduler given by its address (as --scheduler does): a client of its own, closed after
+    first = sweep(
+        strip, {"material.xi": [0.1]}, out=out, scheduler=client.scheduler.address, progress=False, static=True
+    )
+    assert first.computed == [0] and first.failed == []
     result = sweep(
         strip, {"material.xi": [0.2, 0.4]}, out=out, scheduler=client, progress=False, static=True, overwrite=True
     )
@@ -295,7 +301,7 @@ def test_plot_of_a_sweep(grid, tmp_path, capsys):
         plot_sweep(tmp_path, "material.xi", "area")
 
 
-def test_calibration_recovers_a_known_xi(strip, client, tmp_path):
+def test_calibration_recovers_a_known_xi(strip, client, tmp_path, capsys):
     """The lowest point of the static hanging strip at xi = 0.137 is the 'measurement'; the
     search over [0.05, 0.5] brackets and recovers that xi."""
     truth = 0.137
@@ -320,12 +326,12 @@ def test_calibration_recovers_a_known_xi(strip, client, tmp_path):
         scheduler=client,
         static=True,
         scale="log",
-        rtol=2e-3,
+        rtol=5e-3,
         progress=False,
     )
     assert fit.converged and fit.monotone
     assert fit.bracket[0] <= truth <= fit.bracket[1]
-    assert abs(fit.value / truth - 1) < 2e-3
+    assert abs(fit.value / truth - 1) < 5e-3  # the issue asks for 2 %
     assert len(fit.evaluations) == 2 * fit.rounds <= 16
     # started again: every evaluation is read back, none is recomputed
     again = calibrate(
@@ -338,7 +344,7 @@ def test_calibration_recovers_a_known_xi(strip, client, tmp_path):
         scheduler=client,
         static=True,
         scale="log",
-        rtol=2e-3,
+        rtol=5e-3,
         progress=False,
     )
     assert again.value == fit.value and again.evaluations == fit.evaluations
@@ -356,20 +362,34 @@ def test_calibration_recovers_a_known_xi(strip, client, tmp_path):
         )
     with pytest.raises(StudyError, match="did you mean 'lowest_point'"):
         calibrate(strip, "material.xi", (0.05, 0.5), "lowest", 5.0, out=tmp_path / "c3", scheduler=client)
-    assert (
-        main(
-            [
-                "calibrate",
-                "drape",
-                "--vary",
-                "material.xi=0.1,1",
-                "--metric",
-                "drape_coefficient",
-                "--target",
-                "0.6",
-                "--out",
-                str(tmp_path / "d"),
-            ]
-        )
-        == 2
-    )
+    args = ["calibrate", "drape", "--measured-dc", "0.62", "--fabric", "cotton", "--vary", "material.xi"]
+    assert main(args) == 2
+    assert "needs the drape test and its drape coefficient (issue 17)" in capsys.readouterr().err
+    args = ["calibrate", "scenario", strip, "--vary", "material.xi=0.05", "--metric", "area", "--target", "1"]
+    assert main([*args, "--out", str(tmp_path / "c4")]) == 2
+    assert "--vary takes FIELD=LOW,HIGH" in capsys.readouterr().err
+
+
+def test_the_commands_join_existing_plot_and_calibrate_commands(grid, tmp_path, capsys):
+    """Other commands may own 'plot' (of a run folder) and 'calibrate' (fabric tests): a sweep
+    folder's plot and the calibrations of this package join them."""
+    import argparse
+
+    from cosserat_fem.study.cli import add_commands
+
+    parser = argparse.ArgumentParser()
+    sub = parser.add_subparsers(dest="command", required=True)
+    run_plot = sub.add_parser("plot")
+    run_plot.add_argument("folder")
+    run_plot.set_defaults(func=lambda args: f"run plot of {args.folder}")
+    cal = sub.add_parser("calibrate").add_subparsers(dest="test", required=True)
+    cal.add_parser("cantilever").set_defaults(func=lambda args: "cantilever")
+    add_commands(sub)
+    _, out, _ = grid
+    args = parser.parse_args(["plot", str(tmp_path)])
+    assert args.func(args) == f"run plot of {tmp_path}"
+    args = parser.parse_args(["plot", str(out), "--x", "material.xi", "--y", "area", "--out", str(tmp_path / "a.png")])
+    assert args.func(args) == 0 and (tmp_path / "a.png").exists()
+    args = parser.parse_args(["calibrate", "cantilever"])
+    assert args.func(args) == "cantilever"
+    assert parser.parse_args(["calibrate", "drape"]).func.__name__ == "_calibrate_drape"

@@ -5,9 +5,11 @@ in ``OUT/round-NN``, so that a calibration started again reuses every finished e
 Each round evaluates ``per_round`` values of the field (the workers of the cluster, at least
 2): the first round spreads them over the bounds; the next ones place them around the root of
 a monotone piecewise-cubic interpolant (PCHIP) of ``metric - target`` through the evaluations,
-a fraction of the current bracket apart, so that a good surrogate shrinks the bracket by
-2 (per_round + 1) per round; a round that shrinks it less than twofold is followed by one that
-divides the bracket evenly (plain bracketing: never worse than (per_round + 1) per round).
+a 2 (per_round + 1)-th of the current bracket apart, or closer: the group spans twice the
+distance the root estimate moved in the last round on either side (down to half the
+tolerance), so that as the surrogate converges the bracket shrinks to that size; a round that
+shrinks the bracket less than twofold is followed by one that divides it evenly (plain
+bracketing: never worse than (per_round + 1) per round).
 """
 
 from __future__ import annotations
@@ -142,14 +144,19 @@ def calibrate(
         inner = [to_p(float(u)) for u in np.linspace(to_u(lo), to_u(hi), k)[1:-1]]
         evaluate([lo, *inner, hi], 0)
         (a, b), monotone = _bracket(evals, target, field, metric, lo, hi)
-        rounds, plain = 1, False
+        rounds, plain, previous = 1, False, None
         while rounds < max_rounds and not _narrow(a, b, to_p, rtol, evals, target):
             w = b - a
+            r = _root(evals, target, a, b)
             if plain:
                 us = [a + w * j / (k + 1) for j in range(1, k + 1)]
             else:
-                r = _root(evals, target, a, b)
                 h = w / (2 * (k + 1))
+                if previous is not None:
+                    # the estimate moved by |r - previous| in the last round: a group spanning
+                    # twice that on either side brackets the root, down to half the tolerance
+                    tol = abs(to_u(to_p(r) * (1 + rtol)) - r)
+                    h = min(h, max(4 * abs(r - previous) / (k - 1), tol / 2, 1e-12 * (abs(r) + w)))
                 us = [r + (j - (k - 1) / 2) * h for j in range(k)]
                 shift = max(0.0, (a + h / 2) - us[0]) - max(0.0, us[-1] - (b - h / 2))  # keep the group inside
                 us = [u + shift for u in us]
@@ -157,6 +164,7 @@ def calibrate(
             rounds += 1
             (a2, b2), monotone2 = _bracket(evals, target, field, metric, lo, hi)
             plain = (b2 - a2) > w / 2
+            previous = None if plain else r
             (a, b), monotone = (a2, b2), monotone and monotone2
     value = to_p(_root(evals, target, a, b))
     return Calibration(

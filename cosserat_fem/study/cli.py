@@ -7,7 +7,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-__all__ = ["add_commands", "plot_folder"]
+__all__ = ["add_commands"]
 
 
 def _positive_int(text):
@@ -63,8 +63,11 @@ def add_commands(sub):
     _run_options(sw)
     sw.set_defaults(func=_sweep, mode="grid")
 
-    cal = sub.add_parser("calibrate", help="find the value of one field that reproduces a measured metric")
-    cal.add_argument("scenario", help="a built-in name or a TOML file ('drape': the drape test, issue 17)")
+    # 'calibrate' and 'plot' may exist already (the fabric tests' calibrations, the run plot):
+    # these commands join them
+    tests = _subcommands(sub, "calibrate", "calibrate material constants from a test or a metric")
+    cal = tests.add_parser("scenario", help="find the value of one scenario field that reproduces a measured metric")
+    cal.add_argument("scenario", help="a built-in name or a TOML file")
     cal.add_argument("--vary", required=True, metavar="FIELD=LOW,HIGH", help="the field and its bounds")
     cal.add_argument("--metric", required=True, help="a sweep metric, e.g. lowest_point")
     cal.add_argument("--target", required=True, type=float, help="the measured value of the metric")
@@ -72,17 +75,39 @@ def add_commands(sub):
     cal.add_argument("--rtol", type=float, default=1e-3, help="relative width of the final bracket (default 1e-3)")
     cal.add_argument("--max-rounds", type=_positive_int, default=10, help="rounds of evaluations (default 10)")
     cal.add_argument("--per-round", type=_positive_int, default=None, help="evaluations per round (default: workers)")
-    cal.add_argument("--measured-dc", type=float, default=None, help="(drape) the measured drape coefficient")
-    cal.add_argument("--fabric", default=None, help="(drape) a fabric preset")
     _run_options(cal)
     cal.set_defaults(func=_calibrate)
+    drape = tests.add_parser("drape", help="bending rigidity from a measured drape coefficient (needs issue 17)")
+    drape.add_argument("--measured-dc", type=float, default=None, help="the measured drape coefficient")
+    drape.add_argument("--fabric", default=None, help="a fabric preset")
+    drape.add_argument("--vary", default="material.xi", help="the field to fit (default material.xi)")
+    drape.add_argument("--out", default=None)
+    drape.set_defaults(func=_calibrate_drape)
 
-    plot = sub.add_parser("plot", help="plot a metric of a sweep folder against a swept field (PNG)")
-    plot.add_argument("folder")
-    plot.add_argument("--x", required=True, help="a swept field, e.g. material.xi")
-    plot.add_argument("--y", required=True, help="a metric, e.g. lowest_point")
-    plot.add_argument("--out", default=None, help="PNG path (default FOLDER/Y_vs_X.png)")
-    plot.set_defaults(func=plot_folder)
+    plot = sub.choices.get("plot")
+    if plot is None:
+        plot = sub.add_parser("plot", help="plot a sweep folder: a metric against a swept field (PNG)")
+        plot.add_argument("folder")
+    for flag, text in (
+        ("--x", "sweep folder: a swept field, e.g. material.xi"),
+        ("--y", "sweep folder: a metric, e.g. lowest_point"),
+        ("--out", "sweep folder: the PNG (default FOLDER/Y_vs_X.png)"),
+    ):
+        if flag not in plot._option_string_actions:
+            plot.add_argument(flag, default=None, dest=f"sweep_{flag[2:]}", help=text)
+    plot.set_defaults(func=_plot_dispatch(plot.get_default("func")))
+
+
+def _subcommands(sub, name, help):
+    """The subcommands of command ``name`` of the subparsers ``sub``, made if not there."""
+    parser = sub.choices.get(name)
+    if parser is None:
+        parser = sub.add_parser(name, help=help)
+        return parser.add_subparsers(dest=f"{name}_kind", required=True)
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            return action
+    raise RuntimeError(f"the {name!r} command has no subcommands to join")  # a wiring mistake, not user input
 
 
 def _run_kwargs(args):
@@ -130,11 +155,6 @@ def _calibrate(args):
     from ..errors import StudyError
     from . import calibrate
 
-    if args.scenario == "drape" or args.measured_dc is not None or args.fabric is not None:
-        raise StudyError(
-            "calibrate drape (--measured-dc, --fabric) needs the drape test and its drape coefficient (issue 17), "
-            "which does not exist yet; calibrate a scenario against a metric it has: --metric lowest_point --target Z"
-        )
     field, sep, bounds = args.vary.partition("=")
     try:
         lo, hi = (float(v) for v in bounds.split(","))
@@ -162,9 +182,36 @@ def _calibrate(args):
     return 0 if result.converged else 1
 
 
-def plot_folder(args):
-    """``cosserat-fem plot FOLDER``: a sweep folder's plot (a run folder's is another command's)."""
-    from . import plot_sweep
+def _calibrate_drape(args):
+    from ..errors import StudyError
 
-    print(f"picture: {plot_sweep(args.folder, args.x, args.y, args.out)}")
-    return 0
+    raise StudyError(
+        "calibrate drape needs the drape test and its drape coefficient (issue 17), which do not exist yet; "
+        "calibrate a scenario against a metric it has: cosserat-fem calibrate scenario SCENARIO "
+        "--vary material.xi=LOW,HIGH --metric lowest_point --target Z --out DIR"
+    )
+
+
+def _plot_dispatch(fallback):
+    """``cosserat-fem plot FOLDER``: a sweep folder's plot; any other folder goes to ``fallback``
+    (the run plot) when there is one."""
+
+    def plot(args):
+        from ..errors import StudyError
+        from . import is_sweep, plot_sweep
+
+        if is_sweep(args.folder):
+            x, y, out = (getattr(args, f"sweep_{k}", None) or getattr(args, k, None) for k in ("x", "y", "out"))
+            if not (x and y):
+                raise StudyError(
+                    f"{args.folder} is a sweep folder: give --x FIELD and --y METRIC (e.g. --y lowest_point)"
+                )
+            print(f"picture: {plot_sweep(args.folder, x, y, out)}")
+            return 0
+        if fallback is not None:
+            return fallback(args)
+        raise StudyError(
+            f"{args.folder!r} is not a sweep folder (it has no sweep.json); give a folder that sweep wrote"
+        )
+
+    return plot

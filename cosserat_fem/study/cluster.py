@@ -49,15 +49,26 @@ def local_cluster(workers=None, threads=None, *, points=None):
         workers = max(1, min(cpus, points or cpus))
     if threads is None:
         threads = max(1, cpus // workers)
-    cluster = distributed.LocalCluster(
-        n_workers=workers,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address="127.0.0.1:0",
-        silence_logs=logging.ERROR,
-        env=worker_environment(threads),
-    )
+    import dask
+
+    # one long task per worker: the workers' statistical profiler (a stack sample every 10 ms,
+    # with the GIL) is of no use, and the system and memory monitors need not look 10 and 2 times
+    # a second (on a loaded machine these cost CPU time in proportion to the wall time)
+    quieter = {
+        "distributed.worker.profile.enabled": False,
+        "distributed.admin.system-monitor.interval": "2s",
+        "distributed.worker.memory.monitor-interval": "1s",
+    }
+    with dask.config.set(quieter):
+        cluster = distributed.LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address="127.0.0.1:0",
+            silence_logs=logging.ERROR,
+            env=worker_environment(threads),
+        )
     return cluster, threads
 
 
@@ -106,7 +117,7 @@ def client_for(scheduler=None, *, workers=None, threads=None, points=None, timeo
         cluster, threads = local_cluster(workers, threads, points=points)
         try:
             with distributed.Client(cluster) as client:
-                yield client, threads, _dashboard(client)
+                yield client, threads, _dashboard(client) if _has_bokeh() else None
         finally:
             cluster.close()
         return
@@ -126,8 +137,15 @@ def client_for(scheduler=None, *, workers=None, threads=None, points=None, timeo
         client.close()
 
 
+def _has_bokeh():
+    """Whether this machine's scheduler can serve the dashboard pages (they need bokeh)."""
+    import importlib.util
+
+    return importlib.util.find_spec("bokeh") is not None
+
+
 def _dashboard(client):
-    """The dashboard's address, or None when the scheduler serves none (bokeh not installed)."""
+    """The dashboard's address, or None when the scheduler serves none."""
     try:
         if "dashboard" not in client.scheduler_info().get("services", {}):
             return None

@@ -175,8 +175,8 @@ def _difference(saved, new, keys):
     parts = []
     for k in keys:
         if k == "scenario":
-            a, b = saved.get(k, {}).get("source"), new[k].get("source")
-            parts.append(f"scenario {a!r} then, {b!r} now" if a != b else "the scenario's contents changed")
+            a, b = saved.get(k, {}).get("name"), new[k].get("name")
+            parts.append(f"scenario {a!r} then, {b!r} now" if a != b else f"the contents of scenario {a!r} changed")
         elif k == "parameters":
             parts.append(f"parameters {_fields(saved.get(k))} then, {_fields(new[k])} now")
         else:

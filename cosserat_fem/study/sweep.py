@@ -137,7 +137,8 @@ def sweep(
                     task.update(threads=per_run, workers_per_host=hosts)
                 _collect(client, tasks, pts, folder, rows, computed, bar, on_point)
     finally:
-        bar.update(force=True)
+        if computed:
+            bar.update(force=True)
         bar.close()
         table = folder.write_table(rows)
     return SweepResult(folder.path, table, computed=computed, reused=reused)
