@@ -219,9 +219,9 @@ def main(argv=None):
 
     add_commands(sub)
 
-    from .study.cli import add_commands  # sweep, calibrate, plot of a sweep folder
+    from .study.cli import add_commands as add_study_commands  # sweep; calibrate scenario; plot of a sweep
 
-    add_commands(sub)
+    add_study_commands(sub)
 
     args = parser.parse_args(argv)
     previous = _on_sigterm_interrupt()
