@@ -17,7 +17,7 @@ import numpy as np
 from .errors import MeshError
 from .trimesh import TriMesh
 
-__all__ = ["disk", "annulus", "polygon", "rectangle_with_hole", "triangulated_rectangle", "read_mesh"]
+__all__ = ["disk", "annulus", "polygon", "rectangle_with_hole", "triangulated_rectangle", "read_mesh", "periodic"]
 
 
 def _positive(name, value):
@@ -214,3 +214,63 @@ def read_mesh(path):
     index = np.full(p.shape[0], -1)
     index[used] = np.arange(used.size)
     return TriMesh(p[used], index[t], name=path.name)
+
+
+def periodic(mesh, shift, *, where=None):
+    """The mesh with a periodic seam: each node x of one boundary curve is identified with the
+    node at x + shift (the tube, sleeve or cylinder closed around its axis).
+
+    shift: (2,) the translation of the parameter plane that maps the first curve onto the
+    second, e.g. (2 pi, 0) for a1 in [0, 2 pi]. where: callable (a1, a2) -> bool at the boundary
+    nodes, the first curve; default for a shift along a1 (a2): the boundary nodes at the smallest
+    a1 (a2). Every node of each curve must have its partner on the other (same positions up to
+    1e-9 of the mesh's extent), or a MeshError names the first one that has none.
+    """
+    from scipy.spatial import cKDTree
+
+    d = _point("shift", shift)
+    if not np.any(d):
+        raise MeshError("periodic: shift must be non-zero")
+    x = mesh.points
+    b = np.flatnonzero(mesh.boundary_nodes)
+    tol = 1e-9 * float(np.ptp(x, axis=0).max())
+    if where is None:
+        axis = np.flatnonzero(d)
+        if axis.size != 1:
+            raise MeshError("periodic: give where= (the first seam curve) for a shift that is not along a1 or a2")
+        a = int(axis[0])
+        end = x[b, a].min() if d[a] > 0 else x[b, a].max()
+        first = b[np.abs(x[b, a] - end) <= tol]
+    else:
+        sel = np.asarray(where(x[b, 0], x[b, 1]), dtype=bool)
+        first = b[sel]
+    if first.size < 2:
+        raise MeshError(f"periodic: the first seam curve has {first.size} boundary node(s); it needs at least 2")
+    tree = cKDTree(x[b])
+    dist, j = tree.query(x[first] + d)
+    missing = dist > tol
+    if missing.any():
+        k = first[np.argmax(missing)]
+        y = x[k] + d
+        raise MeshError(
+            f"periodic: the seam's nodes do not match: node {int(k)} at ({x[k, 0]:.6g}, {x[k, 1]:.6g}) has no boundary "
+            f"node at ({y[0]:.6g}, {y[1]:.6g}); both curves need the same nodes"
+        )
+    second = b[j]
+    # the second curve must hold no other nodes than the partners
+    tree_first = cKDTree(x[first] + d)
+    on_second = b[np.abs(x[b] @ d - (x[first[0]] + d) @ d) <= tol * np.linalg.norm(d)] if where is None else second
+    dist2, _ = tree_first.query(x[on_second])
+    if np.any(dist2 > tol):
+        k = on_second[np.argmax(dist2 > tol)]
+        raise MeshError(
+            f"periodic: the seam's nodes do not match: node {int(k)} at ({x[k, 0]:.6g}, {x[k, 1]:.6g}) has no partner "
+            "on the first curve; both curves need the same nodes"
+        )
+    target = np.arange(mesh.node_count)
+    target[second] = first
+    keep = np.ones(mesh.node_count, dtype=bool)
+    keep[second] = False
+    index = np.cumsum(keep) - 1
+    tris = index[target[mesh.triangles]]
+    return TriMesh(x[keep], tris, name=f"{mesh.name} (periodic)", element_points=mesh.element_vertices())

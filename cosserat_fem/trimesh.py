@@ -34,9 +34,15 @@ class TriMesh:
         nodes, NaN where unknown (the generators give them for circles; else they are estimated
         from the mesh); boundary_curvature: optional (n,) its signed curvature there [1/length].
     name: a label for messages (the file name, the shape).
+    element_points: optional (m, 3, 2) vertex coordinates of every triangle, for a periodic mesh
+        whose seam nodes are shared by triangles on both sides of the seam (``meshes.periodic``):
+        the geometry of each triangle (and of each edge) is then its own, and ``points`` only
+        names one place for each node.
     """
 
-    def __init__(self, points, triangles, *, boundary_tangents=None, boundary_curvature=None, name="mesh"):
+    def __init__(
+        self, points, triangles, *, boundary_tangents=None, boundary_curvature=None, name="mesh", element_points=None
+    ):
         self.name = str(name)
         p = _array("points", points, float)
         t = _array("triangles", triangles, None)
@@ -62,7 +68,12 @@ class TriMesh:
                 f"({int((~used).sum())} unused); remove unused points (read_mesh does)"
             )
         self.points = p
-        self.triangles = _oriented(self.name, p, t)
+        if element_points is None:
+            element_points = p[t]
+        element_points = _array("element_points", element_points, float)
+        if element_points.shape != t.shape + (2,) or not np.all(np.isfinite(element_points)):
+            raise MeshError(f"{self.name}: element_points must be finite, shape {t.shape + (2,)}")
+        self.triangles, self._element_points = _oriented(self.name, element_points, t)
         self._topology()
         self.boundary_tangents = self._tangents(boundary_tangents, boundary_curvature)
         for a in (self.points, self.triangles):
@@ -74,6 +85,8 @@ class TriMesh:
         m = t.shape[0]
         # local edge i joins local vertices (i+1, i+2): the edge opposite vertex i
         directed = np.stack([t[:, [1, 2, 0]], t[:, [2, 0, 1]]], axis=2).reshape(-1, 2)  # (3 m, 2)
+        v = self._element_points
+        ends = np.stack([v[:, [1, 2, 0]], v[:, [2, 0, 1]]], axis=2).reshape(-1, 2, 2)  # (3 m, end, 2)
         key = np.sort(directed, axis=1)
         edges, inverse, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
         inverse = inverse.ravel()
@@ -96,7 +109,12 @@ class TriMesh:
         self.edges = edges  # (ne, 2), sorted node pairs
         self.element_edges = inverse.reshape(m, 3)  # (m, 3): global edge of local edge i
         self.boundary_edge = counts == 1
-        tangent = self.points[edges[:, 1]] - self.points[edges[:, 0]]
+        # each edge's geometry from one of its triangles: (ne, 2, 2), the ends in the edge's order
+        first = np.zeros(edges.shape[0], dtype=np.int64)
+        first[inverse[::-1]] = np.arange(inverse.size)[::-1]
+        self.edge_points = np.where((directed[first, 0] == edges[:, 0])[:, None, None], ends[first], ends[first, ::-1])
+        self._directed, self._directed_ends = directed, ends
+        tangent = self.edge_points[:, 1] - self.edge_points[:, 0]
         tangent /= np.linalg.norm(tangent, axis=1)[:, None]
         #: global unit normal of every edge: its tangent (from the lower node to the higher) turned
         #: by -90 degrees; neighbours share it, which keeps the normal-derivative dofs consistent
@@ -130,15 +148,14 @@ class TriMesh:
         n = self.points.shape[0]
         out = np.zeros((n, 2))
         # boundary edges as they run in their (counter-clockwise) triangles
-        t = self.triangles
-        directed = np.stack([t[:, [1, 2, 0]], t[:, [2, 0, 1]]], axis=2).reshape(-1, 2)
-        run = directed[self.boundary_edge[self.element_edges.ravel()]]
+        on = self.boundary_edge[self.element_edges.ravel()]
+        run = self._directed[on]
         #: next and previous node along the boundary (domain on the left), -1 off the boundary
         self.boundary_next = np.full(n, -1)
         self.boundary_prev = np.full(n, -1)
         self.boundary_next[run[:, 0]] = run[:, 1]
         self.boundary_prev[run[:, 1]] = run[:, 0]
-        vec = self.points[run[:, 1]] - self.points[run[:, 0]]
+        vec = self._directed_ends[on, 1] - self._directed_ends[on, 0]
         length = np.linalg.norm(vec, axis=1)
         # second-order estimate at a node: the derivative of the parabola through the previous,
         # this and the next node, sum of the unit tangents weighted by the other side's length
@@ -151,6 +168,10 @@ class TriMesh:
         len_in[run[:, 1]] = length
         outgoing[run[:, 0]] = unit
         len_out[run[:, 0]] = length
+        #: at boundary nodes, the vectors to the next and to the previous boundary node (zero
+        #: elsewhere), (n, 2) each: the directions of the two boundary edges
+        self.boundary_out = outgoing * len_out[:, None]
+        self.boundary_in = -incoming * len_in[:, None]
         est = incoming * len_out[:, None] + outgoing * len_in[:, None]
         b = self.boundary_nodes
         out[b] = est[b] / np.linalg.norm(est[b], axis=1)[:, None]
@@ -214,11 +235,11 @@ class TriMesh:
         return self.triangles.copy()
 
     def element_vertices(self):
-        """(element_count, 3, 2) vertex coordinates."""
-        return self.points[self.triangles]
+        """(element_count, 3, 2) vertex coordinates (each triangle's own on a periodic mesh)."""
+        return self._element_points.copy()
 
     def edge_lengths(self):
-        return np.linalg.norm(self.points[self.edges[:, 1]] - self.points[self.edges[:, 0]], axis=1)
+        return np.linalg.norm(self.edge_points[:, 1] - self.edge_points[:, 0], axis=1)
 
     def node_sizes(self):
         """Mean length of the edges at each node, (node_count,) [length]."""
@@ -356,9 +377,9 @@ def _signed_double_area(v):
     return d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
 
 
-def _oriented(name, p, t):
-    """Triangles counter-clockwise; refuse degenerate ones and a mix of orientations."""
-    v = p[t]
+def _oriented(name, v, t):
+    """Triangles (and their vertex coordinates v, (m, 3, 2)) counter-clockwise; refuse
+    degenerate ones and a mix of orientations."""
     a2 = _signed_double_area(v)
     longest = np.max(np.linalg.norm(v - v[:, [1, 2, 0]], axis=2), axis=1)
     small = np.abs(a2) <= 2 * DEGENERATE * longest**2
@@ -370,14 +391,14 @@ def _oriented(name, p, t):
         )
     negative = a2 < 0
     if negative.all():
-        return t[:, [0, 2, 1]].copy()
+        return t[:, [0, 2, 1]].copy(), v[:, [0, 2, 1]].copy()
     if negative.any():
         bad = np.flatnonzero(negative if negative.sum() <= (~negative).sum() else ~negative)
         raise MeshError(
             f"{name}: {bad.size} triangle(s) are inverted (they run the other way round from the rest), "
             f"first triangle {int(bad[0])} (nodes {', '.join(str(int(k)) for k in t[bad[0]])})"
         )
-    return t.copy()
+    return t.copy(), v.copy()
 
 
 def _barycentric(v, x):

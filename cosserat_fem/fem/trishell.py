@@ -258,8 +258,7 @@ class TriShell:
         out, into, smooth = self._held_runs(sel)
         m = self.mesh
         for v in np.flatnonzero(out | into):
-            a = m.points[m.boundary_next[v]] - m.points[v]
-            b = m.points[m.boundary_prev[v]] - m.points[v]
+            a, b = m.boundary_out[v], m.boundary_in[v]
             cos = abs(a @ b) / (np.linalg.norm(a) * np.linalg.norm(b))
             if cos > 1e-9:
                 from ..errors import ConstraintError
@@ -313,8 +312,8 @@ class TriShell:
         m = self.mesh
         edges = np.flatnonzero(m.boundary_edge & sel[m.edges[:, 0]] & sel[m.edges[:, 1]])
         gp, gw = gauss_legendre(points)
-        a = m.points[m.edges[edges, 0]]
-        b = m.points[m.edges[edges, 1]]
+        a = m.edge_points[edges, 0]
+        b = m.edge_points[edges, 1]
         x = a[:, None, :] + gp[None, :, None] * (b - a)[:, None, :]
         a1, a2 = x[..., 0].ravel(), x[..., 1].ravel()
         t = np.repeat(b - a, points, axis=0)

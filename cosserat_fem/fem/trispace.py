@@ -117,7 +117,7 @@ class ArgyrisSpace:
         m = self.mesh
         x = m.points
         J = jet(x[:, 0], x[:, 1])
-        mid = 0.5 * (x[m.edges[:, 0]] + x[m.edges[:, 1]])
+        mid = m.edge_points.mean(axis=1)
         Jm = jet(mid[:, 0], mid[:, 1])
         try:
             node = np.stack([np.asarray(J[pq], dtype=float).reshape(m.node_count, -1) for pq in NODE_KINDS], axis=1)
@@ -160,9 +160,7 @@ def _boundary_frames(mesh):
     L = np.broadcast_to(np.eye(6), (n, 6, 6)).copy()
     for v in np.flatnonzero(mesh.boundary_nodes):
         if mesh.corners[v]:
-            x = mesh.points[v]
-            a = mesh.points[mesh.boundary_next[v]] - x
-            b = mesh.points[mesh.boundary_prev[v]] - x
+            a, b = mesh.boundary_out[v], mesh.boundary_in[v]
             L[v] = _frame_rows(a / np.linalg.norm(a), b / np.linalg.norm(b))
         else:
             t = mesh.boundary_tangents[v]
