@@ -120,6 +120,7 @@ def test_grid_sweep_matches_the_runs_made_one_by_one(grid, strip, client, tmp_pa
         f"point {i}" for i in range(6)
     ]
     assert "sweep: 6/6 done, 0 running, 0 failed" in log
+    assert f"Dask dashboard: http://127.0.0.1:{client.scheduler_info()['services']['dashboard']}/status" in log
 
 
 def test_second_invocation_computes_nothing(grid, strip):
@@ -178,6 +179,7 @@ def test_a_worker_killed_mid_sweep(strip, client, tmp_path):
     assert "killed" in seen, "no point was running with a checkpoint when the first finished"
     table = result.table
     assert sorted(table["point"]) == [0, 1, 2] and list(table["status"]) == ["finished"] * 3
+    assert sorted(p.name for p in (out / "points").iterdir()) == ["0000", "0001", "0002"]
     killed = _summary(out / "points" / f"{seen['killed']:04d}")
     assert killed["status"] == "finished" and killed["resumed_from"] > 0  # from its checkpoint
     assert killed["t"] == pytest.approx(1.2)
@@ -393,3 +395,26 @@ def test_the_commands_join_existing_plot_and_calibrate_commands(grid, tmp_path, 
     args = parser.parse_args(["calibrate", "cantilever"])
     assert args.func(args) == "cantilever"
     assert parser.parse_args(["calibrate", "drape"]).func.__name__ == "_calibrate_drape"
+
+
+def test_the_default_is_a_local_cluster_on_the_loopback(strip, tmp_path, monkeypatch):
+    """No scheduler given, none in the environment: a LocalCluster of its own, its scheduler and
+    dashboard on 127.0.0.1, closed at the end."""
+    monkeypatch.delenv("DASK_SCHEDULER_ADDRESS", raising=False)
+    seen = {}
+
+    def on_point(index, row):
+        from distributed import get_client
+
+        client = get_client()
+        seen["scheduler"] = client.scheduler.address
+        seen["workers"] = list(client.scheduler_info()["workers"])
+        seen["dashboard"] = client.dashboard_link
+
+    result = sweep(
+        strip, {"material.xi": [0.1]}, out=tmp_path / "s", workers=1, static=True, progress=False, on_point=on_point
+    )
+    assert list(result.table["status"]) == ["finished"]
+    assert seen["scheduler"].startswith("tcp://127.0.0.1:")
+    assert [w.rsplit(":", 1)[0] for w in seen["workers"]] == ["tcp://127.0.0.1"]
+    assert seen["dashboard"].startswith("http://127.0.0.1:")

@@ -15,7 +15,10 @@ machine's speed falls on both):
   the scheduler). On a machine shared with other work the wall-time ratio measures the share of
   the CPUs the sweep got (Linux divides CPU time among sessions, so two workers of one session
   get no more than one process of it would), while the CPU ratio is about what the sweep's wall
-  time would be relative to the ideal on free cores.
+  time would be relative to the ideal on free cores;
+- a control: the same runs shared among 2 plain processes started at once (no Dask), which
+  shows what the machine itself gives two concurrent runs; the sweep against the control is the
+  cost of Dask and the sweep's bookkeeping.
 
     python validation/bench_sweep.py            # 8 points, 1 round
     python validation/bench_sweep.py --rounds 2 --t-end 3
@@ -74,6 +77,30 @@ def serial(path, values, work):
     return total, time.process_time() - cpu
 
 
+def _serial_child(path, values, work, queue):
+    queue.put(serial(path, values, Path(work)))
+
+
+def concurrent(path, values, work, processes):
+    """The control: the runs shared out among ``processes`` plain processes (no Dask) started at
+    once: (wall time, total CPU time). What the machine allows in parallel, without a scheduler."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")  # fork after MKL and OpenMP have started threads can hang
+    queue = ctx.Queue()
+    start = time.perf_counter()
+    children = [
+        ctx.Process(target=_serial_child, args=(path, values[i::processes], str(work / f"control-{i}"), queue))
+        for i in range(processes)
+    ]
+    for child in children:
+        child.start()
+    results = [queue.get() for _ in children]
+    for child in children:
+        child.join()
+    return time.perf_counter() - start, sum(cpu for _, cpu in results)
+
+
 def _warm(folder):
     """On a worker: one tiny static run (the imports and MKL's loading of a first run)."""
     from cosserat_fem.run import run_scenario
@@ -114,6 +141,7 @@ def main(argv=None):
         for r in range(args.rounds):
             t_serial, cpu_serial = serial(str(path), values, work)
             ideal = t_serial / args.workers
+            t_control, cpu_control = concurrent(str(path), values, work, args.workers)
             start = time.perf_counter()
             cluster, _ = local_cluster(workers=args.workers, threads=1)
             with Client(cluster) as client:
@@ -158,6 +186,11 @@ def main(argv=None):
                 f"  CPU time: serial {cpu_serial:.1f} s, sweep {cpu_sweep:.1f} s (workers, client and scheduler) -> "
                 f"{cpu_sweep / cpu_serial:.3f} x; {(cpu_sweep - cpu_serial) / args.points:.3f} CPU s more per point. "
                 f"On free cores the sweep's wall time would be about {cpu_sweep / cpu_serial:.3f} x the ideal"
+            )
+            print(
+                f"  control, {args.workers} plain processes at once (no Dask): {t_control:.1f} s -> "
+                f"{t_control / ideal:.3f} x the ideal; CPU {cpu_control:.1f} s ({cpu_control / cpu_serial:.3f} x serial). "
+                f"Sweep against the control: wall {t_sweep / t_control:.3f} x, CPU {cpu_sweep / cpu_control:.3f} x"
             )
             print(f"  statuses: {sorted(set(result.table['status']))}")
     finally:

@@ -66,7 +66,7 @@ def local_cluster(workers=None, threads=None, *, points=None):
             processes=True,
             host="127.0.0.1",
             dashboard_address="127.0.0.1:0",
-            silence_logs=logging.ERROR,
+            silence_logs=logging.CRITICAL,  # the sweep reports failures itself; Dask's shutdown chatter is noise
             env=worker_environment(threads),
         )
     return cluster, threads

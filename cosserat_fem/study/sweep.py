@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -155,6 +156,7 @@ def _collect(client, tasks, pts, folder, rows, computed, bar, on_point):
     }
     keys = {f.key for f in futures}
     pending = set(futures)
+    slots, asked = 0, -math.inf
     try:
         while pending:
             try:
@@ -170,9 +172,12 @@ def _collect(client, tasks, pts, folder, rows, computed, bar, on_point):
                 folder.write_table(rows)
                 if on_point is not None:
                     on_point(i, rows[i])
-            # the scheduler's 'processing' may include a task queued behind a running one
-            slots = sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values())
-            running = min(slots, sum(k in keys for ks in client.processing().values() for k in ks))
+            running = None
+            if bar.enabled and (finished or time.monotonic() - asked > 2.0):  # two scheduler calls at most every 2 s
+                asked = time.monotonic()
+                # the scheduler's 'processing' may include a task queued behind a running one
+                slots = sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values())
+                running = min(slots, sum(k in keys for ks in client.processing().values() for k in ks))
             bar.update(done=len(rows), failed=sum(r["status"] != "finished" for r in rows.values()), running=running)
     finally:
         for future in pending:
