@@ -13,6 +13,7 @@ from .errors import (
     SolverError,
 )
 from .fem.shell import Shell
+from .fem.trishell import TriShell
 from .geometry import SurfaceGeometry
 from .loads import EdgeLoad, EdgeMoment, Fluid, Gravity, NormalLoad, PointLoad, SurfaceLoad
 from .materials import Material, MixedMaterial
@@ -20,6 +21,7 @@ from .orthotropic import OrthotropicMaterial
 from .problem import Problem
 from .state import SolveRecord, State
 from .threads import configure_threads
+from .trimesh import TriMesh
 
 configure_threads()
 
@@ -47,6 +49,8 @@ __all__ = [
     "Problem",
     "ScenarioError",
     "Shell",
+    "TriShell",
+    "TriMesh",
     "SolveRecord",
     "SolverError",
     "State",

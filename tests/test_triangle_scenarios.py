@@ -103,3 +103,18 @@ def test_bad_triangle_scenarios_are_refused_by_name(tmp_path, change, message):
     path.write_text(DISK_PLATE.replace(*change))
     with pytest.raises(ScenarioError, match=message):
         load_scenario(str(path)).build()
+
+
+def test_periodic_tube_scenario(tmp_path):
+    text = DISK_PLATE.replace(
+        "shape = { disk = { radius = 1.0 }, size = 0.25 }",
+        'shape = { rectangle = { a1 = [0.0, 6.0], a2 = [0.0, 1.0], nodes = [13, 4] }, periodic = "a1" }',
+    )
+    path = tmp_path / "tube.toml"
+    path.write_text(text)
+    shell, problem, _ = load_scenario(str(path)).build()
+    assert shell.node_count == 12 * 4  # the column at a1 = 6 is the column at 0
+    assert shell.mesh.boundary_nodes.sum() == 24  # the two end rings
+    path.write_text(text.replace('periodic = "a1"', 'periodic = "a3"'))
+    with pytest.raises(ScenarioError, match="periodic = 'a3' is not allowed"):
+        load_scenario(str(path))

@@ -1,7 +1,9 @@
 """The ``[mesh]`` table of a scenario when it names a triangle mesh: ``file = "..."`` (any 2-D
 mesh meshio reads, relative to the scenario file) or ``shape = { disk = { radius = R }, size = h }``
 (also ``annulus = { inner, outer }``, ``polygon = { corners, holes }``,
-``rectangle_with_hole = { a1, a2, center, radius }``; disks and rings take ``center``)."""
+``rectangle_with_hole = { a1, a2, center, radius }``; disks and rings take ``center``), or
+``shape = { rectangle = { a1 = [lo, hi], a2 = [lo, hi], nodes = [n1, n2] }, periodic = "a1" }``
+(the grid's nodes cut into triangles; ``periodic`` closes it into a tube along a1 or a2)."""
 
 from __future__ import annotations
 
@@ -13,6 +15,7 @@ from .schema import Fields
 __all__ = ["triangle_mesh_spec", "make_triangle_mesh"]
 
 SHAPES = {
+    "rectangle": {"a1", "a2", "nodes"},  # the grid's nodes, every cell cut in two
     "disk": {"radius", "center"},
     "annulus": {"inner", "outer", "center"},
     "polygon": {"corners", "holes"},
@@ -47,16 +50,29 @@ def triangle_mesh_spec(mesh, origin=""):
         if not path.is_absolute() and origin and Path(origin).parent.is_dir():
             path = Path(origin).parent / path
         return {"file": str(path)}
-    shape = mesh.table("shape", set(SHAPES) | {"size"})
+    shape = mesh.table("shape", set(SHAPES) | {"size", "periodic"})
     kinds = [k for k in SHAPES if shape.has(k)]
     if len(kinds) != 1:
         raise ScenarioError(
             f"mesh.shape must have exactly one of {', '.join(sorted(SHAPES))} (and size), got {sorted(shape.data)}"
         )
     kind = kinds[0]
-    size = shape.number("size", required=True, low=0.0, low_open=True)
+    periodic = shape.choice("periodic", ("a1", "a2"), default=None)
+    if periodic is not None and kind != "rectangle":
+        raise ScenarioError("mesh.shape.periodic applies to the rectangle shape (a tube: periodic = 'a1')")
     f = shape.table(kind, SHAPES[kind])
     p = f"mesh.shape.{kind}"
+    if kind == "rectangle":
+        if shape.has("size"):
+            raise ScenarioError("mesh.shape.size does not apply to the rectangle shape: give its nodes = [n1, n2]")
+        nodes = f.vector("nodes", 2, required=True, integer=True)
+        if min(nodes) < 2 or nodes[0] * nodes[1] > 4_000_000:
+            raise ScenarioError(f"{p}.nodes must be at least [2, 2] and at most 4 million nodes, got {nodes}")
+        args = {"a1_range": f.vector("a1", 2, required=True), "a2_range": f.vector("a2", 2, required=True)}
+        if not all(r[1] > r[0] for r in args.values()):
+            raise ScenarioError(f"{p}: a1 and a2 must be [low, high] with low < high")
+        return {"shape": "triangulated_rectangle", "args": dict(args, nodes=tuple(nodes)), "periodic": periodic}
+    size = shape.number("size", required=True, low=0.0, low_open=True)
     if kind == "disk":
         args = {
             "radius": f.number("radius", required=True, low=0.0, low_open=True),
@@ -93,6 +109,13 @@ def make_triangle_mesh(spec):
     try:
         if "file" in spec:
             return meshes.read_mesh(spec["file"])
+        if spec["shape"] == "triangulated_rectangle":
+            mesh = meshes.triangulated_rectangle(**spec["args"])
+            if spec["periodic"] is not None:
+                axis = 0 if spec["periodic"] == "a1" else 1
+                lo, hi = spec["args"]["a1_range" if axis == 0 else "a2_range"]
+                mesh = meshes.periodic(mesh, (hi - lo, 0.0) if axis == 0 else (0.0, hi - lo))
+            return mesh
         return getattr(meshes, spec["shape"])(**spec["args"], size=spec["size"])
     except CosseratError as exc:
         raise ScenarioError(f"mesh: {exc}") from None
