@@ -28,8 +28,10 @@ from ..threads import ordered_map
 
 __all__ = ["ElementTables", "TableKernel"]
 
-#: elements per chunk: keeps the (chunk, quadrature, 15, 15) temporaries small
-CHUNK = 64
+#: elements per chunk: keeps the (chunk, quadrature, 15, 15) temporaries small; measured on
+#: 2026-12-17 (31 x 31 triangulated nodes, 2 threads, best of 3): 1.03 s at 32, 0.80 at 64,
+#: 0.72 at 128, 0.86 at 256
+CHUNK = 128
 
 
 @dataclass(frozen=True)
