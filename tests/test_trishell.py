@@ -253,3 +253,21 @@ def test_roll_up_on_a_triangulated_strip():
     assert np.linalg.norm(tip - exact) < 3e-4 * L
     assert np.linalg.norm(rect_tip - exact) < 1e-3 * L
     assert np.linalg.norm(tip - rect_tip) < 6e-4 * L
+
+
+def test_dynamics_on_triangles():
+    """Free fall is exact (the consistent mass matrix integrates the rest area), and a vibrating
+    clamped sheet keeps its energy over 50 average-acceleration steps."""
+    shell = TriShell(disk(1.0, size=0.6), cf.Material(1.0, 0.01), mass=2.0)
+    problem = cf.Problem(shell, loads=[cf.Gravity((0.0, 0.0, -9.81))])
+    for s in problem.simulate(1.0, 0.1, every=0.5):
+        assert np.allclose(s.x[:, 2], -0.5 * 9.81 * s.t**2, atol=1e-10)
+        assert abs(s.energies["balance"]) < 1e-9 * (1 + s.energies["kinetic"])
+    shell = TriShell(triangulated_rectangle((0, 1.0), (0, 0.6), nodes=(3, 3)), cf.Material(1.0, 0.01, 0.001))
+    problem = cf.Problem(shell, constraints=[cf.Clamp(lambda a1, a2: np.isclose(a1, 0.0))])
+    x0 = shell.interpolate(lambda a1, a2: (a1, a2, 1e-4 * a1**2))
+    states = list(problem.simulate(1.0, 0.02, initial=x0, every=0.1, adaptive=False, tolerance=1e-12))
+    total = np.array([s.energies["kinetic"] + s.energies["elastic"] for s in states])
+    kinetic = np.array([s.energies["kinetic"] for s in states])
+    assert np.ptp(total) <= 1e-6 * total[0]
+    assert kinetic.max() > 0.1 * total[0]  # it does vibrate
