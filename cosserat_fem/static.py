@@ -9,6 +9,7 @@ import numpy as np
 
 from .errors import SolverError
 from .linalg import combine, shift_diagonal
+from .secant import SecantPairs
 from .state import SolveRecord, State
 
 __all__ = ["solve_static", "newton", "FrozenTangent", "StaticEquations"]
@@ -110,6 +111,7 @@ def newton(
     x = dofs.copy()
     residuals = []
     shift = 0.0
+    secants = SecantPairs()  # with a kept factorisation: L-BFGS corrections of its steps
     R, K, merit, scale = eq.evaluate(x, with_tangent=not _kept(frozen, problem, key))
     scale = max(scale, force_scale or 0.0, 1e-300)
     # forces below this are round-off of the internal forces (stiffness x size x eps)
@@ -130,8 +132,9 @@ def newton(
             R, K, merit, s = eq.evaluate(x)
             scale = max(scale, s)
         if K is None:  # modified Newton: the kept factorisation, while it gives descent directions
-            dx = _kept_step(problem, R)
+            dx = _kept_step(problem, R, secants)
         else:
+            secants.clear()  # a fresh tangent here: the pairs measured from older points are worse
             plain = None  # the unshifted solve, when the saddle test made it
             if saddles:
                 step, plain = _saddle_step(problem, eq, x, K, R)
@@ -158,6 +161,8 @@ def newton(
             return x, False, residuals
         if frozen is not None and not (alpha == 1.0 and np.abs(R_new).max() <= frozen.contraction * rnorm):
             frozen.drop()  # it no longer contracts fast: a fresh tangent next time
+        elif frozen is not None:
+            secants.add(x_new - x, R_new - R)
         x, R, merit, K = x_new, R_new, merit_new, None
         if alpha == 1.0:
             shift *= 0.1
@@ -185,11 +190,11 @@ def _saddle_step(problem, eq, x, K, R):
     return (x + dx, R_new, merit_new), plain
 
 
-def _kept_step(problem, R):
-    """The Newton step with the kept factorisation, or None when it fails or is no descent
-    direction."""
+def _kept_step(problem, R, secants):
+    """The Newton step with the kept factorisation, corrected by the secant pairs of this solve
+    (:mod:`cosserat_fem.secant`), or None when it fails or is no descent direction."""
     try:
-        dx = problem.reduced_resolve(-R)
+        dx = secants.step(R, problem.reduced_resolve)
     except SolverError:
         return None
     return dx if np.all(np.isfinite(dx)) and float(dx @ R) < 0.0 else None

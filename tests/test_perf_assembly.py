@@ -309,3 +309,20 @@ def test_elements_are_split_into_an_even_number_of_equal_chunks():
         assert all(a.stop == b.start for a, b in zip(chunks, chunks[1:]))
         assert max(sizes) <= CHUNK and max(sizes) - min(sizes) <= 1
         assert len(chunks) == 1 or len(chunks) % 2 == 0
+
+
+def test_damping_matrix_is_the_point_integral_of_its_density(rng):
+    """The paper's area-weighted damping matrix (eq. 35) against its definition written out:
+    P^T diag(rho_q w_q) P (x) I3 with P the values of the basis at the quadrature points and
+    rho_q = lambda0 (A / A0) J_q, on rectangular elements (hx != hy) and a deformed state."""
+    grid = rectangle((0, 1.3), (0, 0.7), nodes=(6, 5))
+    shell = Shell(grid, Material(1.0, 1e-2, 1e-3), mass=2.0, damping=0.5)
+    x = shell.rest_dofs + 0.05 * rng.normal(size=shell.dof_count) * shell.dof_scale
+    C = shell.damping_matrix(x).toarray()
+    a1, a2, w = shell.surface_quadrature()
+    P = shell.point_operator(a1, a2).toarray()  # (3 points, dofs)
+    J = shell.kernel.area_ratios(x)
+    rho = shell.damping / shell.rest_area() * (shell.area(x) / shell.rest_area()) * J
+    expected = P.T @ (np.repeat(rho * w, 3)[:, None] * P)
+    assert abs(C - expected).max() <= 1e-13 * abs(expected).max()
+    assert abs(C - C.T).max() <= 1e-15 * abs(C).max()

@@ -299,19 +299,27 @@ class ElementKernel:
 
     def weighted_mass(self, density):
         """Sparse matrix of integral rho N_k N_l dA0 (times the 3 x 3 identity) for a density
-        rho [mass/area] given at the quadrature points, (ne*nq,). CSR (dof_count, dof_count)."""
+        rho [mass/area] given at the quadrature points, (ne*nq,). CSR (dof_count, dof_count).
+
+        The scalar element matrices come from one product of the point weights with the fixed
+        table of basis products, and are added along the tangent's scatter plan (the damping
+        matrix of the paper's area rule is made at every time step: measured on 2026-12-17,
+        21 x 21 nodes, 18 ms -> see validation/bench_stiff.py)."""
         data = self.pattern.zeros()
-        eye = np.eye(3)
-        for chunk in self.chunks:
+        nq = self.nq
+        if not hasattr(self, "_basis_products"):  # (nq, 16 x 16): N_f(q) N_g(q)
+            self._basis_products = np.einsum("fq,gq->qfg", self.N0, self.N0).reshape(nq, 256)
+        eye = np.eye(3).reshape(1, 1, 1, 3, 3, 1, 1)
+        for index, chunk in enumerate(self.chunks):
             n = chunk.stop - chunk.start
-            w = (density * self.dA0)[self._rows(chunk)].reshape(n, self.nq)
-            N = self.N0[None, :, :] * np.tile(self.kind_scale[chunk], 4)[:, :, None]  # (n, 16, nq)
-            Ms = np.einsum("ekq,elq,eq->ekl", N, N, w, optimize=True).reshape(n, 4, 4, 4, 4)
-            blocks = np.stack([Ms[:, i, :, j, :] for i, j in UPPER_PAIRS], axis=1)  # (n, 10, 4, 4)
-            blocks = (blocks[:, :, :, None, :, None] * eye[None, None, None, :, None, :]).reshape(
-                n, len(UPPER_PAIRS), 12, 12
-            )
-            self.pattern.add_symmetric(data, chunk, blocks, UPPER_PAIRS)
+            w = (density * self.dA0)[self._rows(chunk)].reshape(n, nq)
+            sc = np.tile(self.kind_scale[chunk], 4)  # (n, 16) per local function
+            Ms = (w @ self._basis_products).reshape(n, 16, 16) * sc[:, :, None] * sc[:, None, :]
+            full = Ms.reshape(n, 4, 4, 1, 1, 4, 4) * eye  # (e, i, k, a, b, j, l), the plan's layout
+            plan = self._plans.get(index)
+            if plan is None:
+                plan = self._plans[index] = self.pattern.element_plan(chunk, len(KINDS))
+            self.pattern.add_sums(data, plan, self.pattern.element_sums(plan, full))
         return self.pattern.to_csr(data)
 
     def weighted_tensor_mass(self, D):

@@ -322,7 +322,8 @@ class Shell:
             density = np.full(self.kernel.dA0.size, lam0)
         elif rule == "paper":
             J = self.kernel.area_ratios(self._vector(dofs))
-            density = lam0 * (self.area(dofs) / self.rest_area()) * J
+            area = float(J @ self.kernel.dA0)  # the current area, from the same ratios
+            density = lam0 * (area / self.rest_area()) * J
         else:
             raise MeshError(f"damping rule must be 'paper' or 'constant', got {rule!r}")
         C = self.kernel.weighted_mass(density)
