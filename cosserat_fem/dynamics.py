@@ -479,10 +479,12 @@ def _state(shell, x, v, a, t, energies, record):
 
 
 def _solve_mass(problem, M, rhs):
-    import scipy.sparse.linalg as spla
-
-    free = problem.free
-    Mff = M.tocsr()[free][:, free].tocsc()
-    if Mff.shape[0] == 0:
+    """M_ff a_f = rhs_f on the free dofs, with the problem's sparse solver (M is symmetric
+    positive definite: a Cholesky). SciPy's SuperLU took minutes here on 101 x 101 nodes (216 s
+    of a 280 s profile of three steps, 2026-12-17); the solver's analysis is reset afterwards,
+    so that the first tangent gets its own, as it did."""
+    if problem.free.size == 0:
         return np.zeros(0)
-    return spla.splu(Mff).solve(rhs[free])
+    a, _ = problem.reduced_solve(M, rhs)
+    problem.linear_solver.reset_analysis()
+    return a[problem.free]
