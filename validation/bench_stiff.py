@@ -86,8 +86,7 @@ def run_case(name, quick):
     tc = scenario.time
     start = time.perf_counter()
     try:
-        for state in problem.simulate(t_end, tc["dt"], every=tc["every"] or tc["dt"], initial=x0):
-            pass
+        state = list(problem.simulate(t_end, tc["dt"], every=tc["every"] or tc["dt"], initial=x0))[-1]
     finally:
         static._line_search = original
     wall = time.perf_counter() - start
@@ -115,9 +114,7 @@ def newton_iteration_21(repeats=10):
     nodes, on the hanging cloth's state at t = 0.5 s (median of ``repeats``)."""
     scenario = load_scenario(CASES["hang"][0])
     shell, problem, x0 = scenario.build()
-    for state in problem.simulate(0.5, 0.01, every=0.5, initial=x0):
-        pass
-    x = state.dofs
+    x = list(problem.simulate(0.5, 0.01, every=0.5, initial=x0))[-1].dofs
     M = shell.mass_matrix()
     times = {"gradient": [], "tangent": [], "solve": [], "iteration": []}
     for _ in range(repeats):
@@ -148,12 +145,17 @@ def main(argv=None):
         if n not in CASES:
             parser.error(f"unknown case {n!r}; the cases are {', '.join(CASES)}")
     it, dofs = newton_iteration_21()
-    print(f"one Newton iteration at 21 x 21 ({dofs} dofs): {1e3 * it['iteration']:.1f} ms "
-          f"(tangent assembly {1e3 * it['tangent']:.1f}, factorisation + solve {1e3 * it['solve']:.1f}); "
-          f"a residual evaluation {1e3 * it['gradient']:.1f} ms; target 8 ms", flush=True)
-    print(f"{'case':15s} {'t_end':>6s} {'wall s':>8s} {'steps':>6s} {'rej':>4s} {'it/step':>8s} {'ev/step':>8s} "
-          f"{'fact':>5s} {'assembly':>9s} {'solve':>7s} {'damping':>8s} {'other':>7s} {'l.search':>9s} "
-          f"{'target':>7s} {'VBD':>6s} {'d/size':>8s}")
+    print(
+        f"one Newton iteration at 21 x 21 ({dofs} dofs): {1e3 * it['iteration']:.1f} ms "
+        f"(tangent assembly {1e3 * it['tangent']:.1f}, factorisation + solve {1e3 * it['solve']:.1f}); "
+        f"a residual evaluation {1e3 * it['gradient']:.1f} ms; target 8 ms",
+        flush=True,
+    )
+    print(
+        f"{'case':15s} {'t_end':>6s} {'wall s':>8s} {'steps':>6s} {'rej':>4s} {'it/step':>8s} {'ev/step':>8s} "
+        f"{'fact':>5s} {'assembly':>9s} {'solve':>7s} {'damping':>8s} {'other':>7s} {'l.search':>9s} "
+        f"{'target':>7s} {'VBD':>6s} {'d/size':>8s}"
+    )
     for name in names:
         r = run_case(name, args.quick)
         s = r["seconds"]
@@ -169,14 +171,19 @@ def main(argv=None):
         per = max(r["steps"], 1)
         target = TARGETS.get(name) if not args.quick else None
         vbd = VBD_SECONDS.get(name) if not args.quick else None
-        print(f"{name:15s} {r['t_end']:6g} {r['wall']:8.2f} {r['steps']:6d} {r['rejected']:4d} "
-              f"{r['iterations'] / per:8.2f} {r['evaluations'] / per:8.2f} {r['factorisations']:5d} "
-              f"{s.get('assembly', 0.0):9.2f} {solve:7.2f} {s.get('damping matrix', 0.0):8.2f} {other:7.2f} "
-              f"{s.get('line search', 0.0):9.2f} {'' if target is None else f'{target:g}':>7s} "
-              f"{'' if vbd is None else f'{vbd:g}':>6s} {diff:>8s}", flush=True)
-    print("assembly, solve, damping, other: seconds of the wall time; l.search: seconds inside the line search "
-          "(its residual evaluations, counted in assembly too); d/size: largest difference of the final dofs from "
-          "the reference over the body's size")
+        print(
+            f"{name:15s} {r['t_end']:6g} {r['wall']:8.2f} {r['steps']:6d} {r['rejected']:4d} "
+            f"{r['iterations'] / per:8.2f} {r['evaluations'] / per:8.2f} {r['factorisations']:5d} "
+            f"{s.get('assembly', 0.0):9.2f} {solve:7.2f} {s.get('damping matrix', 0.0):8.2f} {other:7.2f} "
+            f"{s.get('line search', 0.0):9.2f} {'' if target is None else f'{target:g}':>7s} "
+            f"{'' if vbd is None else f'{vbd:g}':>6s} {diff:>8s}",
+            flush=True,
+        )
+    print(
+        "assembly, solve, damping, other: seconds of the wall time; l.search: seconds inside the line search "
+        "(its residual evaluations, counted in assembly too); d/size: largest difference of the final dofs from "
+        "the reference over the body's size"
+    )
     return 0
 
 
