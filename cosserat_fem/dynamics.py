@@ -24,6 +24,7 @@ import numpy as np
 
 from .errors import CosseratError, SolverError
 from .linalg import combine
+from .predictor import Predictor
 from .state import SolveRecord, State, start_of_run
 from .static import _TANGENTS, FrozenTangent, body_size, newton
 
@@ -66,7 +67,9 @@ class IntegratorState:
     (adaptive) step [T]; next_out: the next output time [T]; g, F: internal and external force at
     x, (dof_count,); energies: kinetic, elastic, external_work, dissipated, balance [energy];
     reservoir: the energy scale of the blow-up test [energy]; steps, iterations: accepted steps
-    and Newton iterations so far; loads: the state loads keep (:meth:`Problem.load_states`).
+    and Newton iterations so far; loads: the state loads keep (:meth:`Problem.load_states`);
+    history, predictor: the earlier accepted states and the predictor in use
+    (:class:`~cosserat_fem.predictor.Predictor`).
     """
 
     x: np.ndarray
@@ -82,6 +85,8 @@ class IntegratorState:
     steps: int = 0
     iterations: int = 0
     loads: dict = field(default_factory=dict)
+    history: tuple = ()
+    predictor: str = "newmark"
 
 
 class DynamicEquations:
@@ -295,9 +300,24 @@ def _simulate(
     size = body_size(shell)
     floor = 1e-12 * shell.mass * (size / t_end) ** 2
 
+    predictor = Predictor(start_state.history, start_state.predictor)
+
     def snapshot():
         return IntegratorState(
-            x, v, a, t, h, next_out, g, F, dict(energies), reservoir, loads=problem.load_states(), **counts
+            x,
+            v,
+            a,
+            t,
+            h,
+            next_out,
+            g,
+            F,
+            dict(energies),
+            reservoir,
+            loads=problem.load_states(),
+            history=predictor.history,
+            predictor=predictor.kind,
+            **counts,
         )
 
     if resume is None:
@@ -311,7 +331,8 @@ def _simulate(
         h = min(h, next_out - t, t_end - t)
         C = shell.damping_matrix(x, rule=damping_rule)
         generation = problem.linear_solver.generation
-        step = _attempt(problem, scheme, M, C, (x, v, a, g, F), t, h, tangent, tolerance, max_iterations, frozen)
+        guess = predictor.guess(x, v, a, t, h)
+        step = _attempt(problem, scheme, M, C, (x, v, a, g, F), t, h, tangent, tolerance, max_iterations, frozen, guess)
         entry = {
             "time": t + h,
             "dt": h,
@@ -353,6 +374,7 @@ def _simulate(
             continue
         cuts = 0
         energies, reservoir = step["energies"], max(reservoir, step["reservoir"])
+        predictor.accept(t, x, step["x"], shell.dof_scale)
         x, v, a, t, g, F = step["x"], step["v"], step["a"], t + h, step["g"], step["F"]
         problem.commit(x)
         counts["steps"] += 1
@@ -406,12 +428,19 @@ def _resumed(problem, checkpoint):
             raise SolverError(
                 f"checkpoint field {name!r} has shape {value.shape} or non-finite values; the shell has {n} dofs"
             )
+    for i, (th, xh) in enumerate(getattr(checkpoint, "history", ())):
+        xh = np.asarray(xh, dtype=float)
+        if xh.shape != (n,) or not (np.all(np.isfinite(xh)) and np.isfinite(th)):
+            raise SolverError(
+                f"checkpoint history entry {i} has shape {xh.shape} or non-finite values; the shell has {n} dofs"
+            )
     problem.restore_load_states(checkpoint.loads)
     return checkpoint
 
 
-def _attempt(problem, scheme, M, C, start, t, h, tangent, tolerance, max_iterations, frozen=None):
-    """One implicit step from ``start`` = (x, v, a, g, F) at t with step h: a dict with ``ok``,
+def _attempt(problem, scheme, M, C, start, t, h, tangent, tolerance, max_iterations, frozen=None, guess=None):
+    """One implicit step from ``start`` = (x, v, a, g, F) at t with step h, Newton starting from
+    ``guess`` (default Newmark's predictor, the acceleration held): a dict with ``ok``,
     ``reason``, ``iterations``, ``residuals`` and, on success, the new x, v, a, g, F and energies.
     Anything non-finite, and any error a load or the assembly raises, is a failed step."""
     x, v, a, g_n, F_n = start
@@ -419,7 +448,7 @@ def _attempt(problem, scheme, M, C, start, t, h, tangent, tolerance, max_iterati
     try:
         with np.errstate(all="ignore"):
             eq = DynamicEquations(problem, scheme, M, C, start, h, t + h, tangent)
-            guess = x + h * v + 0.5 * h * h * a
+            guess = (x + h * v + 0.5 * h * h * a) if guess is None else np.array(guess, dtype=float)
             guess[problem.fixed] = x[problem.fixed]
             y, ok, residuals = newton(
                 problem, guess, eq, tolerance=tolerance, max_iterations=max_iterations, frozen=frozen, key=h

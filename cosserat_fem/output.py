@@ -157,6 +157,9 @@ def save_checkpoint(folder, checkpoint, *, entries, settings):
     for index, state in checkpoint.loads.items():
         for key, value in state.items():
             arrays[f"load:{index}:{key}"] = np.asarray(value, dtype=float)
+    history = getattr(checkpoint, "history", ())
+    for i, (_, xh) in enumerate(history):
+        arrays[f"history:{i}"] = np.asarray(xh, dtype=float)
     meta = {
         "t": checkpoint.t,
         "h": checkpoint.h,
@@ -165,6 +168,8 @@ def save_checkpoint(folder, checkpoint, *, entries, settings):
         "reservoir": checkpoint.reservoir,
         "steps": checkpoint.steps,
         "iterations": checkpoint.iterations,
+        "history_t": [float(th) for th, _ in history],
+        "predictor": getattr(checkpoint, "predictor", "newmark"),
         "entries": [list(e) for e in entries],
         "settings": settings,
     }
@@ -192,7 +197,17 @@ def load_checkpoint(folder):
         scalars = {k: float(meta[k]) for k in ("t", "h", "next_out", "reservoir")}
         counts = {k: int(meta[k]) for k in ("steps", "iterations")}
         vectors = {k: arrays[k] for k in ("x", "v", "a", "g", "F")}
-        state = IntegratorState(**vectors, **scalars, **counts, energies=dict(meta["energies"]), loads=loads)
+        # the predictor's history (absent from checkpoints written before it existed)
+        history = tuple((float(th), arrays[f"history:{i}"]) for i, th in enumerate(meta.get("history_t", ())))
+        state = IntegratorState(
+            **vectors,
+            **scalars,
+            **counts,
+            energies=dict(meta["energies"]),
+            loads=loads,
+            history=history,
+            predictor=str(meta.get("predictor", "newmark")),
+        )
         entries = [(float(t), str(f)) for t, f in meta["entries"]]
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise ScenarioError(f"{path} cannot be read ({exc}); run again with --overwrite") from None
