@@ -347,11 +347,17 @@ class TriMesh:
                 )
         else:
             try:
-                idx = np.asarray(where, dtype=float).ravel()
+                idx = np.asarray(where, dtype=float)
             except (TypeError, ValueError):
                 raise ConstraintError(
                     f"{what}: where must be a callable (a1, a2) -> bool array, 'boundary' or node indices, got {where!r}"
                 ) from None
+            if idx.ndim > 1:
+                raise ConstraintError(
+                    f"{what}: on a triangle mesh, node indices are a flat list of node numbers, got an array of "
+                    f"shape {idx.shape} ((k, l) pairs are for rectangle grids)"
+                )
+            idx = idx.ravel()
             if not np.all(idx == np.round(idx)) or np.any((idx < 0) | (idx >= n)):
                 raise ConstraintError(f"{what}: node indices must be integers in 0..{n - 1}")
             mask = np.zeros(n, dtype=bool)

@@ -103,6 +103,9 @@ def test_selection_and_location():
         d.select(lambda a1, a2: a1 > 5)
     with pytest.raises(ConstraintError, match="not known on a triangle mesh"):
         d.select("edge")
+    with pytest.raises(ConstraintError, match=r"flat list of node numbers, got an array of shape \(1, 2\)"):
+        d.select([[0, 1]])
+    assert d.select([0, 3]).sum() == 2
     rng = np.random.default_rng(0)
     x = rng.uniform(-0.6, 0.6, (500, 2))
     e, xi, eta = d.locate(x[:, 0], x[:, 1])
