@@ -118,6 +118,11 @@ class DynamicEquations:
         a, v = self.kinematics(dofs)
         E, g, K = self.p.shell.assemble(dofs, kind=self.tangent if with_tangent else None)
         F, KL, V, CL = self.p.load_terms(dofs, self.t, velocity=v, with_damping=True, tangent=with_tangent)
+        friction = 0.0
+        contact = self.p.contact_terms(dofs, self.t, dt, with_tangent)
+        if contact is not None:  # the barrier is stored energy; the lagged friction only a potential of the step
+            E, friction, g = E + contact[0], contact[1], g + contact[2]
+            K = combine([(1.0, K), (1.0, contact[3])]) if with_tangent else K
         self.last = (dofs, float(E), g, F)
         dx = dofs - self.x_hat
         Ma = self.M @ dx / (s.beta * dt * dt)
@@ -130,7 +135,7 @@ class DynamicEquations:
                 0.5 * (1 - am) * float(dx @ Ma)
                 + float(self.const @ dofs)
                 + 0.5 * (1 - af) * s.gamma / (s.beta * dt) * float(dx @ Cdx)
-                + (1 - af) * (E + V)
+                + (1 - af) * (E + friction + V)
             )
         scale = max(np.abs(Ma).max(), np.abs(F).max(), np.abs(g).max())
         if not with_tangent:
@@ -150,6 +155,14 @@ class DynamicEquations:
     def merit(self, dofs):
         R, _, merit, _ = self.evaluate(dofs, with_tangent=False)
         return R, merit
+
+    def max_step(self, dofs, dx):
+        """The contact's step bound at the step's end time (1 without contact)."""
+        return self.p.max_step(dofs, dx, self.t)
+
+    def start(self, dofs):
+        """A clear start for Newton (the predictor itself without contact)."""
+        return self.p.admissible(dofs, self.t)
 
 
 def _positive(name, value):
@@ -376,7 +389,7 @@ def _simulate(
         energies, reservoir = step["energies"], max(reservoir, step["reservoir"])
         predictor.accept(t, x, step["x"], shell.dof_scale)
         x, v, a, t, g, F = step["x"], step["v"], step["a"], t + h, step["g"], step["F"]
-        problem.commit(x)
+        problem.commit(x, t)
         counts["steps"] += 1
         # an easy step: few iterations, or (modified Newton) at most one tangent and few more
         easy = entry["iterations"] <= 4 or (
@@ -404,6 +417,9 @@ def _initial(problem, M, initial, velocity, damping_rule):
     x, v, t = start_of_run(shell, problem.fixed, initial, velocity)
     C = shell.damping_matrix(x, rule=damping_rule)
     E, g, _ = shell.assemble(x, kind=None)
+    contact = problem.start_contact(x, t, v)  # refuses an overlap; the barrier's energy and force
+    if contact is not None:
+        E, g = E + contact[0], g + contact[1]
     F, _, _ = problem.load_terms(x, t, velocity=v)
     # consistent initial acceleration: M a0 = F - g - C v
     rhs = F - g - C @ v
@@ -435,6 +451,7 @@ def _resumed(problem, checkpoint):
                 f"checkpoint history entry {i} has shape {xh.shape} or non-finite values; the shell has {n} dofs"
             )
     problem.restore_load_states(checkpoint.loads)
+    problem.start_contact(checkpoint.x, checkpoint.t)
     return checkpoint
 
 
@@ -465,8 +482,8 @@ def _attempt(problem, scheme, M, C, start, t, h, tangent, tolerance, max_iterati
             if last is not None and (last[0] is y or np.array_equal(last[0], y)):
                 E, g, F = last[1:]
             else:
-                E, g, _ = problem.shell.assemble(y, kind=None)
-                F, _, _ = problem.load_terms(y, t + h, velocity=v_new)
+                eq.merit(y)  # fills eq.last (forces and energy, contact included) at y
+                E, g, F = eq.last[1:]
             kinetic = 0.5 * float(v_new @ (M @ v_new))
             dxs = y - x
             work = 0.5 * float((F_n + F) @ dxs)

@@ -16,6 +16,7 @@ __all__ = [
     "ScenarioError",
     "RigidMotionError",
     "StudyError",
+    "ContactError",
 ]
 
 
@@ -57,3 +58,7 @@ class RigidMotionError(ConstraintError, SolverError):
 class StudyError(CosseratError):
     """A sweep or calibration is malformed (an unknown field, an empty sweep, a sweep folder of
     another study) or cannot run (an unreachable scheduler)."""
+
+
+class ContactError(CosseratError):
+    """A contact setting or obstacle is malformed, or an obstacle overlaps the cloth."""

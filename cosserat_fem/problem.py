@@ -12,7 +12,7 @@ import scipy.sparse as sp
 from skfem import condense
 
 from .constraints import check_supports
-from .errors import ConstraintError, CosseratError, LoadError
+from .errors import ConstraintError, ContactError, CosseratError, LoadError
 from .linalg import LinearSolver, pattern_of, same_pattern
 from .state import State
 
@@ -22,13 +22,14 @@ __all__ = ["Problem"]
 class Problem:
     """shell: a discretised surface (``Shell``); constraints: ``Pin``/``Clamp``... (a list, or one);
     loads: ``SurfaceLoad``/``PointLoad``/``EdgeLoad``/``EdgeMoment``... (a list, or one); solver:
-    linear solver backend ("auto", "pardiso", "superlu").
+    linear solver backend ("auto", "pardiso", "superlu"); contact: a
+    :class:`~cosserat_fem.contact.Contact` (obstacles, barrier, friction, self-contact), or None.
 
     Constraints hold their dofs at the values of the state a solve starts from (the rest state
     by default; ``solve_static(initial=...)`` or ``simulate(initial=...)`` with held dofs moved
     prescribes that displacement)."""
 
-    def __init__(self, shell, *, constraints=(), loads=(), solver="auto"):
+    def __init__(self, shell, *, constraints=(), loads=(), solver="auto", contact=None):
         self.shell = shell
         self.constraints = _pieces(constraints, "dofs", "constraints", ConstraintError)
         self.loads = _pieces(loads, "terms", "loads", LoadError)
@@ -52,6 +53,11 @@ class Problem:
         self._check_loads_on_fixed_nodes()
         self.linear_solver = LinearSolver(solver)
         self._reduction = None
+        self.contact = None
+        if contact is not None:  # cosserat_fem.contact.Contact: a term of the potential
+            if not hasattr(contact, "terms"):
+                raise ContactError(f"contact must be a cosserat_fem.contact.Contact, got {contact!r}")
+            self.contact = contact.bind(self)
 
     def _check_loads_on_fixed_nodes(self):
         """A nodal load whose nodes are all held in every direction it acts along does nothing:
@@ -82,7 +88,10 @@ class Problem:
         """Raise :class:`~cosserat_fem.errors.RigidMotionError` (a ConstraintError) naming the rigid
         motions the constraints leave free when a translation is among them (a static solve has no
         solution then; a simulation does not care). Free rotations alone (a sheet hung from a point
-        or an edge) are allowed and returned, as descriptions."""
+        or an edge) are allowed and returned, as descriptions. With contact, the obstacles may
+        support the body: the check is left to the solve."""
+        if self.contact is not None and self.contact.obstacles:
+            return []
         return check_supports(self.shell, self.fixed)
 
     # ----------------------------------------------------------------------------------------
@@ -113,10 +122,30 @@ class Problem:
             return F, K, V, C
         return F, K, V
 
-    def commit(self, dofs):
+    def commit(self, dofs, time=None):
         for load in self.loads:
             if hasattr(load, "commit"):
                 load.commit(self.shell, dofs)
+        if self.contact is not None:
+            self.contact.commit(dofs, time)
+
+    # contact (cosserat_fem.contact): the hooks of the equations, inert without contact ----------
+    def start_contact(self, dofs, time=0.0, velocity=None):
+        """At the start of a solve: refuse an overlap, lag the friction; (barrier energy, force:
+        the barrier's and the sliding friction's at ``velocity``) or None without contact."""
+        return None if self.contact is None else self.contact.start(dofs, time, velocity)
+
+    def contact_terms(self, dofs, time=0.0, dt=None, tangent=True):
+        """(barrier energy, friction energy, gradient, Hessian or None), or None without contact."""
+        return None if self.contact is None else self.contact.terms(dofs, time, dt, tangent)
+
+    def max_step(self, dofs, dx, time=0.0):
+        """The largest step length in (0, 1] along dx that keeps the surface clear (1 without contact)."""
+        return 1.0 if self.contact is None else self.contact.max_step(dofs, dx, time)
+
+    def admissible(self, dofs, time=0.0):
+        """A start for Newton: ``dofs`` if clear, else the furthest clear point towards it."""
+        return dofs if self.contact is None else self.contact.admissible(dofs, time)
 
     def load_states(self):
         """The state loads keep between steps (e.g. :class:`EdgeMoment`'s angle reference), as

@@ -42,6 +42,10 @@ class StaticEquations:
     def evaluate(self, dofs, with_tangent=True):
         E, g, K = self.p.shell.assemble(dofs, kind=self.tangent if with_tangent else None)
         F, KL, V = self.p.load_terms(dofs, time=self.time, scale=self.factor)
+        contact = self.p.contact_terms(dofs, self.time, None, with_tangent)
+        if contact is not None:  # barrier and lagged friction: part of the potential
+            E, g = E + contact[0] + contact[1], g + contact[2]
+            K = combine([(1.0, K), (1.0, contact[3])]) if with_tangent else K
         R = g - F
         R[self.p.fixed] = 0.0
         if with_tangent and KL is not None:
@@ -52,6 +56,14 @@ class StaticEquations:
     def merit(self, dofs):
         R, _, merit, _ = self.evaluate(dofs, with_tangent=False)
         return R, merit
+
+    def max_step(self, dofs, dx):
+        """The contact's step bound (1 without contact): where the line search starts."""
+        return self.p.max_step(dofs, dx, self.time)
+
+    def start(self, dofs):
+        """A clear start for Newton (``dofs`` itself without contact)."""
+        return self.p.admissible(dofs, self.time)
 
 
 class FrozenTangent:
@@ -108,7 +120,7 @@ def newton(
     converge to a saddle of the potential (an unstable equilibrium), only creep towards it while
     round-off grows the unstable mode; plain Newton converges to it quadratically.
     """
-    x = dofs.copy()
+    x = dofs.copy() if not hasattr(eq, "start") else eq.start(dofs.copy())
     residuals = []
     shift = 0.0
     secants = SecantPairs()  # with a kept factorisation: L-BFGS corrections of its steps
@@ -234,7 +246,7 @@ def _descent_step(problem, K, R, shift, plain=None):
 def _line_search(eq, x, dx, R, merit):
     slope = float(dx @ R)
     r0 = float(R @ R)
-    alpha = 1.0
+    alpha = eq.max_step(x, dx) if hasattr(eq, "max_step") else 1.0  # contact: no step crosses an obstacle
     for _ in range(12):
         x_new = x + alpha * dx
         R_new, merit_new = eq.merit(x_new)
@@ -350,6 +362,7 @@ def solve_static(
         if not np.all(np.isfinite(x)):
             raise SolverError(f"initial state has {int(np.sum(~np.isfinite(x)))} non-finite dofs (NaN or inf)")
     start = perf_counter()
+    problem.start_contact(x, time)
     record = SolveRecord()
     lam, step = 0.0, 1.0 / load_steps
     history = [(0.0, x.copy())]
@@ -388,7 +401,7 @@ def solve_static(
                 break
         if converged:
             lam, x = target, y
-            problem.commit(x)
+            problem.commit(x, time)
             history.append((lam, x.copy()))
             if record.steps[-1]["iterations"] <= 6:
                 step *= 1.5

@@ -1,0 +1,388 @@
+"""Contact as a term of the potential the Newton solver minimises (Incremental Potential
+Contact, Li et al. 2020).
+
+:class:`Contact` holds the settings and a list of contact *models*, each an object with
+
+- ``bind(contact, problem)``: set up on the problem's shell (the proxy is ``contact.proxy``);
+- ``terms(x, time, eps_u, tangent) -> (barrier, friction, gradient (3 n,) or (dofs,), hessian
+  or None)``: energies [energy], gradient and Hessian in the proxy's point coordinates
+  (``space = "points"``) or in the dofs (``space = "dofs"``);
+- ``max_step(x0, x1, time) -> alpha`` in (0, 1]: no proxy point (or triangle) reaches its
+  obstacle along x0 + a (x1 - x0), a <= alpha;
+- ``commit(x, time)``: lag the friction (normal forces and tangent bases) at an accepted state;
+- ``check(x, time)``: raise :class:`~cosserat_fem.errors.ContactError` if the state overlaps;
+- ``report(x, time) -> dict``.
+
+``x`` are proxy points (n, 3). The analytic obstacles are one model (:class:`ObstacleContact`);
+self-contact through ipctk is another (``cosserat_fem.contact.selfcontact``).
+
+Energy: kappa / dhat * sum_k w_k b(d_k) with b the IPC log barrier, d_k = phi(x_k) - offset the
+gap of proxy point k to an obstacle (phi its signed distance), w_k the rest area the point
+stands for. kappa is a pressure: |b'(d)| / dhat = 1.19 at d = dhat / 2, so kappa is about the
+contact pressure at which the gap is half the activation distance. Friction: the lagged,
+smoothed Coulomb potential mu lambda_k f0(|P_k (x_k - x_k^n - delta_k)|), lambda_k the normal
+force at the last accepted state x^n, P_k = I - n_k n_k^T its tangent projector, delta_k the
+obstacle's own motion over the step, f0 the mollifier with eps_u = eps_v dt (statics: eps_u).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+import numpy as np
+
+from ..errors import ContactError
+from .barrier import barrier, friction_mollifier
+from .proxy import Proxy
+
+__all__ = ["Contact", "ObstacleContact"]
+
+
+def _positive(name, value, allow_none=False, allow_zero=False):
+    if value is None and allow_none:
+        return None
+    ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value)
+    if not ok or value < 0 or (value == 0 and not allow_zero):
+        raise ContactError(f"contact: {name} must be a finite number {'>=' if allow_zero else '>'} 0, got {value!r}")
+    return float(value)
+
+
+class Contact:
+    """Contact of the surface with rigid obstacles (and itself).
+
+    obstacles: a list of obstacles (:class:`~cosserat_fem.contact.Plane`, ``Sphere``,
+    ``Cylinder``, ``Box``, ``MeshObstacle``...), or one; dhat: activation distance [length];
+    stiffness: kappa [pressure] (default: 10 x the external load per rest area at the start,
+    the long-time values of the loads); eps_v: friction smoothing speed [length/time] (default
+    1e-3 x the body's size per time unit); eps_u: its length in static solves [length] (default
+    dhat / 10); offset: a thickness the gap is measured from [length] (e.g. half the cloth's
+    thickness; 0 default); per_element: proxy samples per element and direction;
+    self_contact: also keep the surface off itself (ipctk; ``self_friction`` its mu);
+    projected: PSD-project the barrier Hessian of each pair (drops the negative curvature term:
+    the solution is the same, only Newton's path changes)."""
+
+    def __init__(
+        self,
+        obstacles=(),
+        *,
+        dhat,
+        stiffness=None,
+        eps_v=None,
+        eps_u=None,
+        offset=0.0,
+        per_element=2,
+        self_contact=False,
+        self_friction=0.0,
+        projected=True,
+    ):
+        if hasattr(obstacles, "local_distance") or hasattr(obstacles, "model"):
+            obstacles = [obstacles]
+        self.obstacles = list(obstacles)
+        for i, o in enumerate(self.obstacles):
+            if not (hasattr(o, "distance") or hasattr(o, "model")):
+                raise ContactError(f"obstacles[{i}] = {o!r} is not an obstacle (it has no distance(x, t) method)")
+        self.dhat = _positive("dhat", dhat)
+        self.stiffness = _positive("stiffness", stiffness, allow_none=True)
+        self.eps_v = _positive("eps_v", eps_v, allow_none=True)
+        self.eps_u = _positive("eps_u", eps_u, allow_none=True)
+        self.offset = _positive("offset", offset, allow_zero=True)
+        if not (isinstance(per_element, numbers.Integral) and 1 <= per_element <= 16):
+            raise ContactError(f"contact: per_element must be a whole number from 1 to 16, got {per_element!r}")
+        self.per_element = int(per_element)
+        self.self_contact = bool(self_contact)
+        self.self_friction = _positive("self_friction", self_friction, allow_zero=True)
+        self.projected = bool(projected)
+        self.models = []
+        self.proxy = None
+        self.time = 0.0
+        self.anchor = None  # dofs of the last accepted state
+        self.history = {"min_obstacle": math.inf, "min_self": math.inf, "max_active": 0}
+
+    # ------------------------------------------------------------------------------------------
+    def bind(self, problem):
+        """Set up on a problem's shell: the proxy, the stiffness and the models."""
+        from ..static import body_size
+
+        shell = problem.shell
+        self.proxy = Proxy(shell, self.per_element)
+        self.size = body_size(shell)
+        if self.eps_v is None:
+            self.eps_v = 1e-3 * self.size
+        if self.eps_u is None:
+            self.eps_u = 0.1 * self.dhat
+        if self.stiffness is None:
+            F, _, _ = problem.load_terms(shell.rest_dofs, time=math.inf)
+            total = _net_force(shell, F)
+            pressure = total / shell.rest_area()
+            if not pressure > 0:
+                raise ContactError(
+                    "contact: no external load to estimate the barrier stiffness from; give stiffness= "
+                    "(a pressure, about the contact pressure at which the gap is dhat / 2)"
+                )
+            self.stiffness = 10.0 * pressure
+        analytic = [o for o in self.obstacles if hasattr(o, "distance")]
+        others = [o for o in self.obstacles if not hasattr(o, "distance")]
+        self.models = []
+        if analytic:
+            self.models.append(ObstacleContact(analytic))
+        for o in others:
+            self.models.append(o.model())
+        if self.self_contact:
+            from .selfcontact import SelfContact
+
+            self.models.append(SelfContact())
+        for m in self.models:
+            m.bind(self, problem)
+        return self
+
+    @property
+    def scale(self):
+        """kappa / dhat: the factor of w_k b(d_k) in the energy [pressure / length]."""
+        return self.stiffness / self.dhat
+
+    def _eps_u(self, dt):
+        return self.eps_u if dt is None else self.eps_v * dt
+
+    # ------------------------------------------------------------------------------------------
+    def terms(self, dofs, time, dt=None, tangent=True):
+        """(barrier energy, friction energy, gradient (dof_count,), Hessian CSR or None)."""
+        x = self.proxy.points(dofs)
+        eps = self._eps_u(dt)
+        B = D = 0.0
+        g = np.zeros(dofs.shape[0])
+        H = None
+        for m in self.models:
+            b, d, gm, Hm = m.terms(x, time, eps, tangent)
+            B, D = B + b, D + d
+            if not (np.isfinite(b) and np.isfinite(d)):
+                g[:] = np.inf
+                return math.inf, math.inf, g, None
+            g += gm
+            if Hm is not None:
+                H = Hm if H is None else H + Hm
+        if tangent and H is None:
+            import scipy.sparse as sp
+
+            H = sp.csr_matrix((dofs.shape[0], dofs.shape[0]))
+        return B, D, g, H
+
+    def max_step(self, dofs, dx, time):
+        """The largest alpha in (0, 1] with every proxy point (and triangle) clear of the
+        obstacles (and itself) along dofs + a dx, a <= alpha."""
+        x0 = self.proxy.points(dofs)
+        x1 = self.proxy.points(dofs + dx)
+        alpha = 1.0
+        for m in self.models:
+            alpha = min(alpha, m.max_step(x0, x1, time))
+        return alpha
+
+    def start(self, dofs, time, velocity=None):
+        """Check the state a solve starts from (an overlap is refused, naming the obstacle and
+        the depth) and lag the friction there. Returns (barrier energy, force): the barrier's
+        gradient, plus, given the dof ``velocity``, the friction force of the sliding points
+        (mu lambda f1(|v_t| / eps_v) along v_t, the velocity form of the smoothed law), so that
+        the initial acceleration of a sliding start feels its friction."""
+        x = self.proxy.points(dofs)
+        for m in self.models:
+            m.check(x, time)
+        self.commit(dofs, time)
+        B, _, g, _ = self.terms(dofs, time, None, tangent=False)
+        if velocity is not None:
+            v = self.proxy.points(velocity)
+            for m in self.models:
+                if hasattr(m, "sliding_force"):
+                    g = g + m.sliding_force(x, v, time)
+        return B, g
+
+    def commit(self, dofs, time=None):
+        """An accepted state: lag the friction, keep the statistics."""
+        self.time = self.time if time is None else float(time)
+        self.anchor = np.array(dofs, dtype=float)
+        x = self.proxy.points(dofs)
+        for m in self.models:
+            m.commit(x, self.time)
+        self._record(x)
+
+    def admissible(self, dofs, time):
+        """``dofs`` if no proxy point overlaps at ``time``; else the furthest admissible point on
+        the way to it from the last accepted state (which must itself be clear)."""
+        x = self.proxy.points(dofs)
+        if all(m.clear(x, time) for m in self.models):
+            return dofs
+        a = self.anchor
+        xa = self.proxy.points(a)
+        for m in self.models:
+            m.check(xa, time)
+        return a + self.max_step(a, dofs - a, time) * (dofs - a)
+
+    def _record(self, x):
+        rep = [m.report(x, self.time) for m in self.models]
+        for r in rep:
+            key = "min_self" if r.get("self") else "min_obstacle"
+            self.history[key] = min(self.history[key], r["min_distance"])
+        self.history["max_active"] = max(self.history["max_active"], sum(r["active"] for r in rep))
+
+    def report(self, dofs, time=None):
+        """Contact quantities at a state: min distances, active pairs, forces, fields."""
+        t = self.time if time is None else time
+        x = self.proxy.points(dofs)
+        out = {"models": [m.report(x, t) for m in self.models]}
+        out.update(self.history)
+        return out
+
+
+def _net_force(shell, F):
+    """|sum of the nodal value-dof forces| of a dof force vector [force]."""
+    nodes = np.arange(shell.node_count)
+    return float(np.linalg.norm((shell.node_operator(nodes) @ F).reshape(-1, 3).sum(axis=0)))
+
+
+class ObstacleContact:
+    """Proxy points against analytic rigid obstacles (closed-form signed distances)."""
+
+    space = "dofs"
+
+    def __init__(self, obstacles):
+        self.obstacles = obstacles
+        self.lag = [None] * len(obstacles)
+
+    def bind(self, contact, problem):
+        self.c = contact
+        self.proxy = contact.proxy
+
+    def _gaps(self, o, x, t):
+        phi, n, H = o.distance(x, t)
+        return phi - self.c.offset, n, H
+
+    def clear(self, x, t):
+        return all(self._gaps(o, x, t)[0].min() > 0 for o in self.obstacles)
+
+    def check(self, x, t):
+        for o in self.obstacles:
+            d = self._gaps(o, x, t)[0]
+            if d.min() <= 0:
+                k = int(np.argmin(d))
+                raise ContactError(
+                    f"obstacle {o.name!r} overlaps the cloth at t = {t:g}: {int(np.sum(d <= 0))} surface point(s) "
+                    f"inside it, the deepest by {-d[k]:.4g} at ({x[k, 0]:.4g}, {x[k, 1]:.4g}, {x[k, 2]:.4g})"
+                    f"{' (gap measured from offset ' + format(self.c.offset, 'g') + ')' if self.c.offset else ''}; "
+                    "move the obstacle or the cloth apart (the gap must be > 0 at the start)"
+                )
+
+    def terms(self, x, t, eps_u, tangent):
+        c, w = self.c, self.proxy.weights
+        B = D = 0.0
+        grads, rows, blocks = [], [], []
+        for i, o in enumerate(self.obstacles):
+            d, n, Hphi = self._gaps(o, x, t)
+            act = np.flatnonzero(d < c.dhat)
+            if act.size:
+                if d[act].min() <= 0:
+                    return math.inf, math.inf, None, None
+                b, b1, b2 = barrier(d[act], c.dhat)
+                s = c.scale * w[act]
+                B += float(s @ b)
+                grads.append(((s * b1)[:, None] * n[act], act))
+                if tangent:
+                    nn = n[act, :, None] * n[act, None, :]
+                    blk = (s * b2)[:, None, None] * nn
+                    if not c.projected:
+                        blk = blk + (s * b1)[:, None, None] * Hphi[act]
+                    rows.append(act)
+                    blocks.append(blk)
+            lag = self.lag[i]
+            if lag is not None and o.mu > 0 and lag["rows"].size:
+                r = lag["rows"]
+                u = x[r] - lag["x"] - lag["delta"](t)
+                P = lag["P"]
+                u = np.einsum("nij,nj->ni", P, u)
+                y = np.linalg.norm(u, axis=1)
+                f0, f1y, f1p = friction_mollifier(y, eps_u)
+                m = o.mu * lag["lam"]
+                D += float(m @ f0)
+                grads.append(((m * f1y)[:, None] * u, r))
+                if tangent:
+                    uh = u / np.maximum(y, 1e-300)[:, None]
+                    uu = uh[:, :, None] * uh[:, None, :]
+                    blk = m[:, None, None] * (f1p[:, None, None] * uu + f1y[:, None, None] * (P - uu))
+                    rows.append(r)
+                    blocks.append(blk)
+        if grads:
+            g = self.proxy.gradient(np.concatenate([gg for gg, _ in grads]), np.concatenate([r for _, r in grads]))
+        else:
+            g = np.zeros(self.proxy.W.shape[1])
+        H = None
+        if tangent:
+            H = self.proxy.hessian(
+                np.concatenate(blocks) if blocks else np.zeros((0, 3, 3)),
+                np.concatenate(rows) if rows else np.zeros(0, dtype=int),
+            )
+        return B, D, g, H
+
+    def sliding_force(self, x, v, t):
+        """The friction force (as a gradient, dofs) of points x (n, 3) moving at v (n, 3) at time
+        t, from the lag of the last commit at this state."""
+        c = self.c
+        out = np.zeros(self.proxy.W.shape[1])
+        h = 1e-6 * (1.0 + abs(t))
+        for o, lag in zip(self.obstacles, self.lag):
+            if lag is None or o.mu == 0 or not lag["rows"].size:
+                continue
+            r = lag["rows"]
+            vo = (o.carry(x[r], t, t + h) - x[r]) / h if o.motion is not None else np.zeros((r.size, 3))
+            u = np.einsum("nij,nj->ni", lag["P"], v[r] - vo)
+            y = np.linalg.norm(u, axis=1)
+            _, f1y, _ = friction_mollifier(y, c.eps_v)
+            out += self.proxy.gradient((o.mu * lag["lam"] * f1y)[:, None] * u, r)
+        return out
+
+    def max_step(self, x0, x1, t):
+        """Convex obstacles: phi is convex along a straight line, so it stays above its tangent
+        line; the step stops where that line has used 90 % of the gap (never at the surface)."""
+        alpha = 1.0
+        dx = x1 - x0
+        for o in self.obstacles:
+            d, n, _ = self._gaps(o, x0, t)
+            slope = np.einsum("ij,ij->i", n, dx)
+            near = slope < 0
+            if o.convex and np.any(near):
+                alpha = min(alpha, float((0.9 * d[near] / -slope[near]).min()))
+            elif not o.convex:
+                raise ContactError(f"obstacle {o.name!r} is not convex: it needs its own step bound")
+        return max(alpha, 0.0)
+
+    def commit(self, x, t):
+        c, w = self.c, self.proxy.weights
+        for i, o in enumerate(self.obstacles):
+            d, n, _ = self._gaps(o, x, t)
+            act = np.flatnonzero((d < c.dhat) & (d > 0))
+            _, b1, _ = barrier(d[act], c.dhat)
+            lam = -c.scale * w[act] * b1  # normal force magnitude per point [force]
+            nn = n[act]
+            P = np.eye(3) - nn[:, :, None] * nn[:, None, :]
+            surface = x[act] - (d[act] + c.offset)[:, None] * nn  # closest obstacle points
+            t0 = t
+
+            def delta(t1, o=o, s=surface, t0=t0):
+                return o.carry(s, t0, t1) - s
+
+            self.lag[i] = {"rows": act, "lam": lam, "P": P, "x": x[act].copy(), "delta": delta}
+
+    def report(self, x, t):
+        c, w = self.c, self.proxy.weights
+        out = {"self": False, "min_distance": math.inf, "active": 0, "normal_force": np.zeros(3)}
+        gap = np.full(len(x), math.inf)
+        pressure = np.zeros(len(x))
+        for o in self.obstacles:
+            d, n, _ = self._gaps(o, x, t)
+            gap = np.minimum(gap, d)
+            act = np.flatnonzero((d < c.dhat) & (d > 0))
+            _, b1, _ = barrier(d[act], c.dhat)
+            lam = -c.scale * w[act] * b1
+            pressure[act] += lam / w[act]
+            out["normal_force"] = out["normal_force"] + (lam[:, None] * n[act]).sum(axis=0)
+            out["active"] += int(act.size)
+            out["min_distance"] = min(out["min_distance"], float(d.min()))
+        out["gap"], out["pressure"] = gap, pressure
+        return out
