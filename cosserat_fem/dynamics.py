@@ -488,6 +488,7 @@ def _attempt(problem, scheme, M, C, start, t, h, tangent, tolerance, max_iterati
             dxs = y - x
             work = 0.5 * float((F_n + F) @ dxs)
             dissipated = 0.5 * float(dxs @ (C @ (v + v_new)))
+            dissipated += problem.contact_dissipation(y, t + h)  # friction's work over the step (0 without contact)
     except (CosseratError, ArithmeticError, np.linalg.LinAlgError) as exc:
         out["reason"] = f"{type(exc).__name__}: {exc}"
         return out

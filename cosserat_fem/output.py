@@ -97,8 +97,9 @@ class FrameWriter:
     beyond them, and temporary files a killed run left, are removed.
     """
 
-    def __init__(self, folder, per_element=2, entries=()):
+    def __init__(self, folder, per_element=2, entries=(), fields=None):
         self.folder = Path(folder)
+        self.fields = fields  # optional callable(shell, state, per_element) -> {name: (m,) array}, e.g. contact
         (self.folder / "frames").mkdir(parents=True, exist_ok=True)
         self.per_element = per_element
         self.entries = [(float(t), str(f)) for t, f in entries]
@@ -112,6 +113,8 @@ class FrameWriter:
         import meshio
 
         points, quads, data = frame_data(shell, state, self.per_element)
+        if self.fields is not None:
+            data.update({k: np.nan_to_num(v) for k, v in self.fields(shell, state, self.per_element).items()})
         index = len(self.entries)
         name = f"frames/frame_{index:05d}.vtu"
         target = self.folder / name

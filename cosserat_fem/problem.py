@@ -139,6 +139,10 @@ class Problem:
         """(barrier energy, friction energy, gradient, Hessian or None), or None without contact."""
         return None if self.contact is None else self.contact.terms(dofs, time, dt, tangent)
 
+    def contact_dissipation(self, dofs, time=0.0):
+        """Energy the lagged friction dissipates from the last accepted state to ``dofs`` (0 without contact)."""
+        return 0.0 if self.contact is None else self.contact.step_dissipation(dofs, time)
+
     def max_step(self, dofs, dx, time=0.0):
         """The largest step length in (0, 1] along dx that keeps the surface clear (1 without contact)."""
         return 1.0 if self.contact is None else self.contact.max_step(dofs, dx, time)

@@ -13,7 +13,16 @@ import numpy as np
 from .errors import ScenarioError
 from .sampling import sample_grid, sampled_fields
 
-__all__ = ["surface_mesh", "render_png", "render_mesh", "import_pyvista", "add_table", "shading", "shading_range"]
+__all__ = [
+    "surface_mesh",
+    "render_png",
+    "render_mesh",
+    "import_pyvista",
+    "add_table",
+    "add_obstacles",
+    "shading",
+    "shading_range",
+]
 
 
 def import_pyvista():
@@ -103,10 +112,31 @@ def shading_range(values):
     return (-hi, hi) if values.min() < 0 else (0.0, hi)
 
 
+def add_obstacles(plotter, meshes):
+    """Draw rigid obstacles given as triangulations [(V (m, 3), F (k, 3)), ...] (see
+    ``cosserat_fem.contact``: ``Contact.meshes``)."""
+    pv = import_pyvista()
+    for V, F in meshes:
+        faces = np.column_stack([np.full(len(F), 3), F]).ravel()
+        plotter.add_mesh(
+            pv.PolyData(np.asarray(V, dtype=float), faces), color="#8b5a2b", smooth_shading=True, specular=0.2
+        )
+
+
 def render_mesh(
-    mesh, path, *, scalars="mean_curvature", window_size=(1000, 800), camera=None, table=None, title=None, clim=None
+    mesh,
+    path,
+    *,
+    scalars="mean_curvature",
+    window_size=(1000, 800),
+    camera=None,
+    table=None,
+    title=None,
+    clim=None,
+    obstacles=(),
 ):
-    """Write a PNG of a pyvista surface mesh (e.g. a VTU frame) shaded by a point array."""
+    """Write a PNG of a pyvista surface mesh (e.g. a VTU frame) shaded by a point array;
+    obstacles: triangulations drawn with it (:func:`add_obstacles`)."""
     pv = import_pyvista()
     plotter = pv.Plotter(off_screen=True, window_size=list(window_size))
     plotter.set_background("white")
@@ -128,6 +158,8 @@ def render_mesh(
     )
     if table is not None:
         add_table(plotter, table)
+    if obstacles:
+        add_obstacles(plotter, obstacles)
     if title:
         plotter.add_text(title, font_size=12, color="black")
     if camera is None:

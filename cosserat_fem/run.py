@@ -15,6 +15,7 @@ from .output import FrameWriter, clear_run, load_checkpoint, save_checkpoint, wr
 from .scenarios.build import discretization_name
 from .state import State
 from .units import units_of
+from .static import body_size
 
 __all__ = ["run_scenario", "Progress"]
 
@@ -145,7 +146,8 @@ def run_scenario(
     if previous is not None:
         summary["resumed_from"] = previous[0].t
         summary.update(_progress_of(out))  # kept if the run has nothing left to do
-    writer = FrameWriter(out, entries=previous[1] if previous else ())
+    contact = problem.contact
+    writer = FrameWriter(out, entries=previous[1] if previous else (), fields=contact.frame_fields if contact else None)
     bar = Progress(tcfg["t_end"]) if progress else None
     last = None
     latest = {"checkpoint": None, "steps": 0}
@@ -209,6 +211,8 @@ def run_scenario(
         metrics=_metrics(shell, last),
         wall_seconds=time.perf_counter() - start,
     )
+    if contact is not None:
+        summary["contact"] = contact.summary(last.dofs, last.t, summary.get("energies"))
     if render:
         from .render import render_mesh
 
@@ -218,13 +222,17 @@ def run_scenario(
             read_frame(out),
             out / "final.png",
             camera=scenario.render["camera"],
-            table=scenario.render["table"],
+            table=None if contact is not None and contact.obstacles else scenario.render["table"],
+            obstacles=contact.meshes(last.t, body_size(shell)) if contact is not None else (),
             scalars=scenario.render["scalars"],
             title=f"{title}, " + ("at rest" if static else f"t = {last.t:g}"),
         )
         summary["picture"] = str(out / "final.png")
         if animate:
-            summary["animation"] = str(animate_frames(out, scenario.render, scalars=scenario.render["scalars"]))
+            cfg = scenario.render
+            if contact is not None and contact.obstacles:
+                cfg = dict(cfg, table=None, obstacles=contact.meshes(last.t, body_size(shell)))
+            summary["animation"] = str(animate_frames(out, cfg, scalars=scenario.render["scalars"]))
     write_summary(out, summary)
     return summary
 
@@ -321,7 +329,7 @@ def read_frame(folder, index=-1):
 
 def animate_frames(folder, render_cfg, *, scalars="mean_curvature"):
     """animation.gif from every frame of a run folder, with the camera of the scenario."""
-    from .render import add_table, import_pyvista, shading, shading_range
+    from .render import add_obstacles, add_table, import_pyvista, shading, shading_range
 
     pv = import_pyvista()
     folder = Path(folder)
@@ -338,6 +346,8 @@ def animate_frames(folder, render_cfg, *, scalars="mean_curvature"):
     )
     if render_cfg.get("table"):
         add_table(plotter, render_cfg["table"])
+    if render_cfg.get("obstacles"):
+        add_obstacles(plotter, render_cfg["obstacles"])
     if render_cfg.get("camera"):
         plotter.camera_position = [tuple(c) for c in render_cfg["camera"]]
     else:

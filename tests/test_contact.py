@@ -22,7 +22,9 @@ def sheet(nodes=(5, 5), size=1.0, eta=10.0, xi=0.01, mass=1.0):
 
 def resting_gap(dhat, pressure, kappa):
     """The gap d at which kappa |b'(d)| / dhat equals the pressure (equilibrium on a plane)."""
-    return brentq(lambda d: -kappa * barrier(np.array([d]), dhat)[1][0] / dhat - pressure, 1e-9 * dhat, dhat * (1 - 1e-9))
+    return brentq(
+        lambda d: -kappa * barrier(np.array([d]), dhat)[1][0] / dhat - pressure, 1e-9 * dhat, dhat * (1 - 1e-9)
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -193,7 +195,9 @@ def test_bad_contact_input_gets_one_line_errors():
         Contact(["table"], dhat=0.1)
     shell = sheet()
     # the sphere reaches 0.05 above the sheet at its centre: named, with the depth
-    problem = Problem(shell, loads=[Gravity((0, 0, -G))], contact=Contact([Sphere((0.5, 0.5, -0.25), 0.3, name="ball")], dhat=0.01))
+    problem = Problem(
+        shell, loads=[Gravity((0, 0, -G))], contact=Contact([Sphere((0.5, 0.5, -0.25), 0.3, name="ball")], dhat=0.01)
+    )
     with pytest.raises(ContactError, match=r"obstacle 'ball' overlaps the cloth at t = 0: .* deepest by 0\.05") as err:
         next(iter(problem.simulate(1.0, 0.1)))
     assert "\n" not in str(err.value)
@@ -203,7 +207,9 @@ def test_bad_contact_input_gets_one_line_errors():
     def path(t):
         return np.eye(3), np.array([0.0, 0.0, np.log(t)])  # -inf at t = 0
 
-    problem = Problem(shell, loads=[Gravity((0, 0, -G))], contact=Contact([Plane((0, 0, -0.005), motion=path)], dhat=0.01))
+    problem = Problem(
+        shell, loads=[Gravity((0, 0, -G))], contact=Contact([Plane((0, 0, -0.005), motion=path)], dhat=0.01)
+    )
     with pytest.raises(ContactError, match="prescribed path is not finite at t = 0"):
         next(iter(problem.simulate(1.0, 0.1)))
     with pytest.raises(ContactError, match="prescribed path is not finite"):

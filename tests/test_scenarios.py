@@ -18,8 +18,12 @@ from cosserat_fem.scenarios import builtin_names, load_scenario
 # the whole pipeline (loader, loads, supports, integrator); a change beyond the tolerance means the
 # physics or the numerics changed and must be explained in the commit that updates them.
 PINNED = {
-    "tablecloth": ("9x9", -0.5387277936824423, 5.856156948152775),
-    "square-tablecloth": ("9x9", -0.4718615489206408, 5.688268074214153),
+    # on their tables by contact since 2026-12-17 (IPC barrier and friction; the held nodes of the
+    # paper are support = "held"): the cloth now sinks into the barrier's gap and slides
+    "tablecloth": ("9x9", -0.4525048165937363, 2.804177220116851),
+    "square-tablecloth": ("9x9", -0.4542095563266372, 3.250755205635286),
+    "sphere-drape": ("9x9", -0.43084996797273756, 0.572369380846074),
+    "sliding": ("5x5", 0.00021560962614465909, 2.831160206463147e-06),
     "flag": ("8x8", -0.006185351960307291, 0.0011410959908744768),
     "flag-20": ("8x8", -0.006185351960307291, 0.0011410959908744768),
     "folds": ("8x8", -0.00024881930826317866, 0.020421941206030976),
@@ -50,18 +54,21 @@ def test_scenario_runs_from_the_cli(name, tmp_path, capsys):
         for field in ("displacement", "mean_curvature", "gaussian_curvature", "energy_density", "codazzi"):
             assert np.all(np.isfinite(mesh.point_data[field]))
     assert "velocity" in mesh.point_data
-    # energy bookkeeping is written and balances to the integration error
+    # energy bookkeeping is written and balances to the integration error (with contact the
+    # balance starts at the barrier energy of the initial state, and friction's work is dissipated)
     e = summary["energies"]
-    assert abs(e["balance"]) <= 1e-3 * max(e["kinetic"] + e["elastic"], e["external_work"], 1e-300)
+    start = summary.get("contact", {}).get("barrier_energy_start") or 0.0
+    assert abs(e["balance"] - start) <= 1e-3 * max(e["kinetic"] + e["elastic"], e["external_work"], 1e-300)
     pixels = png_pixels(tmp_path / "final.png")[..., :3].astype(float)
     assert 0.005 < 1.0 - np.all(pixels > 250, axis=-1).mean() < 0.95
 
 
 def test_tablecloth_comes_to_rest_with_fourfold_symmetry():
-    """The drape of a square cloth on a round table, at rest (31 x 31, static): the shape must
-    be invariant under the symmetries of the square (D4) to near the solver tolerance."""
+    """The drape of a square cloth on a round table, at rest (31 x 31, static, the paper's held
+    nodes): the shape must be invariant under the symmetries of the square (D4) to near the
+    solver tolerance."""
     scenario = load_scenario("tablecloth")
-    shell, problem, x0 = scenario.build()
+    shell, problem, x0 = scenario.build(support="held")
     state = problem.solve_static(load_steps=10, initial=x0)
     n1, n2 = shell.grid.shape
     X = state.x.reshape(n1, n2, 3) - np.array([30.0, 30.0, 0.0])

@@ -21,7 +21,7 @@ NEWTON_VBD_TABLECLOTH_SECONDS = 42.0  # TOOLCHAIN.md, "Peers a user might pick i
 
 def simulate(name, t_end, nodes=None):
     scenario = load_scenario(name)
-    shell, problem, x0 = scenario.build(nodes=nodes)
+    shell, problem, x0 = scenario.build(nodes=nodes, support="held")  # the paper's held nodes
     start = time.perf_counter()
     frames = list(problem.simulate(t_end, scenario.time["dt"], every=t_end, initial=x0))
     seconds = time.perf_counter() - start
@@ -40,7 +40,7 @@ def main():
         )
     )
     scenario = load_scenario("tablecloth")
-    shell, problem, x0 = scenario.build()
+    shell, problem, x0 = scenario.build(support="held")
     start = time.perf_counter()
     rest = problem.solve_static(load_steps=10, initial=x0)
     rows.append(

@@ -76,7 +76,7 @@ class Runner:
         dt = self.dt_semi if integrator == "semi-implicit" else self.dt_newmark
         with Timer() as clock:
             try:
-                run.shell, run.problem, x0 = sc.build(nodes=(n, n), discretization=disc)
+                run.shell, run.problem, x0 = sc.build(nodes=(n, n), discretization=disc, support="held")
                 gen = run.problem.simulate(t_end, dt, every=every or t_end / 8, initial=x0, integrator=integrator)
                 for state in gen:
                     run.states.append(state)
@@ -112,7 +112,7 @@ class Runner:
                         if disc != "fd:conservative"
                         else None
                     )
-                    run.shell, run.problem, x0 = sc.build(nodes=(n, n), discretization=disc)
+                    run.shell, run.problem, x0 = sc.build(nodes=(n, n), discretization=disc, support="held")
                     if disc == "fd:conservative":
                         if prev is None:
                             guess, steps = x0, 4

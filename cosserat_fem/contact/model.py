@@ -97,7 +97,9 @@ class Contact:
         self.proxy = None
         self.time = 0.0
         self.anchor = None  # dofs of the last accepted state
-        self.history = {"min_obstacle": math.inf, "min_self": math.inf, "max_active": 0}
+        self.last_eps = None  # the friction smoothing length of the last evaluation
+        self.history = {"min_obstacle": math.inf, "min_self": math.inf, "max_active": 0, "friction_work": 0.0}
+        self._friction_previous = 0.0  # friction force (dofs gradient) at the end of the last step
 
     # ------------------------------------------------------------------------------------------
     def bind(self, problem):
@@ -149,6 +151,7 @@ class Contact:
         """(barrier energy, friction energy, gradient (dof_count,), Hessian CSR or None)."""
         x = self.proxy.points(dofs)
         eps = self._eps_u(dt)
+        self.last_eps = eps
         B = D = 0.0
         g = np.zeros(dofs.shape[0])
         H = None
@@ -186,23 +189,49 @@ class Contact:
         x = self.proxy.points(dofs)
         for m in self.models:
             m.check(x, time)
+        self.anchor = None  # a new solve: no step before this state
         self.commit(dofs, time)
         B, _, g, _ = self.terms(dofs, time, None, tangent=False)
+        self.history.setdefault("barrier_energy_start", float(B))
+        self._friction_previous = np.zeros_like(g)
         if velocity is not None:
             v = self.proxy.points(velocity)
             for m in self.models:
                 if hasattr(m, "sliding_force"):
-                    g = g + m.sliding_force(x, v, time)
-        return B, g
+                    self._friction_previous = self._friction_previous + m.sliding_force(x, v, time)
+        return B, g + self._friction_previous
 
     def commit(self, dofs, time=None):
         """An accepted state: lag the friction, keep the statistics."""
-        self.time = self.time if time is None else float(time)
+        t = self.time if time is None else float(time)
+        if self.anchor is not None:
+            g = self._friction_gradient(dofs, t)
+            self.history["friction_work"] += 0.5 * float(
+                (self._friction_previous + g) @ (np.asarray(dofs) - self.anchor)
+            )
+            self._friction_previous = g
+        self.time = t
         self.anchor = np.array(dofs, dtype=float)
         x = self.proxy.points(dofs)
         for m in self.models:
             m.commit(x, self.time)
         self._record(x)
+
+    def _friction_gradient(self, dofs, time):
+        x = self.proxy.points(dofs)
+        g = np.zeros(np.asarray(dofs).shape[0])
+        for m in self.models:
+            if hasattr(m, "_step_friction"):
+                g = g + m._step_friction(x, time)[1]
+        return g
+
+    def step_dissipation(self, dofs, time):
+        """Energy friction dissipates from the last accepted state to ``dofs`` [energy]: the
+        trapezoidal work 0.5 (f_n + f_{n+1}) . (q_{n+1} - q_n) of the friction forces at both
+        ends of the step, as the average-acceleration rule sees them (f_n: the force of the
+        previous step, or of the sliding start)."""
+        g = self._friction_gradient(dofs, time)
+        return 0.5 * float((self._friction_previous + g) @ (np.asarray(dofs) - self.anchor))
 
     def admissible(self, dofs, time):
         """``dofs`` if no proxy point overlaps at ``time``; else the furthest admissible point on
@@ -231,6 +260,56 @@ class Contact:
         out.update(self.history)
         return out
 
+    # ------------------------------------------------------------------------------------------
+    def meshes(self, t=0.0, extent=1.0):
+        """Triangulations (V, F) of the obstacles at time t, for pictures."""
+        return [o.mesh(t, extent) for o in self.obstacles if hasattr(o, "mesh")]
+
+    def frame_fields(self, shell, state, per_element=2):
+        """Point data for output frames on ``sample_grid(shell, per_element)``: contact_gap, the
+        distance to the nearest obstacle minus the offset [length] (inf: none), and
+        contact_pressure = kappa |b'(gap)| / dhat, the barrier's pressure there [pressure]."""
+        from ..sampling import sample_grid
+
+        A1, A2 = sample_grid(shell, per_element)
+        x = shell.evaluate(state, A1.ravel(), A2.ravel()).reshape(-1, 3)
+        t = getattr(state, "t", self.time) or 0.0
+        gap = np.full(len(x), np.inf)
+        for o in self.obstacles:
+            if hasattr(o, "distance"):
+                gap = np.minimum(gap, o.distance(x, t)[0] - self.offset)
+        _, b1, _ = barrier(np.where(np.isfinite(gap), gap, 2 * self.dhat), self.dhat)
+        with np.errstate(invalid="ignore"):
+            pressure = -self.stiffness * b1 / self.dhat
+        return {"contact_gap": np.where(np.isfinite(gap), gap, -1.0), "contact_pressure": pressure}
+
+    def summary(self, dofs, time=None, energies=None):
+        """The ``contact`` entry of summary.json: minimum distances over the run (to the
+        obstacles and to itself, on the proxy), the largest number of active pairs, and at the
+        end the total normal and friction force [force] and the barrier energy [energy]."""
+        t = self.time if time is None else time
+        rep = self.report(dofs, t)
+        normal = sum((m.get("normal_force", np.zeros(3)) for m in rep["models"]), np.zeros(3))
+        friction = sum((m.get("friction_force", np.zeros(3)) for m in rep["models"]), np.zeros(3))
+        B, _, _, _ = self.terms(np.asarray(dofs, dtype=float), t, None, tangent=False)
+        return {
+            "dhat": self.dhat,
+            "stiffness": self.stiffness,
+            "min_distance_obstacles": _finite(self.history["min_obstacle"]),
+            "min_distance_self": _finite(self.history["min_self"]),
+            "max_active_pairs": int(self.history["max_active"]),
+            "normal_force": [float(v) for v in normal],
+            "friction_force": [float(v) for v in friction],
+            "barrier_energy": float(B),
+            "barrier_energy_start": self.history.get("barrier_energy_start"),
+            "friction_work": float(self.history["friction_work"]),
+            "proxy_points": int(self.proxy.count),
+        }
+
+
+def _finite(value):
+    return None if not math.isfinite(value) else float(value)
+
 
 def _net_force(shell, F):
     """|sum of the nodal value-dof forces| of a dof force vector [force]."""
@@ -246,6 +325,7 @@ class ObstacleContact:
     def __init__(self, obstacles):
         self.obstacles = obstacles
         self.lag = [None] * len(obstacles)
+        self.friction_force = np.zeros(3)  # total friction force on the cloth over the last accepted step
 
     def bind(self, contact, problem):
         self.c = contact
@@ -352,8 +432,27 @@ class ObstacleContact:
                 raise ContactError(f"obstacle {o.name!r} is not convex: it needs its own step bound")
         return max(alpha, 0.0)
 
+    def _step_friction(self, x, t):
+        """Friction over the step from the last commit to x: (total force on the cloth (3,),
+        the force as a dofs gradient (dof_count,))."""
+        force, rows, parts = np.zeros(3), [], []
+        for o, lag in zip(self.obstacles, self.lag):
+            if lag is None or o.mu == 0 or not lag["rows"].size or self.c.last_eps is None:
+                continue
+            r = lag["rows"]
+            u = np.einsum("nij,nj->ni", lag["P"], x[r] - lag["x"] - lag["delta"](t))
+            _, f1y, _ = friction_mollifier(np.linalg.norm(u, axis=1), self.c.last_eps)
+            f = -(o.mu * lag["lam"] * f1y)[:, None] * u
+            force += f.sum(axis=0)
+            rows.append(r)
+            parts.append(-f)
+        if not rows:
+            return force, np.zeros(self.proxy.W.shape[1])
+        return force, self.proxy.gradient(np.concatenate(parts), np.concatenate(rows))
+
     def commit(self, x, t):
         c, w = self.c, self.proxy.weights
+        self.friction_force, _ = self._step_friction(x, t)
         for i, o in enumerate(self.obstacles):
             d, n, _ = self._gaps(o, x, t)
             act = np.flatnonzero((d < c.dhat) & (d > 0))
@@ -384,5 +483,6 @@ class ObstacleContact:
             out["normal_force"] = out["normal_force"] + (lam[:, None] * n[act]).sum(axis=0)
             out["active"] += int(act.size)
             out["min_distance"] = min(out["min_distance"], float(d.min()))
+        out["friction_force"] = self.friction_force.copy()
         out["gap"], out["pressure"] = gap, pressure
         return out

@@ -94,7 +94,9 @@ class Obstacle:
         except Exception as exc:  # a user callable: name what went wrong, one line
             raise ContactError(f"{self.name}: its motion raised at t = {t:g}: {type(exc).__name__}: {exc}") from None
         if R.shape != (3, 3) or T.shape != (3,):
-            raise ContactError(f"{self.name}: motion(t) must return (R (3, 3), T (3,)), got shapes {R.shape}, {T.shape}")
+            raise ContactError(
+                f"{self.name}: motion(t) must return (R (3, 3), T (3,)), got shapes {R.shape}, {T.shape}"
+            )
         if not (np.all(np.isfinite(R)) and np.all(np.isfinite(T))):
             raise ContactError(
                 f"{self.name}: its prescribed path is not finite at t = {t:g} (R or T holds NaN or inf); "
@@ -209,7 +211,9 @@ class Cylinder(_RoundedCore):
 
     kind = "cylinder"
 
-    def __init__(self, center=(0.0, 0.0), radius=1.0, height=0.0, rounding=0.0, *, depth=None, mu=0.0, motion=None, name=None):
+    def __init__(
+        self, center=(0.0, 0.0), radius=1.0, height=0.0, rounding=0.0, *, depth=None, mu=0.0, motion=None, name=None
+    ):
         super().__init__(mu, motion, name)
         self.center = _vec(self.name, "center", center, 2)
         self.radius = _num(self.name, "radius", radius)
@@ -217,7 +221,9 @@ class Cylinder(_RoundedCore):
         self.rounding = _num(self.name, "rounding", rounding, open_=False)
         self.depth = np.inf if depth is None else _num(self.name, "depth", depth)
         if self.rounding >= self.radius or 2 * self.rounding >= self.depth:
-            raise ContactError(f"{self.name}: rounding = {rounding:g} must be smaller than the radius and half the depth")
+            raise ContactError(
+                f"{self.name}: rounding = {rounding:g} must be smaller than the radius and half the depth"
+            )
 
     def _closest(self, X):
         R, top = self.radius - self.rounding, self.height - self.rounding
@@ -260,7 +266,18 @@ class Box(_RoundedCore):
 
     kind = "box"
 
-    def __init__(self, center=(0.0, 0.0), half_size=(1.0, 1.0), height=0.0, rounding=0.0, *, depth=None, mu=0.0, motion=None, name=None):
+    def __init__(
+        self,
+        center=(0.0, 0.0),
+        half_size=(1.0, 1.0),
+        height=0.0,
+        rounding=0.0,
+        *,
+        depth=None,
+        mu=0.0,
+        motion=None,
+        name=None,
+    ):
         super().__init__(mu, motion, name)
         self.center = _vec(self.name, "center", center, 2)
         self.half_size = _vec(self.name, "half_size", half_size, 2)
@@ -270,7 +287,9 @@ class Box(_RoundedCore):
         self.rounding = _num(self.name, "rounding", rounding, open_=False)
         self.depth = np.inf if depth is None else _num(self.name, "depth", depth)
         if self.rounding >= self.half_size.min() or 2 * self.rounding >= self.depth:
-            raise ContactError(f"{self.name}: rounding = {rounding:g} must be smaller than the half sizes and half the depth")
+            raise ContactError(
+                f"{self.name}: rounding = {rounding:g} must be smaller than the half sizes and half the depth"
+            )
 
     def _bounds(self):
         h = self.half_size - self.rounding
@@ -297,7 +316,22 @@ class Box(_RoundedCore):
         lo, hi = lo - [r, r, r], hi + [r, r, r]
         lo[2] = max(lo[2], self.height - 2 * extent)
         V = np.array([[x, y, z] for z in (lo[2], hi[2]) for y in (lo[1], hi[1]) for x in (lo[0], hi[0])])
-        F = np.array([[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4], [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]])
+        F = np.array(
+            [
+                [0, 2, 1],
+                [1, 2, 3],
+                [4, 5, 6],
+                [5, 7, 6],
+                [0, 1, 4],
+                [1, 5, 4],
+                [2, 6, 3],
+                [3, 6, 7],
+                [0, 4, 2],
+                [2, 4, 6],
+                [1, 3, 5],
+                [3, 7, 5],
+            ]
+        )
         return V, F
 
 

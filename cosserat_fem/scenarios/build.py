@@ -23,7 +23,7 @@ from .schema import Fields, did_you_mean
 
 __all__ = ["Scenario", "load_scenario", "builtin_names", "builtin_text", "discretization_name"]
 
-_TOP = {"scenario", "units", "mesh", "material", "body", "constraints", "loads", "initial", "time", "render"}
+_TOP = {"scenario", "units", "mesh", "material", "body", "constraints", "loads", "initial", "time", "render", "obstacles", "contact"}
 _MATERIAL_KEYS = {"model", "eta", "xi", "phi", "young", "poisson", "thickness", "fabric", "angle"}
 _MATERIAL_KEYS |= {"membrane", "bending", "membrane_coupling"}
 _WHERE = {"all", "disk", "box", "edge", "nodes", "points", "boundary"}
@@ -90,6 +90,8 @@ class Scenario:
     units: str = DEFAULT_SYSTEM
     fabric: str | None = None
     triangles: dict | None = None  # the triangle mesh of mesh.file / mesh.shape (meshspec.py)
+    obstacles: list = field(default_factory=list)  # [(make, support flag)] (scenarios/contact.py)
+    contact: dict | None = None  # Contact settings, with "support": "contact" or "held"
 
     @staticmethod
     def from_dict(data, *, origin=""):
@@ -187,6 +189,14 @@ class Scenario:
                     f"render.table: a {render['table']['shape']} table needs {size_key} "
                     f"({'a number > 0' if size_key == 'radius' else 'two numbers > 0'}); add it to [render.table]"
                 )
+        from .contact import contact_entry, obstacle_entry
+
+        obstacles = [obstacle_entry(f"obstacles[{i}]", o, origin) for i, o in enumerate(top.tables("obstacles"))]
+        contact = contact_entry(top, dynamic=False)  # self-contact by default: see selfcontact.py
+        if obstacles and contact is None:
+            raise ScenarioError(
+                "obstacles need a [contact] table with dhat (the activation distance); add [contact] dhat = ..."
+            )
         return Scenario(
             name,
             description,
@@ -207,6 +217,8 @@ class Scenario:
             units,
             preset.name if preset else None,
             triangles=triangles,
+            obstacles=obstacles,
+            contact=contact,
         )
 
     # ------------------------------------------------------------------------------------------
@@ -225,10 +237,12 @@ class Scenario:
         (o1, o2), (s1, s2) = self.origin, self.size
         return _in_entry("mesh", rectangle, (o1, o1 + s1), (o2, o2 + s2), nodes=tuple(n))
 
-    def build(self, *, nodes=None, discretization="fem", solver="auto"):
+    def build(self, *, nodes=None, discretization="fem", solver="auto", support=None):
         """(shell, problem, initial dofs). Errors of the pieces (a ``where`` that selects no
         node, a load on fixed nodes...) name the scenario entry they come from (the Problem
-        names them ``constraints[i]``, ``loads[i]``)."""
+        names them ``constraints[i]``, ``loads[i]``). support: "contact" or "held" (default the
+        file's ``[contact] support``): which of the entries marked ``support = true`` carry the
+        cloth, the obstacles (by contact) or the constraints (the paper's held nodes)."""
         variant = discretization_variant(discretization)
         grid = self.mesh(nodes)
         if self.triangles is not None:
@@ -247,9 +261,16 @@ class Scenario:
             from ..fd import FDShell
 
             shell = FDShell(grid, self.material, mass=self.mass, damping=self.damping, variant=variant)
-        constraints = [build(grid) for build in self.constraints]
+        support = self.support_mode(support)
+        constraints = [b(grid) for b in self.constraints if not (support == "contact" and getattr(b, "support", False))]
         loads = [build(grid) for build in self.loads]
-        problem = Problem(shell, constraints=constraints, loads=loads, solver=solver)
+        contact = self.make_contact(support)
+        if contact is not None and discretization != "fem":
+            raise ScenarioError(
+                f"contact needs discretization 'fem' (the finite differences have no contact); got {discretization!r}: "
+                "run the scenario with support = 'held' or without [[obstacles]]"
+            )
+        problem = Problem(shell, constraints=constraints, loads=loads, solver=solver, contact=contact)
         x0 = shell.rest_dofs.copy()
         if self.perturbation:
             p = self.perturbation
@@ -271,6 +292,29 @@ class Scenario:
             if not np.all(np.isfinite(x0)):
                 raise ScenarioError(f"initial.perturbation.amplitude = {p['amplitude']!r} gives non-finite positions")
         return shell, problem, x0
+
+    def support_mode(self, support=None):
+        """The support mode, "contact" or "held": ``support``, else the file's [contact] support."""
+        if support is None:
+            return (self.contact or {}).get("support", "contact")
+        if support not in ("contact", "held"):
+            raise ScenarioError(
+                f"support must be 'contact' or 'held', got {support!r}{did_you_mean(support, ('contact', 'held'))}"
+            )
+        return support
+
+    def make_contact(self, support="contact"):
+        """The :class:`~cosserat_fem.contact.Contact` of the scenario (None without one, or with
+        support "held" when only support obstacles and no self-contact are left)."""
+        if self.contact is None:
+            return None
+        obstacles = [make() for make, flag in self.obstacles if not (support == "held" and flag)]
+        settings = {k: v for k, v in self.contact.items() if k != "support"}
+        if not obstacles and not settings["self_contact"]:
+            return None
+        from ..contact import Contact
+
+        return _in_entry("contact", Contact, obstacles, **settings)
 
 
 def discretization_variant(discretization):
@@ -485,8 +529,12 @@ def _pairs(path, value, what, integer=False):
 
 
 def _constraint(path, spec):
-    f = Fields(path, spec, {"type", "where", "components", "normal"})
+    f = Fields(path, spec, {"type", "where", "components", "normal", "support"})
     kind = f.choice("type", ("pin", "clamp", "symmetry"), required=True)
+    if bool(f.choice("support", (True, False), default=False)):
+        make = _constraint(path, {k: v for k, v in spec.items() if k != "support"})
+        make.support = True  # the paper's held nodes: used with support = "held" only
+        return make
     where = _where(f"{path}.where", f.data.get("where", None) if f.has("where") else _missing(path, "where"))
     if kind == "pin":
         comps = f.text("components", default="xyz")

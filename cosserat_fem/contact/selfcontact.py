@@ -1,0 +1,118 @@
+"""Self-contact of the proxy triangulation through ipctk (the IPC toolkit, Ferguson et al.).
+
+The collision mesh is the proxy itself: its vertices are the proxy points x = W q, so ipctk's
+gradient (3 n, interleaved as the proxy's rows) and Hessian (3 n x 3 n) come back to the dofs as
+W^T g and W^T H W (:class:`~cosserat_fem.contact.proxy.Proxy`). The barrier is ipctk's
+``BarrierPotential`` with the physical barrier and area weighting, so its stiffness is the
+contact's kappa [pressure] as for the obstacles; the step bound is ipctk's
+``compute_collision_free_stepsize`` with ``AdditiveCCD`` (its default tight-inclusion CCD can
+take minutes on flat-on-flat contact, TOOLCHAIN.md), and an LBVH broad phase. Self-friction is
+not modelled (the ``friction`` key is refused when > 0).
+
+Neighbouring proxy triangles are excluded by ipctk (they share vertices); a grid's proxy at
+rest must keep dhat < h_proxy / sqrt(2), or non-adjacent neighbours start inside each other's
+barrier (checked in :meth:`bind`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import ContactError
+
+__all__ = ["SelfContact", "import_ipctk"]
+
+
+def import_ipctk():
+    try:
+        import ipctk
+    except ImportError:
+        raise ContactError(
+            "self-contact needs ipctk (the IPC toolkit): pip install ipctk (or pip install 'cosserat-fem[contact]'), "
+            "or switch it off ([contact] self = false, Contact(self_contact=False))"
+        ) from None
+    return ipctk
+
+
+class SelfContact:
+    """The proxy against itself: barrier and AdditiveCCD step bound through ipctk."""
+
+    def bind(self, contact, problem):
+        ipctk = import_ipctk()
+        self.ipc = ipctk
+        self.c = contact
+        self.proxy = contact.proxy
+        if contact.self_friction > 0:
+            raise ContactError(
+                f"contact: self friction = {contact.self_friction:g} is not modelled yet; give friction = 0 "
+                "(the obstacles' mu apply)"
+            )
+        rest = self.proxy.points(problem.shell.rest_dofs)
+        spacing = self._shortest_spacing(rest)
+        if contact.dhat >= spacing / math.sqrt(2):
+            raise ContactError(
+                f"contact: dhat = {contact.dhat:g} is too large for self-contact on this proxy (spacing "
+                f"{spacing:.4g}): neighbouring triangles would start inside each other's barrier; keep "
+                f"dhat < {spacing / math.sqrt(2):.4g} or refine the proxy less (per_element)"
+            )
+        F = np.asfortranarray(self.proxy.faces, dtype=np.int32)
+        E = np.asfortranarray(ipctk.edges(F), dtype=np.int32)
+        self.mesh = ipctk.CollisionMesh(np.asfortranarray(rest), E, F)
+        self.potential = ipctk.BarrierPotential(contact.dhat, contact.stiffness, True)
+        self.broad = ipctk.LBVH()
+        self.ccd = ipctk.AdditiveCCD()
+        self._collisions = None
+
+    def _shortest_spacing(self, rest):
+        e = self.proxy.edges
+        return float(np.linalg.norm(rest[e[:, 0]] - rest[e[:, 1]], axis=1).min())
+
+    def _build(self, x):
+        col = self.ipc.NormalCollisions()
+        col.use_area_weighting = True
+        col.build(self.mesh, np.asfortranarray(x), self.c.dhat, 0.0, self.broad)
+        return col
+
+    def clear(self, x, t):
+        return not self.ipc.has_intersections(self.mesh, np.asfortranarray(x), self.broad)
+
+    def check(self, x, t):
+        if not self.clear(x, t):
+            raise ContactError(
+                f"the surface intersects itself at t = {t:g} (on its collision proxy); start from a state "
+                "without self-intersection, or switch self-contact off ([contact] self = false)"
+            )
+
+    def terms(self, x, t, eps_u, tangent):
+        X = np.asfortranarray(x)
+        col = self._build(X)
+        self._collisions = col
+        if len(col) == 0:
+            return 0.0, 0.0, np.zeros(self.proxy.W.shape[1]), None
+        if col.compute_minimum_distance(self.mesh, X) <= 0.0:
+            return math.inf, math.inf, None, None
+        B = float(self.potential(col, self.mesh, X))
+        g = self.proxy.WT @ self.potential.gradient(col, self.mesh, X)
+        H = None
+        if tangent:
+            Hp = self.potential.hessian(col, self.mesh, X, self.ipc.PSDProjectionMethod.CLAMP)
+            H = (self.proxy.WT @ (Hp.tocsr() @ self.proxy.W)).tocsr()
+        return B, 0.0, g, H
+
+    def max_step(self, x0, x1, t):
+        return float(
+            self.ipc.compute_collision_free_stepsize(
+                self.mesh, np.asfortranarray(x0), np.asfortranarray(x1), 0.0, self.broad, self.ccd
+            )
+        )
+
+    def commit(self, x, t):
+        pass
+
+    def report(self, x, t):
+        X = np.asfortranarray(x)
+        col = self._build(X)
+        d2 = col.compute_minimum_distance(self.mesh, X) if len(col) else math.inf
+        return {"self": True, "min_distance": math.sqrt(d2) if math.isfinite(d2) else math.inf, "active": len(col)}
