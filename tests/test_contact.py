@@ -118,14 +118,14 @@ def test_a_sheet_resting_on_a_plane_carries_its_weight_to_1e_6_and_does_not_pene
     assert rep["min_distance"] > 0 and rep["gap"].max() < dhat
 
 
-def _incline(mu, theta, t_end, dt, every):
+def _incline(mu, theta, t_end, dt, every, eps_v=None):
     """A sheet at rest on a horizontal plane under gravity tilted by theta (the same as a sheet
     on an incline of slope theta); returns the output times and the mean displacement along the
     slope at them, and the contact."""
     shell = sheet(eta=100.0)
     dhat = 0.01
     g = G * np.array([math.sin(theta), 0.0, -math.cos(theta)])
-    contact = Contact([Plane((0, 0, 0), (0, 0, 1), mu=mu)], dhat=dhat)
+    contact = Contact([Plane((0, 0, 0), (0, 0, 1), mu=mu)], dhat=dhat, eps_v=eps_v)
     problem = Problem(shell, loads=[Gravity(g)], contact=contact)
     gap = resting_gap(dhat, G * math.cos(theta), contact.stiffness)
     x0 = shell.rest_dofs.copy()
@@ -145,11 +145,12 @@ def test_on_an_incline_the_sheet_slides_below_and_sticks_above_mu_equal_tan_thet
     after the start-up kick (the frictionless initial acceleration) has been stopped, by
     about t = 0.1, the smoothed law creeps at less than eps_v (its steady creep is 0.70 eps_v
     here, where f1 = tan / mu): over t in [0.25, 0.5] the sheet moves less than eps_v x 0.25,
-    against 0.5 a (0.5^2 - 0.25^2) = 0.31 for the frictionless sheet."""
+    against 0.5 a (0.5^2 - 0.25^2) = 0.31 for the frictionless sheet (eps_v = 1e-2 here)."""
     theta = math.radians(20.0)
     t_end = 0.5
     mu = ratio * math.tan(theta)
-    t, moved, contact = _incline(mu, theta, t_end, 0.01, 0.25 if ratio > 1 else 0.05)
+    # sticking: eps_v = 1e-2 (10 x the default) keeps Newton's steps cheap in the stiff stick regime
+    t, moved, contact = _incline(mu, theta, t_end, 0.01, 0.25 if ratio > 1 else 0.05, 1e-2 if ratio > 1 else None)
     accel = G * (math.sin(theta) - mu * math.cos(theta))
     late = t >= 0.1 - 1e-9
     fitted = 2 * np.polyfit(t[late], moved[late], 2)[0] if late.sum() >= 3 else 0.0
@@ -164,10 +165,12 @@ def test_on_an_incline_the_sheet_slides_below_and_sticks_above_mu_equal_tan_thet
 
 def test_a_sheet_launched_on_a_plane_stops_after_v0_squared_over_2_mu_g():
     """v0 = 1 along x, mu = 0.5, g = 9.81: Coulomb friction stops it after v0^2 / (2 mu g) =
-    0.1019 (at t = v0 / (mu g) = 0.204). Measured at t = 0.3 with dt = 0.01: within 2 %."""
+    0.1019 (at t = v0 / (mu g) = 0.204). Measured at t = 0.3 with dt = 0.01: within 2 %. (eps_v =
+    1e-2: the smoothed law then adds about eps_v^2 / (mu g) = 2e-5 to the distance, and Newton's
+    steps are cheaper once it sticks.)"""
     shell = sheet(eta=100.0)
     dhat, mu, v0 = 0.01, 0.5, 1.0
-    contact = Contact([Plane((0, 0, 0), (0, 0, 1), mu=mu)], dhat=dhat)
+    contact = Contact([Plane((0, 0, 0), (0, 0, 1), mu=mu)], dhat=dhat, eps_v=1e-2)
     problem = Problem(shell, loads=[Gravity((0, 0, -G))], contact=contact)
     x0 = shell.rest_dofs.copy()
     x0[shell.dof_index(np.arange(shell.node_count), (0,), (2,))] = resting_gap(dhat, G, contact.stiffness)

@@ -12,7 +12,7 @@ from cosserat_fem.scenarios import load_scenario
 
 
 def test_relaxation_reaches_an_equilibrium_of_the_full_load():
-    shell, problem, x0 = load_scenario("tablecloth").build(nodes=(7, 7))
+    shell, problem, x0 = load_scenario("tablecloth").build(nodes=(7, 7), support="held")  # the paper's held nodes
     steps = []
     state = problem.solve_static(load_steps=10, initial=x0, time=math.inf, progress=steps.append)
     relaxed = [s for s in steps if "relaxation_tau" in s]

@@ -1,0 +1,71 @@
+"""Self-contact through ipctk, judged by the independent crossing counter
+(cosserat_fem.contact.intersections, which does not use ipctk)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from cosserat_fem import Gravity, Material, Problem, Shell, rectangle
+from cosserat_fem.contact import Contact, Plane
+from cosserat_fem.contact.intersections import crossing_pairs, sampled_surface
+from cosserat_fem.contact.proxy import grid_triangles
+from cosserat_fem.errors import ContactError
+
+pytest.importorskip("ipctk")
+
+R = 0.2 / math.pi  # the fold's radius: the fold takes a1 in [0.4, 0.6]
+
+
+def folded(a1, a2):
+    """A 1 x 1 sheet folded over itself along a1 = 0.5: the upper layer 2R = 0.127 above."""
+    a1 = np.asarray(a1, dtype=float)
+    th = np.clip((a1 - 0.4) / 0.2, 0, 1) * np.pi
+    x = np.where(a1 < 0.4, a1, np.where(a1 > 0.6, 0.4 - (a1 - 0.6), 0.4 + R * np.sin(th)))
+    z = np.where(a1 < 0.4, 0.0, np.where(a1 > 0.6, 2 * R, R - R * np.cos(th)))
+    return x, np.asarray(a2, dtype=float) + 0 * a1, z
+
+
+def test_the_crossing_counter_finds_crossings_and_none_on_a_flat_sheet():
+    """Two 10 x 10 grids of triangles: crossing at right angles they have crossing pairs (a
+    line of them), disjoint or flat they have none."""
+    u, v = np.meshgrid(np.linspace(0, 1, 10), np.linspace(0, 1, 10), indexing="ij")
+    flat = np.column_stack([u.ravel(), v.ravel(), 0 * u.ravel()])
+    F = grid_triangles(10, 10)
+    upright = np.column_stack([u.ravel(), 0 * u.ravel() + 0.55, v.ravel() - 0.5])
+    both = np.concatenate([flat, upright])
+    faces = np.concatenate([F, F + 100])
+    assert crossing_pairs(flat, F) == 0
+    assert crossing_pairs(np.concatenate([flat, upright + [0, 0, 2.0]]), faces) == 0
+    crossings = crossing_pairs(both, faces)
+    print(f"crossing pairs of two perpendicular sheets: {crossings}")
+    assert crossings >= 9  # the upright sheet's 9 horizontal edges of the row z = 0 (nearly) at least
+
+
+@pytest.mark.slow  # about 15 s (self-contact on) and 3 s (off) on a quiet machine
+@pytest.mark.parametrize("self_contact", [True, False])
+def test_a_folded_sheet_falling_on_itself_never_crosses_itself_with_self_contact(self_contact):
+    """The upper layer of a folded sheet falls 0.127 onto the lower one, which lies on a plane
+    (g = 9.81, 0.2 time units, dt 0.02). With self-contact (dhat 0.035 < the shortest proxy
+    edge / sqrt 2 = 0.039, in the fold) the surface sampled 4 x per element (twice the proxy's density) has no crossing
+    edge-triangle pair and the proxy keeps a positive distance; without it, the layers cross."""
+    shell = Shell(rectangle((0, 1), (0, 1), nodes=(9, 9)), Material(10.0, 1e-4), mass=1.0, rest=folded)
+    contact = Contact([Plane((0, 0, -0.03))], dhat=0.035, self_contact=self_contact)
+    problem = Problem(shell, loads=[Gravity((0, 0, -9.81))], contact=contact)
+    last = list(problem.simulate(0.2, 0.02, every=0.2))[-1]
+    x, F = sampled_surface(shell, last.dofs, per_element=4)
+    crossings = crossing_pairs(x, F)
+    top = last.x.reshape(9, 9, 3)[-1, :, 2].mean()
+    print(f"self_contact={self_contact}: crossing pairs {crossings}, upper edge at z = {top:.4f}")
+    if self_contact:
+        assert crossings == 0
+        assert contact.history["min_self"] > 0
+        assert top > 0.01  # it lies on the lower layer (at z ~ 0), not passed through it
+    else:
+        assert crossings > 0
+
+
+def test_self_contact_refuses_a_dhat_too_large_for_the_proxy():
+    shell = Shell(rectangle((0, 1), (0, 1), nodes=(9, 9)), Material(10.0, 1e-4), mass=1.0)
+    with pytest.raises(ContactError, match=r"dhat = 0.1 is too large for self-contact .* keep dhat < 0.04419"):
+        Problem(shell, loads=[Gravity((0, 0, -9.81))], contact=Contact([], dhat=0.1, self_contact=True))
