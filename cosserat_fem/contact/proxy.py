@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from ..errors import ContactError
 from ..sampling import sample_grid
 
 __all__ = ["Proxy", "grid_triangles"]
@@ -39,6 +40,11 @@ class Proxy:
 
     def __init__(self, shell, per_element=2):
         self.per_element = int(per_element)
+        if not hasattr(shell.grid, "refined"):
+            raise ContactError(
+                "contact needs a shell on a rectangle grid (Shell or FDShell); triangle meshes have no collision "
+                "proxy yet"
+            )
         if hasattr(shell, "point_operator"):
             A1, A2 = sample_grid(shell, self.per_element)
             self.W = shell.point_operator(A1.ravel(), A2.ravel()).tocsr()
