@@ -14,8 +14,8 @@ from .errors import ScenarioError
 from .output import FrameWriter, clear_run, load_checkpoint, save_checkpoint, write_summary
 from .scenarios.build import discretization_name
 from .state import State
-from .units import units_of
 from .static import body_size
+from .units import units_of
 
 __all__ = ["run_scenario", "Progress"]
 

@@ -23,7 +23,20 @@ from .schema import Fields, did_you_mean
 
 __all__ = ["Scenario", "load_scenario", "builtin_names", "builtin_text", "discretization_name"]
 
-_TOP = {"scenario", "units", "mesh", "material", "body", "constraints", "loads", "initial", "time", "render", "obstacles", "contact"}
+_TOP = {
+    "scenario",
+    "units",
+    "mesh",
+    "material",
+    "body",
+    "constraints",
+    "loads",
+    "initial",
+    "time",
+    "render",
+    "obstacles",
+    "contact",
+}
 _MATERIAL_KEYS = {"model", "eta", "xi", "phi", "young", "poisson", "thickness", "fabric", "angle"}
 _MATERIAL_KEYS |= {"membrane", "bending", "membrane_coupling"}
 _WHERE = {"all", "disk", "box", "edge", "nodes", "points", "boundary"}
