@@ -217,3 +217,39 @@ def test_bad_contact_input_gets_one_line_errors():
         next(iter(problem.simulate(1.0, 0.1)))
     with pytest.raises(ContactError, match="prescribed path is not finite"):
         Plane(motion=lambda t: (np.eye(3), np.array([0, 0, np.nan]))).frame(1.0)
+
+
+# --------------------------------------------------------------------------------------------
+def test_scenario_files_carry_obstacles_and_contact_and_the_held_support():
+    """tablecloth by contact: a Cylinder table and no held nodes; support = "held": the paper's
+    held nodes and no contact. Bad [[obstacles]] / [contact] entries get one-line errors."""
+    import tomllib
+
+    from cosserat_fem.errors import ScenarioError
+    from cosserat_fem.scenarios import load_scenario
+    from cosserat_fem.scenarios.build import Scenario, builtin_text
+
+    sc = load_scenario("tablecloth")
+    _, problem, _ = sc.build(nodes=(7, 7))
+    (table,) = problem.contact.obstacles
+    assert isinstance(table, Cylinder) and table.radius == 18.0 and table.mu == 0.4 and problem.fixed.size == 0
+    _, held, _ = sc.build(nodes=(7, 7), support="held")
+    assert held.contact is None and held.fixed.size > 0
+    data = tomllib.loads(builtin_text("sliding"))
+    cases = [
+        (("obstacles", 0, "radious", 1.0), r"obstacles\[0\]\.radious: unknown key; did you mean 'normal'|unknown key"),
+        (("obstacles", 0, "type", "cone"), r"obstacles\[0\]\.type = 'cone' is not allowed"),
+        (("obstacles", 0, "type", "mesh"), r"type = 'mesh' .* is not available yet"),
+        (("obstacles", 0, "mu", -0.2), r"obstacles\[0\]\.mu must be >= 0"),
+        (("obstacles", 0, "velocity", [0, 0]), r"obstacles\[0\]\.velocity must be a list of 3 numbers"),
+        (("contact", None, "dhat", 0.0), r"contact\.dhat must be > 0"),
+        (("contact", None, "support", "glued"), r"contact\.support = 'glued' is not allowed"),
+    ]
+    for (table_name, index, key, value), message in cases:
+        d = tomllib.loads(builtin_text("sliding"))
+        (d[table_name][index] if index is not None else d[table_name])[key] = value
+        with pytest.raises(ScenarioError, match=message):
+            Scenario.from_dict(d)
+    del data["contact"]
+    with pytest.raises(ScenarioError, match=r"obstacles need a \[contact\] table with dhat"):
+        Scenario.from_dict(data)

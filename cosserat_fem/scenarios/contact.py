@@ -24,11 +24,16 @@ OBSTACLE_KEYS = {
 }
 
 
-def obstacle_entry(path, spec, base=None):
+def obstacle_entry(path, spec, base=None):  # base: the scenario file (for relative mesh paths, later)
     """A validated ``[[obstacles]]`` entry -> (make() -> obstacle, support flag)."""
     kind = Fields(path, {"type": spec.get("type")} if "type" in spec else {}, {"type"}).choice(
         "type", tuple(OBSTACLE_KEYS), required=True
     )
+    if kind == "mesh":
+        raise ScenarioError(
+            f"{path}: type = 'mesh' (a triangulated obstacle from a file) is not available yet; use a plane, "
+            "sphere, cylinder or box"
+        )
     f = Fields(path, spec, _COMMON | OBSTACLE_KEYS[kind])
     mu = f.number("mu", default=0.0, low=0.0)
     name = f.text("name", default=f"{path} ({kind})")
@@ -51,7 +56,7 @@ def obstacle_entry(path, spec, base=None):
             "center": f.vector("center", 3, required=True),
             "radius": f.number("radius", required=True, low=0.0, low_open=True),
         }
-    elif kind in ("cylinder", "box"):
+    else:
         args = {"center": f.vector("center", 2, required=True)}
         if kind == "cylinder":
             args["radius"] = f.number("radius", required=True, low=0.0, low_open=True)
@@ -60,22 +65,11 @@ def obstacle_entry(path, spec, base=None):
         args["height"] = f.number("height", default=0.0)
         args["rounding"] = f.number("rounding", default=0.0, low=0.0)
         args["depth"] = f.number("depth", default=None, low=0.0, low_open=True)
-    else:
-        from pathlib import Path
-
-        file = f.text("file", required=True)
-        p = Path(file)
-        if not p.is_absolute() and base:
-            p = Path(base).parent / p
-        args = {"file": str(p), "scale": f.number("scale", default=1.0, low=0.0, low_open=True)}
-        args["translate"] = f.vector("translate", 3, default=[0.0, 0.0, 0.0])
 
     def make():
         from .. import contact as c
 
-        cls = {"plane": c.Plane, "sphere": c.Sphere, "cylinder": c.Cylinder, "box": c.Box}.get(kind)
-        if cls is None:
-            from ..contact.meshobstacle import MeshObstacle as cls
+        cls = {"plane": c.Plane, "sphere": c.Sphere, "cylinder": c.Cylinder, "box": c.Box}[kind]
         try:
             return cls(**args, mu=mu, motion=motion, name=name)
         except CosseratError as exc:
