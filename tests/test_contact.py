@@ -253,3 +253,27 @@ def test_scenario_files_carry_obstacles_and_contact_and_the_held_support():
     del data["contact"]
     with pytest.raises(ScenarioError, match=r"obstacles need a \[contact\] table with dhat"):
         Scenario.from_dict(data)
+
+
+@pytest.mark.slow  # about 15 s on a quiet machine (42 s at load 4)
+def test_the_square_tablecloth_draped_by_contact_keeps_its_d4_symmetry():
+    """square-tablecloth on its table by contact with friction (16 x 16, static, 10 load
+    steps, friction lagged per load step): the rest shape is invariant under the symmetries of
+    the square to 1e-8 of the sag (measured 2.2e-15), and no proxy point reaches the table."""
+    from cosserat_fem.scenarios import load_scenario
+
+    shell, problem, x0 = load_scenario("square-tablecloth").build(nodes=(16, 16))
+    state = problem.solve_static(load_steps=10, initial=x0)
+    n1, n2 = shell.grid.shape
+    X = state.x.reshape(n1, n2, 3) - np.array([30.0, 30.0, 0.0])
+    sag = -X[:, :, 2].min()
+    images = {
+        "mirror a1": X[::-1, :, :] * [-1, 1, 1],
+        "mirror a2": X[:, ::-1, :] * [1, -1, 1],
+        "diagonal": X.transpose(1, 0, 2)[:, :, [1, 0, 2]],
+    }
+    for what, Y in images.items():
+        deviation = np.abs(Y - X).max() / sag
+        print(f"{what}: {deviation:.2e} of the sag {sag:.4g}")
+        assert deviation < 1e-8
+    assert sag > 10.0 and problem.contact.report(state.dofs)["models"][0]["min_distance"] > 0
