@@ -72,7 +72,10 @@ def grid(strip, client, tmp_path_factory):
     """The 2 x 3 grid sweep, run once for the tests that read it."""
     out = tmp_path_factory.mktemp("grid") / "sweep"
     log = io.StringIO()
-    result = sweep(strip, GRID, out=out, scheduler=client, stream=log, interval=3600)
+    rows = {}
+    result = sweep(strip, GRID, out=out, scheduler=client, stream=log, interval=3600, on_point=rows.__setitem__)
+    # what came back from the workers is plain data: numbers and strings
+    assert all(type(v) in (str, float) for row in rows.values() for v in row.values())
     return result, out, log.getvalue()
 
 
@@ -418,3 +421,44 @@ def test_the_default_is_a_local_cluster_on_the_loopback(strip, tmp_path, monkeyp
     assert seen["scheduler"].startswith("tcp://127.0.0.1:")
     assert [w.rsplit(":", 1)[0] for w in seen["workers"]] == ["tcp://127.0.0.1"]
     assert seen["dashboard"].startswith("http://127.0.0.1:")
+
+
+def test_sweep_and_calibrate_from_the_command_line(strip, client, tmp_path, capsys):
+    address = client.scheduler.address
+    out = tmp_path / "sweep"
+    args = ["sweep", strip, "--set", "material.xi=0.1,0.2", "--static", "--out", str(out), "--scheduler", address]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert "point 0 (material.xi=0.1): finished" in printed and "point 1 (material.xi=0.2): finished" in printed
+    assert "2 points: 2 run now, 0 already done, 0 failed" in printed
+    assert main(args) == 0
+    assert "2 points: 0 run now, 2 already done, 0 failed" in capsys.readouterr().out
+    # one round only: the bracket of the bounds, not converged (exit status 1), every evaluation printed
+    args = ["calibrate", "scenario", strip, "--vary", "material.xi=0.05,0.5", "--metric", "lowest_point"]
+    args += ["--target", "-1.0", "--static", "--max-rounds", "1", "--scheduler", address, "--out", str(tmp_path / "c")]
+    assert main(args) == 1
+    printed = capsys.readouterr().out
+    assert "material.xi = " in printed and "NOT converged" in printed
+    assert "round 0: material.xi = 0.05 -> lowest_point = -1.5" in printed
+    assert "round 0: material.xi = 0.5 -> lowest_point = -0.3" in printed
+
+
+def test_values_valid_only_together_are_checked_together(strip):
+    """constraints[0].components applies to a pin only: on the clamp of the base scenario it is
+    refused alone, but swept with constraints[0].type = 'pin' it makes valid points; a value that
+    fails on its own is named, a point that is invalid only as a whole is named as a point."""
+    from cosserat_fem.study.spec import check, normalize, points
+
+    base = load_scenario(strip)
+    params = normalize({"constraints[0].type": ["pin"], "constraints[0].components": ["z", "xyz"]})
+    data = check(base, params, points(params))
+    assert [d["constraints"][0] for d in data] == [
+        {"type": "pin", "where": {"edge": "a1_min"}, "components": c} for c in ("z", "xyz")
+    ]
+    params = normalize({"constraints[0].type": ["pin", "clamp"], "constraints[0].components": ["z"]})
+    with pytest.raises(StudyError) as err:
+        check(base, params, points(params))
+    assert str(err.value).startswith("sweep parameter constraints[0].components = 'z': constraints[0].components")
+    params = normalize({"material.xi": [0.1, -5.0]})
+    with pytest.raises(StudyError, match="sweep parameter material.xi = -5.0: material"):
+        check(base, params, points(params))

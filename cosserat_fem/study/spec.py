@@ -191,20 +191,21 @@ def scenario_of(raw, point, origin):
 
 
 def check(base, parameters, pts):
-    """Validate every value of every field on its own (so that the message names the value),
-    then every point; returns the points' scenario data."""
+    """Validate every point; returns the points' scenario data. A point that fails names the
+    value at fault when that value fails on its own too (set alone into the base scenario),
+    else the whole point (values that are valid only together, such as material.model and
+    material.young, are checked together)."""
     raw = base.raw
-    for field, values in parameters:
-        for value in values:
-            try:
-                scenario_of(raw, {field: value}, base.source)
-            except ScenarioError as exc:
-                raise StudyError(f"sweep parameter {field} = {_show(value)}: {exc}") from None
     out = []
     for point in pts:
         try:
             out.append(scenario_of(raw, point, base.source)[1])
         except ScenarioError as exc:
+            for field, value in point.items():
+                try:
+                    scenario_of(raw, {field: value}, base.source)
+                except ScenarioError as alone:
+                    raise StudyError(f"sweep parameter {field} = {_show(value)}: {alone}") from None
             raise StudyError(f"sweep point {point_label(point)}: {exc}") from None
     return out
 
