@@ -91,8 +91,10 @@ def test_grid_sweep_matches_the_runs_made_one_by_one(grid, strip, client, tmp_pa
     result, out, log = grid
     assert sorted(result.computed) == list(range(6)) and result.failed == []
     # one run per worker process, on one core each (2 workers on this 2-core cluster)
-    envs = client.run(lambda: (os.environ.get("COSSERAT_THREADS"), os.environ.get("MKL_NUM_THREADS")))
-    assert set(envs.values()) == {("1", "1")}
+    # (and without Dask's MALLOC_TRIM_THRESHOLD_, which costs the runs a third more CPU time)
+    names = ("COSSERAT_THREADS", "MKL_NUM_THREADS", "OMP_NUM_THREADS", "MALLOC_TRIM_THRESHOLD_")
+    envs = client.run(lambda: tuple(os.environ.get(k) for k in names))
+    assert set(envs.values()) == {("1", "1", "1", None)}
     from threadpoolctl import ThreadpoolController
 
     from cosserat_fem.study.worker import _thread_limits

@@ -51,10 +51,15 @@ def local_cluster(workers=None, threads=None, *, points=None):
         threads = max(1, cpus // workers)
     import dask
 
-    # one long task per worker: the workers' statistical profiler (a stack sample every 10 ms,
+    # Dask starts its workers with MALLOC_TRIM_THRESHOLD_=65536, which also fixes glibc's mmap
+    # threshold at 128 KiB: every numpy temporary above it is then mapped and faulted in anew.
+    # Measured (2026-12-17, 4 runs of 9 x 5 nodes, 1 core, alternating): 15x the minor page
+    # faults, 5.4-5.9 CPU s against 4.1-4.4 without it. The thread settings are in env= below.
+    # One long task per worker: the workers' statistical profiler (a stack sample every 10 ms,
     # with the GIL) is of no use, and the system and memory monitors need not look 10 and 2 times
-    # a second (on a loaded machine these cost CPU time in proportion to the wall time)
+    # a second (on a loaded machine these cost CPU time in proportion to the wall time).
     quieter = {
+        "distributed.nanny.pre-spawn-environ": {"MALLOC_TRIM_THRESHOLD_": None},
         "distributed.worker.profile.enabled": False,
         "distributed.admin.system-monitor.interval": "2s",
         "distributed.worker.memory.monitor-interval": "1s",
