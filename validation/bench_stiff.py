@@ -39,10 +39,13 @@ from cosserat_fem.scenarios import load_scenario
 
 HERE = Path(__file__).parent
 VBD_SECONDS = {"hang": 14.7, "tablecloth-31": 41.8}  # TOOLCHAIN.md, 2026-12-17
-TARGETS = {"hang": 5.0, "curtain": 20.0, "tablecloth-101": 120.0}  # issue 15
-#: case -> (scenario, nodes, t_end, quick t_end)
+TARGETS = {"hang": 5.0, "hang-alpha": 5.0, "curtain": 20.0, "tablecloth-101": 120.0}  # issue 15
+#: case -> (scenario, nodes, t_end, quick t_end[, integrator options])
 CASES = {
     "hang": (str(HERE / "scenarios" / "hang.toml"), None, 2.0, 0.5),
+    # the same with generalized-alpha (rho_inf 0.8): it damps the stiff membrane modes that
+    # Newmark's average acceleration rule leaves ringing (a different scheme, not the same states)
+    "hang-alpha": (str(HERE / "scenarios" / "hang.toml"), None, 2.0, 0.5, {"integrator": "generalized-alpha"}),
     "curtain": (str(HERE / "scenarios" / "curtain-breeze.toml"), None, 2.0, 0.2),
     "tablecloth-31": ("tablecloth", (31, 31), 3.0, 1.0),
     "flag-20": ("flag-20", None, 10.0, 2.0),
@@ -73,7 +76,7 @@ class Timers:
 
 
 def run_case(name, quick):
-    source, nodes, t_end, t_quick = CASES[name]
+    source, nodes, t_end, t_quick, *extra = CASES[name]
     t_end = t_quick if quick else t_end
     scenario = load_scenario(source)
     shell, problem, x0 = scenario.build(nodes=nodes)
@@ -83,10 +86,19 @@ def run_case(name, quick):
     timers.wrap(problem.linear_solver, "solve", "factorise + solve")
     timers.wrap(problem.linear_solver, "resolve", "substitution")
     original = timers.wrap(static, "_line_search", "line search")
-    tc = scenario.time
+    tc = dict(scenario.time)
+    tc.update(extra[0] if extra else {})
     start = time.perf_counter()
     try:
-        state = list(problem.simulate(t_end, tc["dt"], every=tc["every"] or tc["dt"], initial=x0))[-1]
+        frames = problem.simulate(
+            t_end,
+            tc["dt"],
+            every=tc["every"] or tc["dt"],
+            initial=x0,
+            integrator=tc["integrator"],
+            rho_inf=tc["rho_inf"],
+        )
+        state = list(frames)[-1]
     finally:
         static._line_search = original
     wall = time.perf_counter() - start
