@@ -464,3 +464,28 @@ def test_values_valid_only_together_are_checked_together(strip):
     params = normalize({"material.xi": [0.1, -5.0]})
     with pytest.raises(StudyError, match="sweep parameter material.xi = -5.0: material"):
         check(base, params, points(params))
+
+
+def test_an_interrupted_sweep_continues_where_it_stopped(strip, client, tmp_path):
+    """Ctrl-C after the first point: the table marks the rest pending; started again, the sweep
+    runs only the points that are not finished."""
+    out = tmp_path / "sweep"
+    parameters = {"material.xi": [0.05, 0.1, 0.2, 0.4]}
+
+    def stop(index, row):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        sweep(strip, parameters, out=out, scheduler=client, static=True, progress=False, on_point=stop)
+    table = load_table(out)
+    done = [int(p) for p, s in zip(table["point"], table["status"]) if s == "finished"]
+    assert len(done) >= 1 and "pending" in set(table["status"])
+    deadline = time.monotonic() + 30  # a cancelled point that was running still ends on its worker
+    while any(client.processing().values()) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    stamps = {i: _stamps(out / "points" / f"{i:04d}") for i in done}
+    again = sweep(strip, parameters, out=out, scheduler=client, static=True, progress=False)
+    assert set(again.reused) >= set(done) and set(again.reused) | set(again.computed) == {0, 1, 2, 3}
+    assert not set(again.reused) & set(again.computed)
+    assert list(again.table["status"]) == ["finished"] * 4
+    assert {i: _stamps(out / "points" / f"{i:04d}") for i in done} == stamps
