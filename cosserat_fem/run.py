@@ -54,9 +54,9 @@ class Progress:
             self.stream.flush()
 
 
-def _metrics(shell, state):
+def _metrics(shell, state, drape_disc=None):
     x = state.x
-    return {
+    out = {
         "lowest_point": float(x[:, 2].min()),
         "highest_point": float(x[:, 2].max()),
         "centroid": x.mean(axis=0).tolist(),
@@ -64,6 +64,12 @@ def _metrics(shell, state):
         "area": float(shell.area(state.dofs)),
         "rest_area": float(shell.rest_area()),
     }
+    if drape_disc is not None:  # a drape test ([drape] disc): its coefficient and folds
+        from .drape import drape_coefficient, node_count
+
+        out["drape_coefficient"] = float(drape_coefficient(shell, state, drape_disc))
+        out["drape_nodes"] = node_count(shell, state, drape_disc)
+    return out
 
 
 def run_scenario(
@@ -191,7 +197,7 @@ def run_scenario(
                     frames=len(writer.entries),
                     t=state.t,
                     energies=state.energies,
-                    metrics=_metrics(shell, state),
+                    metrics=_metrics(shell, state, getattr(scenario, "drape_disc", None)),
                     steps=state.checkpoint.steps,
                     newton_iterations=state.checkpoint.iterations,
                     wall_seconds=time.perf_counter() - start,
@@ -208,7 +214,7 @@ def run_scenario(
     summary.update(
         status="finished",
         frames=len(writer.entries),
-        metrics=_metrics(shell, last),
+        metrics=_metrics(shell, last, getattr(scenario, "drape_disc", None)),
         wall_seconds=time.perf_counter() - start,
     )
     if contact is not None:

@@ -55,3 +55,46 @@ def test_node_count_of_folded_shadows(specimen, k):
     folded = _state(shell, lambda r, th: rd + (r - rd) * (0.7 + 0.25 * np.cos(k * th)))
     assert node_count(shell, folded, DISC) == k
     assert node_count(shell, x0, DISC) == 0
+
+
+def test_drape_coefficient_in_a_run_summary(tmp_path):
+    import json
+
+    from cosserat_fem.cli import main
+
+    text = """
+[mesh]
+shape = { disk = { radius = 0.15 }, size = 0.05 }
+[material]
+model = "isotropic"
+young = 1.0e6
+poisson = 0.3
+thickness = 0.001
+[body]
+mass = 0.01
+[[constraints]]
+type = "clamp"
+where = { disk = { center = [0.0, 0.0], radius = 0.09 } }
+[[loads]]
+type = "surface"
+traction = [0.0, 0.0, -1.0e-6]
+[drape]
+disc = 0.18
+[time]
+t_end = 1.0
+dt = 1.0
+static = true
+"""
+    path = tmp_path / "drape.toml"
+    path.write_text(text)
+    assert main(["run", str(path), "--out", str(tmp_path / "run"), "--no-render"]) == 0
+    metrics = json.loads((tmp_path / "run" / "summary.json").read_text())["metrics"]
+    assert metrics["drape_coefficient"] == pytest.approx(1.0, abs=0.02)  # barely deflected
+    assert metrics["drape_nodes"] == 0
+    path.write_text(
+        text.replace("shape = { disk = { radius = 0.15 }, size = 0.05 }", "size = [0.3, 0.3]\nnodes = [4, 4]")
+    )
+    with pytest.raises(cf.errors.ScenarioError, match="drape.disc needs a triangle mesh"):
+        from cosserat_fem.scenarios import load_scenario
+
+        load_scenario(str(path))

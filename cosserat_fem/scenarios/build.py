@@ -36,6 +36,7 @@ _TOP = {
     "render",
     "obstacles",
     "contact",
+    "drape",
 }
 _MATERIAL_KEYS = {"model", "eta", "xi", "phi", "young", "poisson", "thickness", "fabric", "angle"}
 _MATERIAL_KEYS |= {"membrane", "bending", "membrane_coupling"}
@@ -105,6 +106,7 @@ class Scenario:
     triangles: dict | None = None  # the triangle mesh of mesh.file / mesh.shape (meshspec.py)
     obstacles: list = field(default_factory=list)  # [(make, support flag)] (scenarios/contact.py)
     contact: dict | None = None  # Contact settings, with "support": "contact" or "held"
+    drape_disc: float | None = None  # [drape] disc: report the drape coefficient (cosserat_fem.drape)
 
     @staticmethod
     def from_dict(data, *, origin=""):
@@ -120,6 +122,11 @@ class Scenario:
         meta.text("notes")
         mesh = top.table("mesh", {"size", "nodes", "origin", "file", "shape"}, required=True)
         triangles = triangle_mesh_spec(mesh, origin)  # None: a rectangle grid
+        drape_disc = top.table("drape", {"disc"}).number("disc", default=None, low=0.0, low_open=True)
+        if drape_disc is not None and triangles is None:
+            raise ScenarioError(
+                "drape.disc needs a triangle mesh of the specimen (mesh.shape = { disk = ... } or mesh.file)"
+            )
         size = nodes = origin_ = None
         if triangles is None:
             size = mesh.vector("size", 2, required=True, positive=True)
@@ -232,6 +239,7 @@ class Scenario:
             triangles=triangles,
             obstacles=obstacles,
             contact=contact,
+            drape_disc=drape_disc,
         )
 
     # ------------------------------------------------------------------------------------------
