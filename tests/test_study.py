@@ -489,3 +489,59 @@ def test_an_interrupted_sweep_continues_where_it_stopped(strip, client, tmp_path
     assert not set(again.reused) & set(again.computed)
     assert list(again.table["status"]) == ["finished"] * 4
     assert {i: _stamps(out / "points" / f"{i:04d}") for i in done} == stamps
+
+
+def test_a_tls_scheduler_with_distributed_security(strip, tmp_path):
+    """A tls:// scheduler (certificates made here with openssl): the sweep reaches it through
+    distributed's Security; without certificates it is refused by name."""
+    import shutil
+    import subprocess
+
+    if shutil.which("openssl") is None:
+        pytest.skip("openssl not installed")
+    from distributed import LocalCluster
+    from distributed.security import Security
+
+    cert, key = tmp_path / "cert.pem", tmp_path / "key.pem"
+    subprocess.run(
+        ["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out", str(cert)]
+        + ["-subj", "/CN=localhost", "-days", "1"],
+        check=True,
+        capture_output=True,
+    )
+    c, k = str(cert), str(key)
+    security = Security(
+        tls_ca_file=c,
+        tls_client_cert=c,
+        tls_client_key=k,
+        tls_scheduler_cert=c,
+        tls_scheduler_key=k,
+        tls_worker_cert=c,
+        tls_worker_key=k,
+        require_encryption=True,
+    )
+    cluster = LocalCluster(
+        n_workers=1,
+        threads_per_worker=1,
+        host="127.0.0.1",
+        protocol="tls",
+        security=security,
+        dashboard_address="127.0.0.1:0",
+    )
+    try:
+        address = cluster.scheduler_address
+        assert address.startswith("tls://127.0.0.1:")
+        result = sweep(
+            strip,
+            {"material.xi": [0.1]},
+            out=tmp_path / "s",
+            scheduler=address,
+            security=security,
+            static=True,
+            progress=False,
+        )
+        assert list(result.table["status"]) == ["finished"]
+        with pytest.raises(StudyError, match=f"scheduler '{address}' is TLS: set distributed.comm.tls.ca-file"):
+            sweep(strip, {"material.xi": [0.2]}, out=tmp_path / "t", scheduler=address, progress=False)
+    finally:
+        cluster.close()
