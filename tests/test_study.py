@@ -159,7 +159,7 @@ def test_a_worker_killed_mid_sweep(strip, client, tmp_path):
                     if saved.get("status") == "running" and saved.get("t", 0) > 0:  # a checkpoint past t = 0
                         seen["finished"] = {
                             j: _stamps(out / "points" / f"{j:04d}")
-                            for j in range(3)
+                            for j in range(2)
                             if (out / "points" / f"{j:04d}" / "summary.json").exists()
                             and _summary(out / "points" / f"{j:04d}")["status"] == "finished"
                         }
@@ -173,21 +173,21 @@ def test_a_worker_killed_mid_sweep(strip, client, tmp_path):
 
     result = sweep(
         strip,
-        {"material.xi": [0.05, 0.1, 0.2]},
+        {"material.xi": [0.05, 0.1], "time.t_end": [0.3, 1.2]},  # the second runs on when the first ends
+        mode="zip",
         out=out,
         scheduler=client,
-        t_end=1.2,
         checkpoint_every=2,
         progress=False,
         on_point=on_point,
     )
     assert "killed" in seen, "no point was running with a checkpoint when the first finished"
     table = result.table
-    assert sorted(table["point"]) == [0, 1, 2] and list(table["status"]) == ["finished"] * 3
-    assert sorted(p.name for p in (out / "points").iterdir()) == ["0000", "0001", "0002"]
+    assert sorted(table["point"]) == [0, 1] and list(table["status"]) == ["finished"] * 2
+    assert sorted(p.name for p in (out / "points").iterdir()) == ["0000", "0001"]
     killed = _summary(out / "points" / f"{seen['killed']:04d}")
     assert killed["status"] == "finished" and killed["resumed_from"] > 0  # from its checkpoint
-    assert killed["t"] == pytest.approx(1.2)
+    assert killed["t"] == pytest.approx([0.3, 1.2][seen["killed"]])
     assert seen["finished"], "no point had finished when the worker was killed"
     for j, stamps in seen["finished"].items():
         assert _stamps(out / "points" / f"{j:04d}") == stamps  # not recomputed
