@@ -133,12 +133,15 @@ def newton(
         floor = 16 * np.finfo(float).eps * size * float(np.abs(K.diagonal()[problem.free] * s).max(initial=0))
     else:
         floor = frozen.floor
-    for _ in range(max_iterations):
+    for k in range(max_iterations):
         rnorm = np.abs(R).max()
         residuals.append(float(rnorm))
         if not np.isfinite(rnorm):
             return x, False, residuals
-        if rnorm <= max(tolerance * scale, floor):
+        # the floor says when iterating cannot help any more, not that no iteration is needed: a
+        # load below it (a stiff shell under a small load, the linear regime of the benchmarks)
+        # was taken for no load and the start returned as converged
+        if rnorm <= max(tolerance * scale, floor if k else 0.0):
             return x, True, residuals
         if K is None and not _kept(frozen, problem, key):  # the tangent here, only when needed
             R, K, merit, s = eq.evaluate(x)
@@ -170,7 +173,7 @@ def newton(
                 frozen.drop()
                 residuals.pop()
                 continue
-            return x, False, residuals
+            return x, bool(rnorm <= floor), residuals  # no descent left: converged if at round-off
         if frozen is not None and not (alpha == 1.0 and np.abs(R_new).max() <= frozen.contraction * rnorm):
             frozen.drop()  # it no longer contracts fast: a fresh tangent next time
         elif frozen is not None:

@@ -75,3 +75,20 @@ def test_roll_up_of_a_cantilever_strip(k):
         _, negative = problem.reduced_solve(K + problem.load_terms(state.dofs)[1], -R)
         if negative is not None:  # the solver reports the inertia (PARDISO)
             assert negative >= 1
+
+
+def test_a_load_below_the_round_off_floor_is_still_solved():
+    """The clamped plate with the load scaled down 1e-9: its deflection scales with it (the
+    linear regime). Newton's round-off floor (16 eps x size x the largest scaled stiffness) lies
+    above such a load, and the solver used to return the unloaded start as converged."""
+    E, nu, t, a = 1.0e4, 0.3, 0.01, 1.0
+    material = Material.isotropic(E, nu, t)
+    shell = Shell(rectangle((0, a), (0, a), nodes=(7, 7)), material)
+    edge = lambda a1, a2: np.isclose(a1, 0) | np.isclose(a1, a) | np.isclose(a2, 0) | np.isclose(a2, a)  # noqa: E731
+    w = {}
+    for q in (1e-6, 1e-15):
+        problem = Problem(shell, constraints=[Clamp(edge)], loads=[SurfaceLoad((0, 0, -q))])
+        state = problem.solve_static(load_steps=1)
+        w[q] = -shell.evaluate(state, np.array(a / 2), np.array(a / 2))[2] / q
+        assert state.record.iterations >= 1
+    assert w[1e-15] == pytest.approx(w[1e-6], rel=1e-6)
