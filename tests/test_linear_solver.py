@@ -105,13 +105,17 @@ def test_recorded_backward_error_bounds_the_exact_one(backend, rng):
     A, _ = symmetric(90, 3.0, seed=7)
     solver = LinearSolver(backend)
     b = rng.normal(size=90)
+    norm_A = np.abs(A).sum(axis=1).max()
     x = solver.solve(sp.triu(A, format="csr"), b)
+    # the solver forms A x from the upper triangle, this test from all of A: the two residuals
+    # differ by the round-off of the product, up to a few eps (|A| |x| + |b|)
+    roundoff = 16 * np.finfo(float).eps * (norm_A * np.abs(x).max() + np.abs(b).max())
     r = np.abs(A @ x - b).max()
-    exact = r / (np.abs(A).sum(axis=1).max() * np.abs(x).max() + np.abs(b).max())
-    assert exact <= solver.backward_error * (1 + 1e-12) + 1e-300
+    exact = r / (norm_A * np.abs(x).max() + np.abs(b).max())
+    assert exact <= solver.backward_error * (1 + 1e-12) + roundoff / (norm_A * np.abs(x).max() + np.abs(b).max())
     assert solver.backward_error <= solver.tolerance
     x = solver.resolve(b)  # the same check on a reused factorisation
-    assert np.abs(A @ x - b).max() <= solver.backward_error * np.abs(b).max() * (1 + 1e-12)
+    assert np.abs(A @ x - b).max() <= solver.backward_error * np.abs(b).max() * (1 + 1e-12) + roundoff
 
 
 def test_same_pattern_knows_views_of_the_same_index_arrays():
