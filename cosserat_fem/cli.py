@@ -22,6 +22,18 @@ def _nodes(text):
         raise argparse.ArgumentTypeError(f"--nodes takes N1xN2, e.g. 31x31, got {text!r}") from None
 
 
+def _size(text):
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        w = h = 0
+    if not (0 < w <= 16384 and 0 < h <= 16384):
+        raise argparse.ArgumentTypeError(
+            f"--size takes WIDTHxHEIGHT in pixels, two whole numbers > 0, e.g. 1600x1200; got {text!r}"
+        )
+    return w, h
+
+
 def _count(text):
     try:
         n = int(text)
@@ -67,6 +79,7 @@ def _demo(args):
         ghosts=ghosts,
         title=f"roll-up of a clamped strip by an end moment, k = {args.k:g} (grey: load steps)",
         camera=[(4.0, -26.0, 9.0), (3.0, 0.5, 2.5), (0.0, 0.0, 1.0)],
+        ground=False,  # a strip in space, no gravity: nothing to stand on
     )
     print(f"  picture: {png}")
     return 0
@@ -93,6 +106,8 @@ def _run(args):
         resume=args.resume,
         overwrite=args.overwrite,
         checkpoint_every=args.checkpoint_every,
+        progress=not args.quiet,
+        size=args.size,
     )
     m = summary["metrics"]
     system = scenario.units
@@ -114,16 +129,26 @@ def _run(args):
             f"  t = {q(summary['t'], 'time')}: kinetic {q(e['kinetic'], 'energy')}, elastic {q(e['elastic'], 'energy')}, "
             f"external work {q(e['external_work'], 'energy')}, dissipated {q(e['dissipated'], 'energy')}"
         )
+    along = "height along -g" if m.get("height_along") == "-gravity" else "z"
     print(
-        f"  lowest point z = {q(m['lowest_point'], 'length')}; area {q(m['area'], 'area')} "
-        f"(rest {q(m['rest_area'], 'area')}); units: {system}"
+        f"  lowest point ({along}) {q(m['lowest_point'], 'length')}, sag along gravity {q(m['sag'], 'length')}; "
+        f"area {q(m['area'], 'area')} (rest {q(m['rest_area'], 'area')}); units: {system}"
         + (f"; fabric {scenario.fabric}" if scenario.fabric else "")
     )
     print(f"  results: {out}/result.pvd (ParaView), {out}/summary.json")
     if "picture" in summary:
         print(f"  picture: {summary['picture']}")
+    if "plots" in summary:
+        print(f"  plots: {summary['plots']}")
     if "animation" in summary:
         print(f"  animation: {summary['animation']}")
+    return 0
+
+
+def _plot(args):
+    from .plots import plot_run
+
+    print(f"plots: {plot_run(Path(args.folder))}")
     return 0
 
 
@@ -160,10 +185,21 @@ def _render(args):
         mesh = read_frame(folder, index)
     cfg = {"camera": None, "table": None}
     summary = folder / "summary.json"
+    gravity = None
     if summary.exists():
-        cfg.update(json.loads(summary.read_text()).get("render", {}))
+        saved = json.loads(summary.read_text())
+        cfg.update(saved.get("render", {}))
+        gravity = saved.get("gravity")
     scalars = args.scalars or cfg.get("scalars") or "mean_curvature"
-    out = render_mesh(mesh, Path(args.out), camera=cfg.get("camera"), table=cfg.get("table"), scalars=scalars)
+    out = render_mesh(
+        mesh,
+        Path(args.out),
+        camera=cfg.get("camera"),
+        table=cfg.get("table"),
+        scalars=scalars,
+        gravity=gravity,
+        window_size=args.size,
+    )
     print(f"picture: {out}")
     return 0
 
@@ -181,8 +217,17 @@ def main(argv=None):
     run.add_argument("--dt", type=float, default=None, help="time step")
     run.add_argument("--discretization", default="fem", help="fem (default) or fd[:paper|one-sided|conservative]")
     run.add_argument("--static", action="store_true", help="solve for the rest state instead of the motion")
-    run.add_argument("--animate", action="store_true", help="also write animation.gif")
+    run.add_argument(
+        "--animate",
+        nargs="?",
+        const="mp4",
+        default=False,
+        choices=("mp4", "gif"),
+        help="also write animation.mp4 (H.264, at the output interval's frame rate) or, with 'gif', animation.gif",
+    )
     run.add_argument("--no-render", action="store_true", help="write no final.png (headless or batch runs)")
+    run.add_argument("--size", type=_size, default=None, metavar="WxH", help="picture size (default 1600x1200)")
+    run.add_argument("--quiet", action="store_true", help="no progress display")
     again = run.add_mutually_exclusive_group()
     again.add_argument("--resume", action="store_true", help="continue the run in --out from its last checkpoint")
     again.add_argument("--overwrite", action="store_true", help="replace the run in a non-empty --out")
@@ -203,12 +248,17 @@ def main(argv=None):
     ren = sub.add_parser("render", help="render a run folder (its last frame) or a frame .vtu to a PNG")
     ren.add_argument("result")
     ren.add_argument("--out", required=True)
+    ren.add_argument("--size", type=_size, default=(1600, 1200), metavar="WxH", help="picture size (default 1600x1200)")
     ren.add_argument(
         "--scalars",
         default=None,
         help="point array to shade by (default: the run's [render] scalars, else mean_curvature)",
     )
     ren.set_defaults(func=_render)
+
+    plot = sub.add_parser("plot", help="plots.png of a run folder (energies, dt, Newton iterations; static: residuals)")
+    plot.add_argument("folder")
+    plot.set_defaults(func=_plot)
 
     demo = sub.add_parser("demo", help="a built-in static example (roll-up of a strip) with a picture")
     demo.add_argument("--k", type=float, default=1.0, help="moment as a fraction of the one that closes a circle")

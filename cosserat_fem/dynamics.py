@@ -25,6 +25,7 @@ import numpy as np
 from .errors import CosseratError, SolverError
 from .linalg import combine
 from .predictor import Predictor
+from .progress import as_progress
 from .state import SolveRecord, State, start_of_run
 from .static import _TANGENTS, FrozenTangent, body_size, newton
 
@@ -228,6 +229,9 @@ def simulate(
     integrator's own (never modified in place). At every checkpoint (output or kept) the linear
     solver's analysis is redone, so that a run resumed there gives bit for bit what the
     uninterrupted run gives (PARDISO's analysis depends on the first matrix it sees).
+    progress: a callable receiving a dict per attempted step (``time``, ``dt``, ``iterations``,
+    ``converged``, ...), or True for a :class:`~cosserat_fem.progress.Progress` display on
+    stderr; silent by default.
     """
     settings = dict(locals())  # as given: checked here, when the run is asked for, then run by _simulate
     t_end = _positive("t_end", t_end)
@@ -250,8 +254,17 @@ def simulate(
         raise SolverError(f"energy_tolerance must be a number > 0, got {energy_tolerance!r}")
     if min_dt is not None:
         _positive("min_dt", min_dt)
-    settings.update(t_end=t_end, dt=dt_max, every=every, native=native)
-    return _simulate(**settings)
+    bar, owned = as_progress(progress, t_end)
+    settings.update(t_end=t_end, dt=dt_max, every=every, native=native, progress=bar)
+    return _closing(_simulate(**settings), bar) if owned else _simulate(**settings)
+
+
+def _closing(states, bar):
+    """The states of ``states``, and ``bar`` closed when they end (or the caller stops)."""
+    try:
+        yield from states
+    finally:
+        bar.close()
 
 
 def _simulate(

@@ -17,6 +17,7 @@ __all__ = [
     "RigidMotionError",
     "StudyError",
     "ContactError",
+    "RenderError",
 ]
 
 
@@ -62,3 +63,7 @@ class StudyError(CosseratError):
 
 class ContactError(CosseratError):
     """A contact setting or obstacle is malformed, or an obstacle overlaps the cloth."""
+
+
+class RenderError(CosseratError):
+    """A picture or video cannot be made as asked (a bad size, no encoder, no frames)."""

@@ -27,7 +27,16 @@ __all__ = [
 ]
 
 CHECKPOINT = "checkpoint.npz"
-RUN_FILES = ("result.pvd", "summary.json", CHECKPOINT, "final.png", "animation.gif")
+RUN_FILES = (
+    "result.pvd",
+    "summary.json",
+    CHECKPOINT,
+    "history.json",
+    "final.png",
+    "plots.png",
+    "animation.gif",
+    "animation.mp4",
+)
 
 
 @functools.cache
@@ -64,7 +73,7 @@ def frame_data(shell, state, per_element=2):
     """Points (m, 3), quads (c, 4) (triangles (c, 3) on a triangle mesh) and point data of a
     state on a refined sample grid.
 
-    Point data: displacement [L], velocity [L/T], mean_curvature and gaussian_curvature
+    Point data: displacement [L], normal (the surface's exact unit normal), velocity [L/T], mean_curvature and gaussian_curvature
     [1/L, 1/L^2], energy_density (W per unit rest area), codazzi (norm of the two
     Mainardi-Codazzi residuals).
     """
@@ -76,7 +85,7 @@ def frame_data(shell, state, per_element=2):
     fields = sampled_fields(shell, state, A1, A2)
     r = fields.pop("r")
     rest = shell.evaluate(shell.rest_dofs, A1, A2)
-    data = {"displacement": (r - rest).reshape(-1, 3)}
+    data = {"displacement": (r - rest).reshape(-1, 3), "normal": fields.pop("normal").reshape(-1, 3)}
     data.update({k: v.ravel() for k, v in fields.items()})
     if state.velocity is not None:
         P = shell.point_operator(A1.ravel(), A2.ravel())

@@ -225,7 +225,8 @@ class Problem:
         start from (default the rest state); tangent: "exact", "gauss-newton" or "projected";
         tolerance: relative max-norm of the residual; progress: optional callable receiving, after
         every attempted load step, a dict with ``load_factor``, ``iterations``, ``residuals``,
-        ``converged`` and ``dofs`` (the converged dofs, or None); relaxation: where load stepping
+        ``converged`` and ``dofs`` (the converged dofs, or None), or True for a
+        :class:`~cosserat_fem.progress.Progress` display on stderr (silent by default); relaxation: where load stepping
         stalls, continue with damping-driven relaxation (proximal steps in the mass metric);
         saddles: also accept plain Newton steps on an indefinite tangent when they halve the
         residual, so that the solve follows a branch of equilibria past a loss of stability (the
@@ -236,21 +237,27 @@ class Problem:
         Returns a :class:`State` with ``record`` (a :class:`SolveRecord`); raises
         :class:`~cosserat_fem.errors.SolverError` if the load cannot be reached.
         """
+        from .progress import as_progress
         from .static import solve_static
 
-        return solve_static(
-            self,
-            load_steps=load_steps,
-            initial=initial,
-            tangent=tangent,
-            tolerance=tolerance,
-            max_iterations=max_iterations,
-            min_step=min_step,
-            progress=progress,
-            relaxation=relaxation,
-            saddles=saddles,
-            time=time,
-        )
+        bar, owned = as_progress(progress)
+        try:
+            return solve_static(
+                self,
+                load_steps=load_steps,
+                initial=initial,
+                tangent=tangent,
+                tolerance=tolerance,
+                max_iterations=max_iterations,
+                min_step=min_step,
+                progress=bar,
+                relaxation=relaxation,
+                saddles=saddles,
+                time=time,
+            )
+        finally:
+            if owned:
+                bar.close()
 
     def simulate(self, t_end, dt, *, every=None, integrator="newmark", **options):
         """Integrate the motion to ``t_end`` with step ``dt``; a generator of States (with

@@ -5,66 +5,57 @@ from __future__ import annotations
 import json
 import math
 import platform
-import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from .dynamics import _positive  # the check simulate makes of t_end and dt
-from .errors import ScenarioError
-from .output import FrameWriter, clear_run, load_checkpoint, save_checkpoint, write_summary
+from .errors import CosseratError, ScenarioError
+from .output import FrameWriter, atomic_write_text, clear_run, load_checkpoint, save_checkpoint, write_summary
+from .progress import Progress
 from .scenarios.build import discretization_name
 from .state import State
 from .static import body_size
 from .units import units_of
 
-__all__ = ["run_scenario", "Progress"]
+__all__ = ["run_scenario", "Progress", "gravity_of"]
 
 
-class Progress:
-    """A one-line progress bar on a terminal (steps, simulated time, Newton iterations, ETA);
-    silent when the stream is not a terminal."""
+def gravity_of(problem):
+    """The sum of the problem's Gravity loads' accelerations, a 3-vector [L/T^2], or None."""
+    from .loads import Gravity
 
-    def __init__(self, t_end, stream=None):
-        self.stream = stream or sys.stderr
-        self.enabled = hasattr(self.stream, "isatty") and self.stream.isatty()
-        self.t_end = t_end
-        self.start = time.perf_counter()
-        self.steps = 0
-        self.iterations = 0
-
-    def __call__(self, step):
-        self.steps += 1
-        self.iterations += step.get("iterations", 0)
-        if not self.enabled:
-            return
-        t = step.get("time", step.get("load_factor", 0.0) * self.t_end)
-        frac = min(1.0, t / self.t_end) if self.t_end else 1.0
-        elapsed = time.perf_counter() - self.start
-        eta = elapsed * (1 - frac) / frac if frac > 0 else float("nan")
-        bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
-        self.stream.write(
-            f"\r[{bar}] t = {t:.3g}/{self.t_end:g}  steps {self.steps}  Newton {self.iterations}  "
-            f"elapsed {elapsed:.0f} s  ETA {eta:.0f} s "
-        )
-        self.stream.flush()
-
-    def close(self):
-        if self.enabled:
-            self.stream.write("\n")
-            self.stream.flush()
+    loads = [load for load in problem.loads if isinstance(load, Gravity)]
+    if not loads:
+        return None
+    g = np.sum([load.g for load in loads], axis=0)
+    return g if np.linalg.norm(g) > 0 else None
 
 
-def _metrics(shell, state, drape_disc=None):
+def _metrics(shell, state, gravity=None, drape_disc=None):
+    """Summary numbers of a state. Heights are measured along up = -g/|g| when there is gravity
+    (along z otherwise): lowest_point and highest_point are the extreme heights [L], sag the
+    drop of the lowest point below the rest shape's lowest point along gravity [L]. With a
+    drape test ([drape] disc): its coefficient and folds."""
+    from .render import up_direction
+
     x = state.x
+    up = up_direction(gravity)
+    heights = x @ up
+    rest = shell.positions(shell.rest_dofs) @ up
     out = {
-        "lowest_point": float(x[:, 2].min()),
-        "highest_point": float(x[:, 2].max()),
+        "height_along": "-gravity" if gravity is not None else "z",
+        "up": up.tolist(),
+        "lowest_point": float(heights.min()),
+        "highest_point": float(heights.max()),
+        "sag": float(rest.min() - heights.min()),
         "centroid": x.mean(axis=0).tolist(),
         "elastic_energy": float(shell.energy(state.dofs)),
         "area": float(shell.area(state.dofs)),
         "rest_area": float(shell.rest_area()),
     }
-    if drape_disc is not None:  # a drape test ([drape] disc): its coefficient and folds
+    if drape_disc is not None:
         from .drape import drape_coefficient, node_count
 
         out["drape_coefficient"] = float(drape_coefficient(shell, state, drape_disc))
@@ -87,12 +78,19 @@ def run_scenario(
     resume=False,
     overwrite=False,
     checkpoint_every=50,
+    size=None,
+    plots=True,
 ):
     """Run a :class:`~cosserat_fem.scenarios.Scenario` into the folder ``out``.
 
     Writes frames/*.vtu and result.pvd (ParaView), summary.json (updated at every frame),
-    checkpoint.npz (at every frame and every ``checkpoint_every`` steps; 0: frames only), and at
-    the end final.png and, with ``animate``, animation.gif. A folder that is not empty is
+    checkpoint.npz (at every frame and every ``checkpoint_every`` steps; 0: frames only),
+    history.json (energies at the frames, dt and Newton iterations of every step, a static
+    solve's residuals), and at the end plots.png (``plots``), final.png (``render``; ``size``
+    (width, height) in pixels, default 1600 x 1200) and, with ``animate`` (True or "mp4": an
+    H.264 film at the output interval's frame rate; "gif"), animation.mp4 or .gif. ``progress``:
+    True for a :class:`~cosserat_fem.progress.Progress` display on stderr, a callable receiving
+    the step dicts, or False. A folder that is not empty is
     refused unless ``resume`` (continue the run from its checkpoint: the same result as an
     uninterrupted run; dt and t_end may be changed, e.g. a smaller dt after a failure) or
     ``overwrite`` (replace the run's files). If the run fails, the last good state is saved as
@@ -118,8 +116,15 @@ def run_scenario(
             "often than steps; make every >= dt (or leave it out: a frame per step), or use a smaller dt"
         )
     discretization = discretization_name(discretization)
+    if animate not in (False, True, "mp4", "gif", None):
+        raise ScenarioError(f"animate must be True, False, 'mp4' or 'gif', got {animate!r}")
+    if size is not None:
+        from .render import window_size
+
+        size = window_size(size)
     start = time.perf_counter()
     shell, problem, x0 = scenario.build(nodes=nodes, discretization=discretization)
+    gravity = gravity_of(problem)
     every = tcfg["every"] or tcfg["dt"]
     settings = _settings(scenario, shell, tcfg, discretization, static, checkpoint_every)
     _prepare_folder(out, resume=resume, overwrite=overwrite)
@@ -145,6 +150,7 @@ def run_scenario(
         "mode": "static" if static else "dynamic",
         "time": tcfg,
         "render": scenario.render,
+        "gravity": None if gravity is None else gravity.tolist(),
         "machine": {"python": platform.python_version(), "platform": platform.platform()},
         "status": "running",
         "frames": 0,
@@ -154,7 +160,18 @@ def run_scenario(
         summary.update(_progress_of(out))  # kept if the run has nothing left to do
     contact = problem.contact
     writer = FrameWriter(out, entries=previous[1] if previous else (), fields=contact.frame_fields if contact else None)
-    bar = Progress(tcfg["t_end"]) if progress else None
+    if progress is True:
+        bar = Progress(None if static else tcfg["t_end"], label=scenario.name)
+    else:
+        bar = progress or None
+    history = _history_of(out, previous[0].t if previous else None)
+
+    def on_progress(step):  # every attempted step: its time, dt, Newton iterations, acceptance
+        if not static:
+            history["steps"].append([step["time"], step["dt"], step["iterations"], bool(step["converged"])])
+        if bar is not None:
+            bar(step)
+
     last = None
     latest = {"checkpoint": None, "steps": 0}
 
@@ -173,10 +190,15 @@ def run_scenario(
     try:
         if static:
             # the loads' long-time values: ramps complete, loads with an end time ('until') off
-            state = problem.solve_static(load_steps=10, initial=x0, progress=bar, time=math.inf)
+            state = problem.solve_static(load_steps=10, initial=x0, progress=on_progress, time=math.inf)
             writer.write(shell, state)
             last = state
             summary["record"] = state.record.summary()
+            history["static"] = [
+                {k: step[k] for k in ("load_factor", "iterations", "residuals", "converged")}
+                for step in state.record.steps
+            ]
+            _write_history(out, history)
         else:
             for state in problem.simulate(
                 tcfg["t_end"],
@@ -187,40 +209,49 @@ def run_scenario(
                 rho_inf=tcfg["rho_inf"],
                 resume=previous[0] if previous else None,
                 on_step=on_step,
-                progress=bar,
+                progress=on_progress,
             ):
                 writer.write(shell, state)
                 last = state
                 latest.update(checkpoint=state.checkpoint, steps=0)
                 save(state.checkpoint)
+                history["frames"].append({"t": state.t, "energies": state.energies})
+                _write_history(out, history)
                 summary.update(
                     frames=len(writer.entries),
                     t=state.t,
                     energies=state.energies,
-                    metrics=_metrics(shell, state, getattr(scenario, "drape_disc", None)),
+                    metrics=_metrics(shell, state, gravity, getattr(scenario, "drape_disc", None)),
                     steps=state.checkpoint.steps,
                     newton_iterations=state.checkpoint.iterations,
                     wall_seconds=time.perf_counter() - start,
                 )
                 write_summary(out, summary)
     except BaseException as exc:
+        _write_history(out, history)
         _save_failure(out, shell, writer, summary, exc, latest["checkpoint"], save, start)
         raise
     finally:
-        if bar is not None:
+        if progress is True:
             bar.close()
     if last is None:  # resumed a run that had already finished
         last = State.of(shell, previous[0].x, t=previous[0].t, velocity=previous[0].v)
     summary.update(
         status="finished",
         frames=len(writer.entries),
-        metrics=_metrics(shell, last, getattr(scenario, "drape_disc", None)),
+        metrics=_metrics(shell, last, gravity, getattr(scenario, "drape_disc", None)),
         wall_seconds=time.perf_counter() - start,
     )
     if contact is not None:
         summary["contact"] = contact.summary(last.dofs, last.t, summary.get("energies"))
+    obstacles = contact.meshes(last.t, body_size(shell)) if contact is not None and contact.obstacles else ()
+    write_summary(out, summary)
+    if plots:
+        from .plots import plot_run
+
+        summary["plots"] = str(plot_run(out))
     if render:
-        from .render import render_mesh
+        from .render import DEFAULT_SIZE, render_mesh
 
         size = " x ".join(str(n) for n in shell.grid.shape) + (" nodes" if len(shell.grid.shape) == 1 else "")
         title = f"{scenario.name} ({size}, {summary['discretization']})"
@@ -228,19 +259,55 @@ def run_scenario(
             read_frame(out),
             out / "final.png",
             camera=scenario.render["camera"],
-            table=None if contact is not None and contact.obstacles else scenario.render["table"],
-            obstacles=contact.meshes(last.t, body_size(shell)) if contact is not None else (),
+            table=None if obstacles else scenario.render["table"],
+            obstacles=obstacles,
             scalars=scenario.render["scalars"],
             title=f"{title}, " + ("at rest" if static else f"t = {last.t:g}"),
+            gravity=gravity,
+            window_size=size or DEFAULT_SIZE,
         )
         summary["picture"] = str(out / "final.png")
         if animate:
-            cfg = scenario.render
-            if contact is not None and contact.obstacles:
-                cfg = dict(cfg, table=None, obstacles=contact.meshes(last.t, body_size(shell)))
-            summary["animation"] = str(animate_frames(out, cfg, scalars=scenario.render["scalars"]))
+            from .video import VIDEO_SIZE, animate_frames, frame_rate
+
+            fmt = "gif" if animate == "gif" else "mp4"
+            fps = frame_rate(every)
+            cfg = dict(scenario.render, table=None, obstacles=obstacles) if obstacles else scenario.render
+            path = animate_frames(
+                out,
+                cfg,
+                scalars=scenario.render["scalars"],
+                fmt=fmt,
+                fps=fps,
+                size=size or VIDEO_SIZE,
+                gravity=gravity,
+            )
+            summary["animation"] = str(path)
+            summary["animation_fps"] = fps
     write_summary(out, summary)
     return summary
+
+
+def _history_of(out, resumed_at):
+    """The history.json of the run in ``out`` cut at the resumed time (a new history without
+    resume): steps [[t, dt, iterations, accepted], ...], frames [{t, energies}], static."""
+    from .plots import read_history
+
+    fresh = {"steps": [], "frames": [], "static": []}
+    if resumed_at is None:
+        return fresh
+    try:
+        old = read_history(out)
+    except CosseratError:
+        return fresh
+    eps = 1e-12 * max(1.0, abs(resumed_at))
+    fresh["steps"] = [s for s in old.get("steps", []) if s[0] <= resumed_at + eps]
+    fresh["frames"] = [f for f in old.get("frames", []) if f["t"] <= resumed_at + eps]
+    return fresh
+
+
+def _write_history(out, history):
+    atomic_write_text(out / "history.json", json.dumps(history, default=float))
 
 
 def _prepare_folder(out, *, resume, overwrite):
@@ -333,39 +400,11 @@ def read_frame(folder, index=-1):
     return pv.read(str(frames[index]))
 
 
-def animate_frames(folder, render_cfg, *, scalars="mean_curvature"):
-    """animation.gif from every frame of a run folder, with the camera of the scenario."""
-    from .render import add_obstacles, add_table, import_pyvista, shading, shading_range
+def animate_frames(folder, render_cfg, *, scalars="mean_curvature", fmt="mp4", **options):
+    """animation.mp4 (or .gif) from every frame of a run folder (:func:`cosserat_fem.video.animate_frames`)."""
+    from .video import animate_frames as animate
 
-    pv = import_pyvista()
-    folder = Path(folder)
-    frames = sorted((folder / "frames").glob("frame_*.vtu"))
-    clim = shading_range(shading(pv.read(str(frames[-1])), scalars))  # the last frame's range
-    plotter = pv.Plotter(off_screen=True, window_size=[640, 512])
-    plotter.set_background("white")
-    path = folder / "animation.gif"
-    plotter.open_gif(str(path), fps=10)
-    mesh = pv.read(str(frames[0]))
-    mesh.point_data["shade"] = shading(mesh, scalars)
-    actor = plotter.add_mesh(
-        mesh, scalars="shade", cmap="coolwarm", clim=clim, smooth_shading=True, scalar_bar_args={"title": scalars}
-    )
-    if render_cfg.get("table"):
-        add_table(plotter, render_cfg["table"])
-    if render_cfg.get("obstacles"):
-        add_obstacles(plotter, render_cfg["obstacles"])
-    if render_cfg.get("camera"):
-        plotter.camera_position = [tuple(c) for c in render_cfg["camera"]]
-    else:
-        plotter.view_isometric()
-    for f in frames:
-        new = pv.read(str(f))
-        mesh.points = new.points
-        mesh.point_data["shade"] = shading(new, scalars)
-        plotter.write_frame()
-    del actor
-    plotter.close()
-    return path
+    return animate(folder, render_cfg, scalars=scalars, fmt=fmt, **options)
 
 
 def load_summary(folder):

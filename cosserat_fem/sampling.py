@@ -45,7 +45,7 @@ def _offsets(values, nodes):
 def sampled_fields(shell, state, A1, A2):
     """Positions and fields at the parametric points (A1, A2) (any shape ``...``).
 
-    Returns a dict: r (..., 3) [L]; mean_curvature H (...) [1/L]; gaussian_curvature K (...)
+    Returns a dict: r (..., 3) [L]; normal, the unit normal (..., 3); mean_curvature H (...) [1/L]; gaussian_curvature K (...)
     [1/L^2]; energy_density W per unit rest area (...); codazzi, the norm of the two
     Mainardi-Codazzi residuals (...). Second-derivative fields are two-sided means on interior
     element edges (module docstring).
@@ -57,7 +57,7 @@ def sampled_fields(shell, state, A1, A2):
     else:  # a triangle mesh: the fields of the element the point locator picks
         e1 = e2 = np.zeros_like(A1)
     geo = shell.geometry(state, A1, A2)
-    out = {"r": geo.r}
+    out = {"r": geo.r, "normal": geo.n}
     acc = {"mean_curvature": 0.0, "gaussian_curvature": 0.0, "energy_density": 0.0, "codazzi": 0.0}
     sides = [(s1, s2) for s1 in (-1.0, 1.0) for s2 in (-1.0, 1.0)]
     if not (np.any(e1) or np.any(e2)):

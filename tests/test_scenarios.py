@@ -24,8 +24,10 @@ PINNED = {
     "square-tablecloth": ("9x9", -0.4542095563266372, 3.250755205635286),
     "sphere-drape": ("9x9", -0.43084996797273756, 0.572369380846074),
     "sliding": ("5x5", 0.00021560962614465909, 2.831160206463147e-06),
-    "flag": ("8x8", -0.006185351960307291, 0.0011410959908744768),
-    "flag-20": ("8x8", -0.006185351960307291, 0.0011410959908744768),
+    # the flag's gravity is along -x: since 2026-12-17 its lowest point is measured along gravity
+    # (the height x; it was z, -0.006185351960307291); the elastic energy, the physics, is unchanged
+    "flag": ("8x8", -0.04374766784499797, 0.0011410959908744768),
+    "flag-20": ("8x8", -0.04374766784499797, 0.0011410959908744768),
     "folds": ("8x8", -0.00024881930826317866, 0.020421941206030976),
     "creases": ("8x8", -0.000248542452312106, 0.020997295860976255),
     "handkerchief": ("8x8", -0.5149655395258793, 1.8394642230138822),  # generalized-alpha since 2026-12-15
@@ -59,8 +61,10 @@ def test_scenario_runs_from_the_cli(name, tmp_path, capsys):
     e = summary["energies"]
     start = summary.get("contact", {}).get("barrier_energy_start") or 0.0
     assert abs(e["balance"] - start) <= 1e-3 * max(e["kinetic"] + e["elastic"], e["external_work"], 1e-300)
-    pixels = png_pixels(tmp_path / "final.png")[..., :3].astype(float)
-    assert 0.005 < 1.0 - np.all(pixels > 250, axis=-1).mean() < 0.95
+    # the picture is shaded: no colour (the background, the ground) covers 95 % of it
+    pixels = png_pixels(tmp_path / "final.png")[..., :3].reshape(-1, 3)
+    _, counts = np.unique(pixels, axis=0, return_counts=True)
+    assert counts.max() < 0.95 * len(pixels) and len(counts) > 1000
 
 
 def test_tablecloth_comes_to_rest_with_fourfold_symmetry():
