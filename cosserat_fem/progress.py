@@ -33,17 +33,20 @@ class Progress:
     a word in front of the line (e.g. the scenario); stream: where to write (default stderr);
     interval: seconds between plain lines on a non-terminal; live: force the terminal bar (True)
     or the plain lines (False), default: whether ``stream`` is a terminal; clock: a function
-    returning seconds (for tests).
+    returning seconds (for tests); last_line: whether :meth:`close` writes a closing line in
+    plain mode (the validation suite logs each run itself).
     """
 
-    def __init__(self, t_end=None, *, label="", stream=None, interval=5.0, live=None, clock=time.monotonic):
+    def __init__(
+        self, t_end=None, *, label="", stream=None, interval=5.0, live=None, clock=time.monotonic, last_line=True
+    ):
         self.stream = stream if stream is not None else sys.stderr
         self.t_end = t_end
         self.label = label
         self.interval = float(interval)
         self.clock = clock
         self.start = clock()
-        self.last_line = self.start
+        self._printed = self.start
         self.steps = 0  # accepted steps
         self.cutbacks = 0  # rejected attempts (a cut step, a failed load step)
         self.iterations = 0
@@ -52,6 +55,7 @@ class Progress:
         self.residual = float("nan")
         self.static = t_end is None
         self.closed = False
+        self.last_line_on_close = last_line
         if live is None:
             live = bool(getattr(self.stream, "isatty", lambda: False)())
         self._bar = self._rich() if live else None
@@ -111,8 +115,8 @@ class Progress:
             progress.update(task, completed=self.fraction(), info=self.text())
             return
         now = self.clock()
-        if final or now - self.last_line >= self.interval:
-            self.last_line = now
+        if final or now - self._printed >= self.interval:
+            self._printed = now
             self.stream.write(f"progress: {self.text()}\n")
             self.stream.flush()
 
@@ -120,7 +124,7 @@ class Progress:
         """The last line (plain mode) or the finished bar (terminal); idempotent."""
         if self.closed:
             return
-        self._show(final=True)
+        self._show(final=self.last_line_on_close)
         if self._bar is not None:
             self._bar[0].stop()
         self.closed = True

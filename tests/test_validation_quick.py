@@ -1,10 +1,13 @@
-"""The validation suite's quick mode runs end to end (as CI runs it) and shows what issue 4
-asks of it: every benchmark within its tolerance, FEM and FD converging to the same tablecloth
-shapes in the interior, the paper's borders breaking the square tablecloth's 4-fold symmetry
-while FEM and the well-defined FD variants keep it. Other checks are reported as measured (the
-report says which fail and why); they are not asserted here."""
+"""The validation suite's quick mode runs end to end (as CI runs it) and shows what issues 4 and
+19 ask of it: every prediction holds (exit status 0), among them every benchmark within its
+tolerance and the symmetric discretisations keeping the square tablecloth's 4-fold symmetry,
+while the paper's borders break it; the measurements moved out of the predictions each have a
+control that holds; and a known defect injected into a copy of the code (a wrong sign of the
+stretch-bend coupling term) makes the suite exit 1."""
 
 import json
+import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -24,13 +27,24 @@ def test_quick_validation_runs_and_shows_the_claims(tmp_path):
         text=True,
         timeout=1800,
     )
-    assert result.returncode in (0, 1), result.stderr[-3000:]  # 1: some check failed (reported)
     data = json.loads((out / "results.json").read_text())
+    failing = [c["name"] for s in data["sections"] for c in s["checks"] if not c["passed"]]
+    assert result.returncode == 0, (result.stdout.splitlines()[-1:], failing, result.stderr[-2000:])
     assert {s["title"] for s in data["sections"]} == SECTIONS
     checks = {c["name"]: c for s in data["sections"] for c in s["checks"]}
     assert not [n for n in checks if "section crashed" in n], result.stderr[-3000:]
     report = (out / "README.md").read_text()
-    assert "| check | measured | tolerance | result | source |" in report
+    assert "| question | verdict | evidence |" in report and "## The paper's claims, reproduced or not" in report
+    assert "**Every prediction holds" in report
+    # every moved item is listed under its diagnosis with its control, and the control holds
+    from validation.common import Check
+    from validation.verdicts import classify
+
+    verdict = classify([Check(**c) for s in data["sections"] for c in s["checks"]])
+    assert verdict.ok and verdict.measurements
+    for c, d in verdict.measurements:
+        found, holds = verdict.controls[d.key]
+        assert holds and found and f"| {c.name} |" in report.split(f"### {d.key}")[1].split("###")[0]
     assert len(list(out.glob("render-*.png"))) >= 6
 
     benchmarks = next(s for s in data["sections"] if s["title"].startswith("Benchmarks"))["checks"]
@@ -64,4 +78,46 @@ def test_rerun_sections_are_merged_in_step_order_and_recorded(tmp_path):
     text = report.read_text()
     assert f"- Rerun with `--only` on {reruns[0]['date']} in 12 s: {order[2]}, {order[0]}." in text
     assert text.index(f"## {order[0]}") < text.index(f"## {order[2]}") < text.index(f"## {order[-1]}")
-    assert "**0 of 1 checks pass; 1 fail.**" in text  # the old section 0's check was replaced
+    assert "**1 of 1 predictions FAIL**" in text  # the old section 0's check was replaced
+
+
+def _copy_of_the_code(tmp_path):
+    root = tmp_path / "copy"
+    for package in ("cosserat_fem", "validation"):
+        shutil.copytree(ROOT / package, root / package, ignore=shutil.ignore_patterns("__pycache__", "report*"))
+    return root
+
+
+def _validate(root, *args):
+    env = dict(os.environ, PYTHONPATH=str(root))
+    return subprocess.run(
+        [sys.executable, "-m", "validation", "--quick", "--quiet", *args],
+        cwd=root,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+
+
+def test_an_injected_defect_makes_the_suite_exit_1(tmp_path):
+    """A wrong sign of the coupling term Theta eps kappa in the material's quadratic form (used by
+    FEM and FD alike, so FD against FEM cannot see it): the energy section's independent quadrature
+    of W does. The same section passes on the unchanged copy. Without --out, --quick writes to
+    validation/report-quick, never over the committed report."""
+    root = _copy_of_the_code(tmp_path)
+    clean = _validate(root, "--sections", "energy")
+    assert clean.returncode == 0, clean.stdout + clean.stderr[-2000:]
+    assert (root / "validation" / "report-quick" / "results.json").exists()
+    assert not (root / "validation" / "report").exists()
+    materials = root / "cosserat_fem" / "materials.py"
+    text = materials.read_text()
+    line = "Q[..., p, 3 + p] = Q[..., 3 + p, p] = 0.5 * mult[p] * theta_[..., p]"
+    assert text.count(line) == 1
+    materials.write_text(text.replace(line, line.replace("= 0.5 *", "= -0.5 *")))
+    broken = _validate(root, "--sections", "energy")
+    assert broken.returncode == 1, broken.stdout + broken.stderr[-2000:]
+    data = json.loads((root / "validation" / "report-quick" / "results.json").read_text())
+    failing = {c["name"] for s in data["sections"] for c in s["checks"] if not c["passed"]}
+    assert "energy of a prescribed shape: fem fitted rate" in failing
+    assert "energy of a prescribed shape: fem 17^2 relative error" in failing

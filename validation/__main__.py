@@ -1,5 +1,7 @@
-"""``python -m validation [--quick] [--out DIR]``: run the suite, print one line per check,
-write the report, exit 1 if any check fails."""
+"""``python -m validation [--quick] [--out DIR] [--sections LABELS] [--quiet]``: run the suite,
+print one line per check, write the report, and exit 0 exactly when every prediction holds (1
+otherwise). Which checks are predictions, which are measurements beside their diagnosis and
+which test the paper's claims: validation/verdicts.py."""
 
 from __future__ import annotations
 
@@ -15,9 +17,10 @@ from pathlib import Path
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-from . import benchmarks, geometry_checks, renders, resolved, shapes  # noqa: E402
+from . import benchmarks, energy_checks, geometry_checks, renders, resolved, shapes  # noqa: E402
 from .common import SECTION_ORDER  # noqa: E402
 from .runs import Runner  # noqa: E402
+from .verdicts import CLAIMS, DIAGNOSES, classify  # noqa: E402
 
 #: grids and times; the paper's grids are 31 (tablecloths), 30 (handkerchief), 15/20 (flag), 20
 #: (folds, creases). Point loads of folds/creases sit on nodes of the 20 and 39 grids only.
@@ -86,34 +89,65 @@ CONFIG = {
 }
 
 
+#: the labels of the steps, in order (``--only`` and ``--sections`` take them)
+LABELS = (
+    "benchmarks",
+    "energy",
+    "fd vs fem",
+    "resolved",
+    "pole",
+    "symmetry",
+    "invariance",
+    "codazzi",
+    "phi",
+    "renders",
+)
+#: where each mode writes by default: the committed report is the full mode's only
+DEFAULT_OUT = {"full": Path(__file__).parent / "report", "quick": Path(__file__).parent / "report-quick"}
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m validation", description=__doc__)
     parser.add_argument("--quick", action="store_true", help="reduced grids and durations (a few minutes)")
-    parser.add_argument("--out", default=str(Path(__file__).parent / "report"), help="report folder")
+    parser.add_argument(
+        "--out",
+        default=None,
+        help="report folder (default validation/report for the full mode, validation/report-quick for --quick)",
+    )
     parser.add_argument(
         "--only",
         default="",
         help="comma-separated section labels to (re)run, merged into the results.json of a previous run "
-        "(labels: benchmarks, fd vs fem, resolved, pole, symmetry, invariance, codazzi, phi, renders)",
+        f"(labels: {', '.join(LABELS)})",
+    )
+    parser.add_argument(
+        "--sections",
+        default="",
+        help="comma-separated section labels to run alone (a partial report; the exit status is theirs)",
     )
     parser.add_argument(
         "--report-only",
         action="store_true",
         help="rewrite README.md from the results.json of a previous run (no computation)",
     )
+    parser.add_argument("--quiet", action="store_true", help="no progress lines for the runs")
     args = parser.parse_args(argv)
-    if args.report_only:
-        return _rewrite(Path(args.out))
-    only = set(args.only.split(",")) if args.only else None
     mode = "quick" if args.quick else "full"
+    out = Path(args.out) if args.out else DEFAULT_OUT[mode]
+    if args.report_only:
+        return _rewrite(out)
+    only = set(args.only.split(",")) if args.only else None
+    alone = set(args.sections.split(",")) if args.sections else None
+    if only and alone:
+        parser.error("--only (merge into a previous run) and --sections (a partial run) exclude each other")
     cfg = CONFIG[mode]
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     log = lambda s: print(s, file=sys.stderr, flush=True)  # noqa: E731
-    runner = Runner(dt_newmark=cfg["dt_newmark"], dt_semi=cfg["dt_semi"], log=log)
+    runner = Runner(dt_newmark=cfg["dt_newmark"], dt_semi=cfg["dt_semi"], log=log, progress=not args.quiet)
     steps = [
         ("benchmarks", lambda: benchmarks.run(args.quick)),
+        ("energy", lambda: energy_checks.energy(args.quick)),
         ("fd vs fem", lambda: shapes.fd_vs_fem(runner, cfg["dynamic"], cfg["static"])),
         ("resolved", lambda: resolved.resolved(runner, cfg["dynamic"], cfg["resolved"])),
         ("pole", lambda: resolved.pole(runner, cfg["pole"])),
@@ -123,16 +157,18 @@ def main(argv=None):
         ("phi", lambda: geometry_checks.phi_effect(runner, cfg["phi"])),
         ("renders", lambda: renders.renders(runner, cfg["renders"], out, cfg.get("render_panels", renders.PANELS))),
     ]
+    assert tuple(label for label, _ in steps) == LABELS
     sections = []
-    if only:
-        unknown = sorted(only - {label for label, _ in steps})
+    chosen = only or alone
+    if chosen:
+        unknown = sorted(chosen - set(LABELS))
         if unknown:
-            parser.error(f"--only: unknown section label(s) {unknown}; labels: {', '.join(l for l, _ in steps)}")
-        if not (out / "results.json").exists():
+            parser.error(f"unknown section label(s) {unknown}; labels: {', '.join(LABELS)}")
+        if only and not (out / "results.json").exists():
             parser.error(f"--only merges into {out / 'results.json'}, which does not exist: run without --only first")
-        steps = [(label, make) for label, make in steps if label in only]
-    for label, make in steps:
-        log(f"[{time.perf_counter() - start:6.0f} s] {label}")
+        steps = [(label, make) for label, make in steps if label in chosen]
+    for k, (label, make) in enumerate(steps):
+        log(f"[{time.perf_counter() - start:6.0f} s] section {k + 1}/{len(steps)}: {label}")
         try:
             sec = make()
         except Exception as exc:  # a crashed section is a failed check, not a silent gap
@@ -151,15 +187,20 @@ def main(argv=None):
         sections, seconds, reruns = _merge(out / "results.json", sections, seconds)
     else:
         reruns = []
-    checks = [c for s in sections for c in s.checks]
-    failures = [c for c in checks if not c.passed]
+    verdict = classify([c for s in sections for c in s.checks])
     _save(out / "results.json", sections, mode=mode, seconds=seconds, cfg=cfg, reruns=reruns)
     write_report(out / "README.md", sections, mode=mode, seconds=seconds, cfg=cfg, reruns=reruns)
-    print(
-        f"{len(checks) - len(failures)} passed, {len(failures)} failed, {seconds:.0f} s ({mode} mode); "
-        f"report: {out / 'README.md'}"
+    print(_closing_line(verdict) + f", {seconds:.0f} s ({mode} mode); report: {out / 'README.md'}")
+    return 0 if verdict.ok else 1
+
+
+def _closing_line(verdict):
+    held = len(verdict.predictions) - len(verdict.failures)
+    reproduced = sum(c.passed for c, _ in verdict.claims)
+    return (
+        f"{held} passed, {len(verdict.failures)} failed (predictions); {len(verdict.measurements)} measurements "
+        f"beside their diagnoses; {reproduced} of {len(verdict.claims)} claim checks reproduced"
     )
-    return 1 if failures else 0
 
 
 def _save(path, sections, **meta):
@@ -198,8 +239,9 @@ def _rewrite(out):
     data = json.loads((out / "results.json").read_text())
     sections = [Section(s["title"], s["text"], [Check(**c) for c in s["checks"]]) for s in data["sections"]]
     write_report(out / "README.md", sections, **data["meta"])
-    failures = [c for s in sections for c in s.checks if not c.passed]
-    return 1 if failures else 0
+    verdict = classify([c for s in sections for c in s.checks])
+    print(_closing_line(verdict) + f"; report: {out / 'README.md'} (from {out / 'results.json'})")
+    return 0 if verdict.ok else 1
 
 
 #: what a failing check most likely means: (substring of the check name, note). Interpretations
@@ -350,11 +392,40 @@ def _rerun_line(rerun):
     return f"- Rerun with `--only` on {rerun['date']}{took}: {sections}."
 
 
+#: the question each section answers (the headline table)
+QUESTIONS = {
+    "Benchmarks: Kirchhoff plates and the roll-up": "Does the FEM reproduce closed forms and published plate values, at its order?",
+    "The energy of a prescribed shape: FEM and FD against an independent quadrature of W": "Is the discrete energy the model's W, coupling term and all?",
+    "FD against FEM on the paper's scenarios": "Do FEM and the FD reference converge to the same motion where the problem is well-posed?",
+    "FD against FEM where the bending length is resolved": "Do they, once the bending length is resolved?",
+    "FD against FEM on a flag held along its pole": "Do they, on the flag held along its pole (no point pins)?",
+    "The border artefact: 4-fold symmetry of the square tablecloth": "Do the symmetric discretisations keep the square tablecloth's 4-fold symmetry?",
+    "Mesh invariance of eta, xi, phi": "Do eta, xi, phi give converging shapes on finer grids (no retuning)?",
+    "Mainardi-Codazzi residual over time": "Does the Mainardi-Codazzi residual shrink under refinement?",
+    "The effect of phi: folds and creases": "What does phi do to folds and creases (the paper's claims)?",
+}
+
+
+def _value(c):
+    return "nan" if c.value != c.value else f"{c.value:.4g}"
+
+
+def _anchor(title):
+    import re
+
+    return "#" + re.sub(r"[^a-z0-9 -]", "", title.lower()).replace(" ", "-")
+
+
 def write_report(path, sections, *, mode, seconds, cfg, reruns=()):
     rank = {t: i for i, t in enumerate(SECTION_ORDER)}
     sections = sorted(sections, key=lambda s: rank.get(s.title, len(rank)))
     checks = [c for s in sections for c in s.checks]
-    failures = [c for c in checks if not c.passed]
+    verdict = classify(checks)
+    role = {id(c): "prediction" for c in verdict.predictions}
+    role.update({id(c): f"measurement ({d.key})" for c, d in verdict.measurements})
+    role.update({id(c): f"claim ({key})" for c, key in verdict.claims})
+    failures = verdict.failures
+    held = len(verdict.predictions) - len(failures)
     lines = [
         "# Validation report",
         "",
@@ -366,29 +437,147 @@ def write_report(path, sections, *, mode, seconds, cfg, reruns=()):
         "",
         *[_rerun_line(r) for r in reruns],
         *([""] if reruns else []),
-        f"**{len(checks) - len(failures)} of {len(checks)} checks pass; {len(failures)} fail.** A FAIL is a "
-        "measured result, reported as it is; tolerances come from the discretisation orders and the "
-        "solver tolerances (each section says which), not from the measured numbers.",
+        (
+            f"**Every prediction holds: {held} of {len(verdict.predictions)}.**"
+            if not failures
+            else f"**{len(failures)} of {len(verdict.predictions)} predictions FAIL** (a defect, or a diagnosis "
+            "without its control)."
+        )
+        + f" Beside them, {len(verdict.measurements)} measurements of comparisons that are ill-posed on these "
+        f"grids, each with the diagnosis and the measured control that explain it, and {len(verdict.claims)} "
+        "checks of the paper's own claims. A prediction is what the theory says for a well-posed problem (its "
+        "failure means a defect); tolerances come from the discretisation orders and the solver tolerances (each "
+        "section says which), not from the measured numbers. `python -m validation` exits 0 exactly when every "
+        "prediction holds. What is a prediction, a measurement or a claim: `validation/verdicts.py`.",
         "",
-        "## Summary of the checks",
+        "## Headline",
         "",
-        "| check | measured | tolerance | result | source |",
-        "|---|---|---|---|---|",
+        "| question | verdict | evidence |",
+        "|---|---|---|",
+    ]
+    for s in sections:
+        if not s.checks:
+            continue
+        mine = [c for c in s.checks if role[id(c)] == "prediction"]
+        bad = [c for c in mine if not c.passed]
+        moved = [c for c in s.checks if role[id(c)].startswith("measurement")]
+        claimed = [c for c in s.checks if role[id(c)].startswith("claim")]
+        if mine:
+            answer = "yes" if not bad else f"**NO: {len(bad)} of {len(mine)} predictions fail**"
+        else:
+            answer = "see the paper's claims" if claimed else "measured only"
+        evidence = [f"{len(mine) - len(bad)} of {len(mine)} predictions hold"] if mine else []
+        if moved:
+            keys = sorted({role[id(c)][13:-1] for c in moved})
+            evidence.append(f"{len(moved)} measurements ({', '.join(keys)})")
+        if claimed:
+            evidence.append(f"{sum(c.passed for c in claimed)} of {len(claimed)} claim checks reproduced")
+        if bad:
+            evidence.append("failing: " + "; ".join(f"`{c.name}` {_value(c)} (tol {c.tolerance})" for c in bad[:3]))
+        lines.append(
+            f"| {QUESTIONS.get(s.title, s.title)} | {answer} | {', '.join(evidence)}; [section]({_anchor(s.title)}) |"
+        )
+    applied = [d for d in DIAGNOSES if verdict.controls[d.key][1]]  # every variant's control holds
+    lines.append(
+        f"| Is each ill-posed comparison explained by a measured control? | "
+        f"{'yes' if len(applied) == len(DIAGNOSES) else f'{len(applied)} of {len(DIAGNOSES)} diagnoses have their control'} | "
+        f"{len(verdict.measurements)} measurements under {len(applied)} diagnoses; "
+        "[measurements](#measurements-beside-their-diagnoses) |"
+    )
+    lines.append(
+        f"| Does the paper's model do what the paper claims? | "
+        f"{sum(c.passed for c, _ in verdict.claims)} of {len(verdict.claims)} claim checks reproduced | "
+        "[the paper's claims](#the-papers-claims-reproduced-or-not) |"
+    )
+    lines.append("")
+    if failures:
+        lines += ["## Predictions that fail", "", "| check | measured | tolerance | source |", "|---|---|---|---|"]
+        lines += [f"| {c.name} | {_value(c)} | {c.tolerance} | {c.source}; {c.detail} |" for c in failures]
+        lines.append("")
+        notes = [(key, note) for key, note in NOTES if any(key in c.name for c in failures)]
+        if notes:
+            lines += ["What these failures may mean (notes written before the measurements):", ""]
+            for key, note in notes:
+                names = ", ".join(f"`{c.name}`" for c in failures if key in c.name)
+                lines += [f"- {names}: {note}", ""]
+    lines += _measurements(verdict)
+    lines += _claims(verdict)
+    lines += [
+        "## All checks",
+        "",
+        "| check | role | measured | tolerance | result | source |",
+        "|---|---|---|---|---|---|",
     ]
     for c in checks:
-        v = "nan" if c.value != c.value else f"{c.value:.4g}"
         note = c.source + (f"; {c.detail}" if c.detail else "")
-        lines.append(f"| {c.name} | {v} | {c.tolerance} | {'PASS' if c.passed else '**FAIL**'} | {note} |")
+        result = "PASS" if c.passed else ("**FAIL**" if role[id(c)] == "prediction" else "not met")
+        lines.append(f"| {c.name} | {role[id(c)]} | {_value(c)} | {c.tolerance} | {result} | {note} |")
     lines.append("")
-    notes = [(key, note) for key, note in NOTES if any(key in c.name for c in failures)]
-    if notes:
-        lines += ["## What the failures may mean", ""]
-        for key, note in notes:
-            names = ", ".join(f"`{c.name}`" for c in failures if key in c.name)
-            lines += [f"- {names}: {note}", ""]
     for s in sections:
         lines += [f"## {s.title}", ""] + s.text + [""] + LIMITS.get(s.title, [])
     path.write_text("\n".join(lines))
+
+
+def _measurements(verdict):
+    lines = [
+        "## Measurements beside their diagnoses",
+        "",
+        "Comparisons whose continuum problem is ill-posed on these grids (or that measure the machine), moved out "
+        "of the predictions because a measured control in the suite shows the cause. A diagnosis whose control is "
+        "missing or fails moves nothing: its items stay predictions.",
+        "",
+    ]
+    for d in DIAGNOSES:
+        found, holds = verdict.controls[d.key]
+        items = [c for c, dd in verdict.measurements if dd.key == d.key]
+        lines += [f"### {d.key}", "", d.cause, ""]
+        if not found:
+            lines += [f"Control ({d.control_text}): **not measured in this run**, so the diagnosis is not applied.", ""]
+            continue
+        state = (
+            "holds"
+            if holds
+            else "**does not hold for every variant**: the diagnosis is applied only to the items whose own "
+            "variant's control holds"
+        )
+        lines += [f"Control ({d.control_text}): {state}.", ""]
+        lines += ["| control check | measured | tolerance | result |", "|---|---|---|---|"]
+        lines += [f"| {c.name} | {_value(c)} | {c.tolerance} | {'PASS' if c.passed else '**FAIL**'} |" for c in found]
+        lines.append("")
+        if items:
+            lines += [f"Items moved ({len(items)}):", "", "| measurement | measured | would-be tolerance | met |"]
+            lines += ["|---|---|---|---|"]
+            lines += [f"| {c.name} | {_value(c)} | {c.tolerance} | {'yes' if c.passed else 'no'} |" for c in items]
+            lines.append("")
+    return lines
+
+
+def _claims(verdict):
+    lines = [
+        "## The paper's claims, reproduced or not",
+        "",
+        "What the paper says of its model and scheme, tested on the paper's scenarios. A claim not reproduced "
+        "is a finding about the paper, not a defect of this code, and does not set the exit status.",
+        "",
+        "| claim | reproduced | checks |",
+        "|---|---|---|",
+    ]
+    for key, claim, _ in CLAIMS:
+        mine = [c for c, k in verdict.claims if k == key]
+        if not mine:
+            lines.append(f"| {claim} | not tested in this run | |")
+            continue
+        yes = sum(c.passed for c in mine)
+        answer = "yes" if yes == len(mine) else ("no" if yes == 0 else f"in {yes} of {len(mine)}")
+        detail = "; ".join(f"`{c.name}` {_value(c)} ({'yes' if c.passed else 'no'})" for c in mine)
+        lines.append(f"| {claim} | {answer} | {detail} |")
+    lines += [
+        "",
+        "The paper's claim that eta, xi, phi need no retuning when the mesh changes is tested by the mesh "
+        "invariance section, whose checks are predictions (convergence under refinement).",
+        "",
+    ]
+    return lines
 
 
 if __name__ == "__main__":

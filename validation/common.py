@@ -25,6 +25,7 @@ __all__ = [
 #: reruns of single sections with --only)
 SECTION_ORDER = (
     "Benchmarks: Kirchhoff plates and the roll-up",
+    "The energy of a prescribed shape: FEM and FD against an independent quadrature of W",
     "FD against FEM on the paper's scenarios",
     "FD against FEM where the bending length is resolved",
     "FD against FEM on a flag held along its pole",

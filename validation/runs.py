@@ -61,10 +61,16 @@ def scenario_with(name, phi=None, xi=None):
 
 
 class Runner:
-    def __init__(self, *, dt_newmark, dt_semi, log=print):
+    def __init__(self, *, dt_newmark, dt_semi, log=print, progress=False):
         self.dt_newmark, self.dt_semi = dt_newmark, dt_semi
         self.cache = {}
         self.log = log
+        self.progress = progress  # a progress display for every run (cosserat_fem.progress)
+
+    def _bar(self, t_end, label):
+        from cosserat_fem.progress import Progress
+
+        return Progress(t_end, label=label, interval=10.0, last_line=False) if self.progress else None
 
     def dynamic(self, name, n, disc, t_end, *, every=None, phi=None, xi=None):
         key = (name, n, disc, phi, t_end, every) + (() if xi is None else (xi,))
@@ -77,11 +83,18 @@ class Runner:
         with Timer() as clock:
             try:
                 run.shell, run.problem, x0 = sc.build(nodes=(n, n), discretization=disc, support="held")
-                gen = run.problem.simulate(t_end, dt, every=every or t_end / 8, initial=x0, integrator=integrator)
-                for state in gen:
-                    run.states.append(state)
-                    if not np.all(np.isfinite(state.dofs)):
-                        raise FloatingPointError(f"non-finite positions at t = {state.t:.4g}")
+                bar = self._bar(t_end, run.describe())
+                gen = run.problem.simulate(
+                    t_end, dt, every=every or t_end / 8, initial=x0, integrator=integrator, progress=bar
+                )
+                try:
+                    for state in gen:
+                        run.states.append(state)
+                        if not np.all(np.isfinite(state.dofs)):
+                            raise FloatingPointError(f"non-finite positions at t = {state.t:.4g}")
+                finally:
+                    if bar is not None:
+                        bar.close()
             except Exception as exc:  # kept and reported as FAIL
                 t = run.states[-1].t if run.states else 0.0
                 run.error = f"{type(exc).__name__} after t = {t:.4g}: {exc}"[:400]

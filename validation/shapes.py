@@ -89,6 +89,28 @@ def compare_dynamic(sec, rows, runner, name, grids, t_end, *, xi=None):
     variants = {v: {n: runner.dynamic(name, n, v, t_end, xi=xi) for n in grids} for v in VARIANTS}
     label = f"t={t_end}" if xi is None else f"t={t_end} xi={xi:g}"
     _compare_family(sec, rows, name, grids, fem, variants, label)
+    if name in BUCKLING and xi is None:  # the control of the buckling diagnosis: the first output time
+        early = {n: _Early(r) for n, r in fem.items()}
+        t = next((r.final.t for r in early.values() if r.final is not None), t_end / 8)
+        runs = {v: {n: _Early(r) for n, r in rs.items()} for v, rs in variants.items()}
+        _compare_family(sec, rows, name, grids, early, runs, f"t={t:g} early")
+
+
+#: the scenarios whose sheets buckle during the compared time (their shapes are also compared at
+#: the first output time, the control of the diagnosis in validation/verdicts.py)
+BUCKLING = ("folds", "creases")
+
+
+class _Early:
+    """A run seen at its first output time after the start (``final`` is that state)."""
+
+    def __init__(self, run):
+        self.shell, self.problem, self.key = run.shell, run.problem, run.key
+        self.final = run.states[1] if len(run.states) > 1 else None
+        self.error = run.error if self.final is None else None
+
+    def describe(self):
+        return f"{self.key[0]} {self.key[1]}x{self.key[1]} {self.key[2]} at its first output time"
 
 
 def fd_vs_fem(runner, cases, statics):
