@@ -1,8 +1,10 @@
-"""Re-render the README's scenario pictures from run folders (small PNGs in docs/images).
+"""Re-render the README's scenario pictures from run folders (1200 x 900 PNGs in docs/images),
+with the renderer's lights, ground, shadow and each run's camera (or the default one).
 
-for n in tablecloth square-tablecloth flag flag-20 folds creases handkerchief; do
-    cosserat-fem run $n --out results/$n; done
+for n in tablecloth square-tablecloth flag folds creases handkerchief; do
+    cosserat-fem run $n --out results/$n --no-render; done
 python docs/make_images.py results
+cosserat-fem demo --out results/demo && cp results/demo/rollup.png docs/images/
 """
 
 import json
@@ -28,7 +30,9 @@ def main(root):
             out / f"{s['scenario']}.png",
             camera=cfg.get("camera"),
             table=cfg.get("table"),
-            window_size=(480, 384),
+            scalars=cfg.get("scalars") or "mean_curvature",
+            gravity=s.get("gravity"),
+            window_size=(1200, 900),
             title=title,
         )
         print(out / f"{s['scenario']}.png")
