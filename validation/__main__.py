@@ -36,7 +36,10 @@ CONFIG = {
         ],
         "static": [("square-tablecloth", (16, 31))],
         "resolved": [("square-tablecloth", (11, 16), 1.0)],
-        "pole": [("flag-pole", (8, 15), 2.0)],
+        # the control of the point-pin diagnosis: on 8 and 15 nodes the paper variant's distance is
+        # pre-asymptotic (fitted rate 0.44 with dt_semi 0.01, 0.005 and 0.0025 alike, 8/15/20 nodes
+        # too), on 15 and 30 it converges as in the full mode (0.75 to 0.79; measured 2026-12-17)
+        "pole": [("flag-pole", (15, 30), 2.0)],
         "symmetry": (16, 1.0, (16, 31)),
         "invariance": [("flag", (8, 15, 20), 2.0)],
         "codazzi": ("flag", (8, 15), 2.0),
