@@ -1,10 +1,11 @@
-"""Renders of FEM and the FD variants side by side (small PNGs, one row of panels each)."""
+"""Renders of FEM and the FD variants side by side (one PNG per scenario, one panel per
+discretisation, the package's renderer in each)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from cosserat_fem.render import import_pyvista, surface_mesh
+from cosserat_fem.render import surface_mesh
 
 from .common import Section
 from .runs import scenario
@@ -12,27 +13,36 @@ from .runs import scenario
 PANELS = ("fem", "fd:paper", "fd:one-sided")
 
 
-def side_by_side(runs, path, *, camera=None, title=""):
-    """One PNG, one panel per run (dict label -> Run), shaded by mean curvature on a common scale."""
-    pv = import_pyvista()
+def side_by_side(runs, path, *, camera=None, title="", table=None, size=(800, 600)):
+    """One PNG, one panel per run (dict label -> Run), each a full scene of the package's renderer
+    (lights, ground, shadow), all with one camera (the scenario's, or the default camera framing
+    every panel's shape) and one colour scale of the mean curvature (its bar on the last panel)."""
+    import imageio.v2 as imageio
+
+    from cosserat_fem.render import Scene, default_camera, table_solids
+    from cosserat_fem.run import gravity_of
+
     ok = {k: r for k, r in runs.items() if not r.error}
     meshes = {k: surface_mesh(r.shell, r.final, per_element=2) for k, r in ok.items()}
     hi = max([float(np.nanpercentile(np.abs(m.point_data["mean_curvature"]), 98)) for m in meshes.values()] + [1e-12])
-    pl = pv.Plotter(off_screen=True, shape=(1, len(runs)), window_size=(300 * len(runs), 260), border=False)
-    pl.set_background("white")
-    for i, (label, run) in enumerate(runs.items()):
-        pl.subplot(0, i)
+    gravity = next((gravity_of(r.problem) for r in ok.values()), None)
+    solids = table_solids(table) if table else []
+    if camera is None and meshes:
+        camera = default_camera(np.vstack([m.points for m in meshes.values()] + [s.points for s in solids]), gravity)
+    panels = []
+    for k, (label, run) in enumerate(runs.items()):
+        scene = Scene(size=size, gravity=gravity, title=label + (" FAILED" if run.error else ""))
         if label in meshes:
             m = meshes[label]
-            m.point_data["H"] = np.nan_to_num(m.point_data["mean_curvature"])
-            pl.add_mesh(m, scalars="H", cmap="coolwarm", clim=(-hi, hi), smooth_shading=True, show_scalar_bar=False)
-        pl.add_text(f"{label}" + (" FAILED" if run.error else ""), font_size=9, color="black")
-        if camera is not None:
-            pl.camera_position = [tuple(c) for c in camera]
+            m.point_data["mean_curvature"] = np.nan_to_num(m.point_data["mean_curvature"])
+            scene.surface(m, scalars="mean_curvature", clim=(-hi, hi), scalar_bar=k == len(runs) - 1)
+            for solid in solids:
+                scene.solid(solid)
+            panels.append(np.asarray(scene.save(None, camera=camera))[..., :3])
         else:
-            pl.view_isometric()
-    pl.screenshot(str(path))
-    pl.close()
+            scene.plotter.close()
+            panels.append(np.full((size[1], size[0], 3), 255, dtype=np.uint8))
+    imageio.imwrite(str(path), np.concatenate(panels, axis=1))
     return path
 
 
@@ -59,10 +69,11 @@ def renders(runner, cases, out_dir, panels=PANELS):
             }
         else:
             runs = {d: runner.dynamic(name, n, d, t_end) for d in panels}
-        cam = scenario(name).render.get("camera")
+        cfg = scenario(name).render
+        cam, table = cfg.get("camera"), cfg.get("table")
         fname = f"render-{name}{'-static' if static else ''}.png"
         try:
-            side_by_side(runs, out_dir / fname, camera=cam)
+            side_by_side(runs, out_dir / fname, camera=cam, table=table)
             sec.text.append(f"| {name} {n}x{n} {'static' if static else f't={t_end}'} | ![{name}]({fname}) |")
         except Exception as exc:
             sec.text.append(f"| {name} | render failed: {type(exc).__name__}: {exc} |")
