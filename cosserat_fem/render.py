@@ -324,10 +324,13 @@ class Scene:
         key = focal + dist * (0.7 * up + 0.4 * side + 0.7 * view / dist)
         fill = focal + dist * (0.1 * up - 0.8 * side + 0.6 * view / dist)
         rim = focal + dist * (0.5 * up - 0.9 * view / dist)
-        for where, intensity in ((key, 0.8), (fill, 0.4), (rim, 0.25)):
+        for where, intensity in ((key, 0.6), (fill, 0.3), (rim, 0.2)):
             light = pv.Light(position=tuple(where), focal_point=tuple(focal), light_type="scene light")
             light.intensity = intensity
             self.plotter.add_light(light)
+        head = pv.Light(light_type="headlight")  # so that a sheet facing the camera is never in the dark
+        head.intensity = 0.35
+        self.plotter.add_light(head)
 
     def save(self, path, *, camera=None, extra=()):
         """Frame, light and write the PNG; returns the path (path None: the image, (h, w, 3) uint8)."""

@@ -25,7 +25,9 @@ except ModuleNotFoundError:  # pragma: no cover
 SI_PINNED = {
     "tablecloth-si": ("7x7", 0.05, "lowest_point", -0.013411578988546533, 0.0008323986120604425),
     "curtain": ("7x7", 0.05, "centroid_z", 8.380824436653796e-05, 5.812877920800386e-06),
-    "flag-si": ("7x7", 0.025, "lowest_point", -0.00016590341741677542, 0.00013458264335256697),
+    # flag-si's gravity is along -x: since 2026-12-17 its lowest point is measured along gravity (the
+    # height x; it was z, -0.00016590341741677542); the elastic energy, the physics, is unchanged
+    "flag-si": ("7x7", 0.025, "lowest_point", -0.002962914115584539, 0.00013458264335256697),
 }
 
 
@@ -34,7 +36,7 @@ def test_si_scenario_runs_from_the_cli(name, tmp_path, capsys):
     nodes, t_end, metric, value, elastic = SI_PINNED[name]
     assert main(["run", name, "--nodes", nodes, "--t-end", str(t_end), "--out", str(tmp_path), "--no-render"]) == 0
     out = capsys.readouterr().out
-    assert re.search(r"lowest point z = \S+ m; area \S+ m\^2", out), out
+    assert re.search(r"lowest point \((z|height along -g)\) \S+ m, sag along gravity \S+ m; area \S+ m\^2", out), out
     assert "units: SI" in out
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["status"] == "finished"
