@@ -74,7 +74,7 @@ def run_scenario(
     static=None,
     animate=False,
     render=True,
-    progress=True,
+    progress=False,
     resume=False,
     overwrite=False,
     checkpoint_every=50,
@@ -90,7 +90,7 @@ def run_scenario(
     (width, height) in pixels, default 1600 x 1200) and, with ``animate`` (True or "mp4": an
     H.264 film at the output interval's frame rate; "gif"), animation.mp4 or .gif. ``progress``:
     True for a :class:`~cosserat_fem.progress.Progress` display on stderr, a callable receiving
-    the step dicts, or False. A folder that is not empty is
+    the step dicts, or False (the default: the library is silent; the CLI shows it). A folder that is not empty is
     refused unless ``resume`` (continue the run from its checkpoint: the same result as an
     uninterrupted run; dt and t_end may be changed, e.g. a smaller dt after a failure) or
     ``overwrite`` (replace the run's files). If the run fails, the last good state is saved as
