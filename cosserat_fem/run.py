@@ -253,8 +253,8 @@ def run_scenario(
     if render:
         from .render import DEFAULT_SIZE, render_mesh
 
-        size = " x ".join(str(n) for n in shell.grid.shape) + (" nodes" if len(shell.grid.shape) == 1 else "")
-        title = f"{scenario.name} ({size}, {summary['discretization']})"
+        grid = " x ".join(str(n) for n in shell.grid.shape) + (" nodes" if len(shell.grid.shape) == 1 else "")
+        title = f"{scenario.name} ({grid}, {summary['discretization']})"
         render_mesh(
             read_frame(out),
             out / "final.png",
