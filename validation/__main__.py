@@ -331,7 +331,11 @@ NOTES = [
         "folds t=",
         "The folds and creases sheets buckle: which way each fold goes is decided by differences at the "
         "level of the discretisation error, so after the buckling the shapes of two discretisations need "
-        "not approach each other on these grids (a hypothesis, not verified separately).",
+        "not approach each other on these grids. Tested (2026-12-17) by the same comparison at the first "
+        "output time, t = 0.25: the distances do not shrink there either, so the buckling does not explain "
+        "it. Not verified: that the point loads (concentrated forces on a membrane, singular in the "
+        "continuum like the flag's point pins) are the cause; nor excluded: a defect that shows only under "
+        "point loads.",
     ),
     ("creases t=", "See the note on the folds."),
     (
