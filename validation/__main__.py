@@ -396,7 +396,8 @@ LIMITS = {
 def _rerun_line(rerun):
     took = "" if rerun.get("seconds") is None else f" in {rerun['seconds']} s"
     sections = ", ".join(rerun["sections"])
-    return f"- Rerun with `--only` on {rerun['date']}{took}: {sections}."
+    how = rerun.get("how", "with `--only`")
+    return f"- Rerun {how} on {rerun['date']}{took}: {sections}."
 
 
 #: the question each section answers (the headline table)
