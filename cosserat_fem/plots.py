@@ -37,11 +37,13 @@ def read_history(folder):
         raise RenderError(f"{path} cannot be read ({exc}); rerun the run with --overwrite") from None
 
 
-def plot_run(folder, path=None):
+def plot_run(folder, path=None, *, summary=None):
     """Write ``folder/plots.png`` (or ``path``) for the run in ``folder``; returns the path.
-    RenderError if the folder is not a run or has no history to plot."""
+    summary: the run's summary dict (default: its summary.json; the runner passes it, so that
+    summary.json says "finished" only once every file of the run is written). RenderError if the
+    folder is not a run or has no history to plot."""
     folder = Path(folder)
-    if not is_run_folder(folder):
+    if summary is None and not is_run_folder(folder):
         raise RenderError(
             f"{str(folder)!r} is not a run folder (no summary.json from `cosserat-fem run`); "
             "give the --out folder of a run"
@@ -51,7 +53,8 @@ def plot_run(folder, path=None):
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    summary = json.loads((folder / "summary.json").read_text())
+    if summary is None:
+        summary = json.loads((folder / "summary.json").read_text())
     history = read_history(folder)
     path = folder / "plots.png" if path is None else Path(path)
     title = f"{summary['scenario']} ({summary['nodes'][0]} x {summary['nodes'][1]}, {summary['discretization']})"

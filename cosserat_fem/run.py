@@ -245,11 +245,10 @@ def run_scenario(
     if contact is not None:
         summary["contact"] = contact.summary(last.dofs, last.t, summary.get("energies"))
     obstacles = contact.meshes(last.t, body_size(shell)) if contact is not None and contact.obstacles else ()
-    write_summary(out, summary)
     if plots:
         from .plots import plot_run
 
-        summary["plots"] = str(plot_run(out))
+        summary["plots"] = str(plot_run(out, summary=summary))
     if render:
         from .render import DEFAULT_SIZE, render_mesh
 

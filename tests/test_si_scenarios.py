@@ -137,6 +137,8 @@ def test_calibrate_command(capsys):
 def test_a_paper_scenario_prints_bare_numbers_and_says_so(tmp_path, capsys):
     assert main(["run", "flag", "--nodes", "4x4", "--t-end", "0.1", "--out", str(tmp_path), "--no-render"]) == 0
     out = capsys.readouterr().out
-    assert re.search(r"lowest point z = \S+; area \S+ \(rest \S+\); units: paper", out), out
+    assert re.search(
+        r"lowest point \((z|height along -g)\) \S+, sag along gravity \S+; area \S+ \(rest \S+\); units: paper", out
+    ), out
     units = json.loads((tmp_path / "summary.json").read_text())["units"]
     assert units["system"] == "paper" and "no units" in units["note"]

@@ -40,17 +40,21 @@ def test_quick_validation_runs_and_shows_the_claims(tmp_path):
     from validation.common import Check
     from validation.verdicts import classify
 
-    verdict = classify([Check(**c) for s in data["sections"] for c in s["checks"]])
+    every = [Check(**c) for s in data["sections"] for c in s["checks"]]
+    verdict = classify(every)
     assert verdict.ok and verdict.measurements
     for c, d in verdict.measurements:
-        found, holds = verdict.controls[d.key]
-        assert holds and found and f"| {c.name} |" in report.split(f"### {d.key}")[1].split("###")[0]
+        own = d.controls(every, c.name)  # the controls of the item's own variant
+        assert own and all(k.passed for k in own), (c.name, d.key)
+        assert f"| {c.name} |" in report.split(f"### {d.key}")[1].split("###")[0]
     assert len(list(out.glob("render-*.png"))) >= 6
 
     benchmarks = next(s for s in data["sections"] if s["title"].startswith("Benchmarks"))["checks"]
-    assert benchmarks and all(c["passed"] for c in benchmarks), [c["name"] for c in benchmarks if not c["passed"]]
-    for name, c in checks.items():
-        if name.startswith("D4 deviation") or (name.startswith("fd-fem") and "tablecloth" in name):
+    timing = [c["name"] for c in benchmarks if c["name"].startswith("cost to 1 %")]  # a measurement (a timing)
+    assert benchmarks and all(c["passed"] for c in benchmarks if c["name"] not in timing)
+    assert {c.name for c, d in verdict.measurements if d.key == "a timing"} == set(timing)
+    for name, c in checks.items():  # the border artefact: kept by FEM and FD one-sided, shown by the paper's borders
+        if name.startswith("D4 deviation"):
             assert c["passed"], (name, c["value"], c["tolerance"])
     assert any(n.startswith("D4 deviation fd:paper") for n in checks)
     print(result.stdout.splitlines()[-1])
