@@ -57,7 +57,9 @@ def plot_run(folder, path=None, *, summary=None):
         summary = json.loads((folder / "summary.json").read_text())
     history = read_history(folder)
     path = folder / "plots.png" if path is None else Path(path)
-    title = f"{summary['scenario']} ({summary['nodes'][0]} x {summary['nodes'][1]}, {summary['discretization']})"
+    nodes = summary["nodes"]
+    grid = " x ".join(str(n) for n in nodes) + (" nodes" if len(nodes) == 1 else "")  # a triangle mesh: a count
+    title = f"{summary['scenario']} ({grid}, {summary['discretization']})"
     if summary["mode"] == "static":
         fig = _static(plt, history.get("static", []), title)
     else:

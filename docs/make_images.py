@@ -13,6 +13,8 @@ from pathlib import Path
 
 from cosserat_fem.render import render_mesh
 from cosserat_fem.run import read_frame
+from cosserat_fem.scenarios import load_scenario
+from cosserat_fem.static import body_size
 
 
 def main(root):
@@ -25,11 +27,17 @@ def main(root):
         s = json.loads(summary.read_text())
         cfg = s.get("render", {})
         title = f"{s['scenario']}, {s['nodes'][0]} x {s['nodes'][1]}, t = {s.get('t', 0):g}"
+        table, obstacles = cfg.get("table"), ()
+        if s.get("contact"):  # the obstacles the run met (the scenario's table is then one of them)
+            shell, problem, _ = load_scenario(s["source"]).build(nodes=tuple(s["nodes"]))
+            if problem.contact is not None and problem.contact.obstacles:
+                table, obstacles = None, problem.contact.meshes(s.get("t", 0.0), body_size(shell))
         render_mesh(
             read_frame(folder),
             out / f"{s['scenario']}.png",
             camera=cfg.get("camera"),
-            table=cfg.get("table"),
+            table=table,
+            obstacles=obstacles,
             scalars=cfg.get("scalars") or "mean_curvature",
             gravity=s.get("gravity"),
             window_size=(1200, 900),

@@ -23,7 +23,9 @@ PINNED = {
     "tablecloth": ("9x9", -0.4525048165937363, 2.804177220116851),
     "square-tablecloth": ("9x9", -0.4542095563266372, 3.250755205635286),
     "sphere-drape": ("9x9", -0.43084996797273756, 0.572369380846074),
-    "sliding": ("5x5", 0.00021560962614465909, 2.831160206463147e-06),
+    # the incline's gravity is tilted from -z: since 2026-12-17 the lowest point is measured along
+    # gravity (it was z, 0.00021560962614465909); the elastic energy, the physics, is unchanged
+    "sliding": ("5x5", -0.4371331921129685, 2.831160206463147e-06),
     # the flag's gravity is along -x: since 2026-12-17 its lowest point is measured along gravity
     # (the height x; it was z, -0.006185351960307291); the elastic energy, the physics, is unchanged
     "flag": ("8x8", -0.04374766784499797, 0.0011410959908744768),
