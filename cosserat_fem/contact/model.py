@@ -103,7 +103,8 @@ class Contact:
 
     # ------------------------------------------------------------------------------------------
     def bind(self, problem):
-        """Set up on a problem's shell: the proxy, the stiffness and the models."""
+        """Set up on a problem's shell: the proxy, the stiffness (default: from the net external
+        load at t = inf and t = 0, the larger finite one) and the models."""
         from ..static import body_size
 
         shell = problem.shell
@@ -114,9 +115,13 @@ class Contact:
         if self.eps_u is None:
             self.eps_u = 0.1 * self.dhat
         if self.stiffness is None:
-            F, _, _ = problem.load_terms(shell.rest_dofs, time=math.inf)
-            total = _net_force(shell, F)
-            pressure = total / shell.rest_area()
+            totals = []
+            for t in (math.inf, 0.0):  # the loads' long-time and starting values (a finite one)
+                with np.errstate(all="ignore"):
+                    F, _, _ = problem.load_terms(shell.rest_dofs, time=t)
+                    totals.append(_net_force(shell, F))
+            finite = [v for v in totals if np.isfinite(v)]
+            pressure = max(finite, default=0.0) / shell.rest_area()
             if not pressure > 0:
                 raise ContactError(
                     "contact: no external load to estimate the barrier stiffness from; give stiffness= "

@@ -262,8 +262,9 @@ class Scenario:
         """(shell, problem, initial dofs). Errors of the pieces (a ``where`` that selects no
         node, a load on fixed nodes...) name the scenario entry they come from (the Problem
         names them ``constraints[i]``, ``loads[i]``). support: "contact" or "held" (default the
-        file's ``[contact] support``): which of the entries marked ``support = true`` carry the
-        cloth, the obstacles (by contact) or the constraints (the paper's held nodes)."""
+        file's ``[contact] support``): "contact" drops the constraints marked ``support = true``
+        (the obstacles carry the cloth); "held" is the paper's setup: those constraints (its held
+        nodes) and no contact at all."""
         variant = discretization_variant(discretization)
         grid = self.mesh(nodes)
         if self.triangles is not None:
@@ -325,11 +326,12 @@ class Scenario:
         return support
 
     def make_contact(self, support="contact"):
-        """The :class:`~cosserat_fem.contact.Contact` of the scenario (None without one, or with
-        support "held" when only support obstacles and no self-contact are left)."""
-        if self.contact is None:
+        """The :class:`~cosserat_fem.contact.Contact` of the scenario, or None: without one, and
+        with support "held", the paper's setup (its held nodes, and no contact of any kind: no
+        obstacles, no self-contact, as the finite-difference reference needs)."""
+        if self.contact is None or support == "held":
             return None
-        obstacles = [make() for make, flag in self.obstacles if not (support == "held" and flag)]
+        obstacles = [make() for make, _ in self.obstacles]
         settings = {k: v for k, v in self.contact.items() if k != "support"}
         if not obstacles and not settings["self_contact"]:
             return None

@@ -2,8 +2,8 @@
 
 The keys are the Python arguments of the obstacles (``cosserat_fem.contact``), plus ``type``,
 ``name`` and the prescribed motion (``velocity``, ``angular_velocity``, ``about``), and
-``support = true`` for an obstacle that is the scenario's support (the table: dropped when the
-scenario is run with ``[contact] support = "held"``, the paper's held nodes, instead).
+``support = true`` for an obstacle that is the scenario's support (the table; informative: with
+``[contact] support = "held"`` the scenario runs as the paper did, held nodes and no contact).
 """
 
 from __future__ import annotations
