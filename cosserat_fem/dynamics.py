@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import CosseratError, SolverError
-from .linalg import combine
+from .linalg import add_on_pattern, combine
 from .predictor import Predictor
 from .progress import as_progress
 from .state import SolveRecord, State, start_of_run
@@ -123,7 +123,7 @@ class DynamicEquations:
         contact = self.p.contact_terms(dofs, self.t, dt, with_tangent)
         if contact is not None:  # the barrier is stored energy; the lagged friction only a potential of the step
             E, friction, g = E + contact[0], contact[1], g + contact[2]
-            K = combine([(1.0, K), (1.0, contact[3])]) if with_tangent else K
+            K = add_on_pattern(K, contact[3]) if with_tangent else K  # the tangent's pattern kept
         self.last = (dofs, float(E), g, F)
         dx = dofs - self.x_hat
         Ma = self.M @ dx / (s.beta * dt * dt)

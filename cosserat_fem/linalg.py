@@ -27,6 +27,7 @@ from .errors import SolverError
 
 __all__ = [
     "LinearSolver",
+    "add_on_pattern",
     "available_backends",
     "combine",
     "pattern_of",
@@ -448,6 +449,33 @@ def same_pattern(A, B):
     if _aliases(pa, pb) and _aliases(ia, ib):
         return True
     return A.nnz == B.nnz and np.array_equal(A.indptr, B.indptr) and np.array_equal(A.indices, B.indices)
+
+
+def add_on_pattern(A, B):
+    """A + B with the CSR pattern of A kept (explicit zeros included) where B's nonzeros all lie
+    on A's pattern (a contact Hessian W^T H W on the element neighbourhoods of the tangent), so
+    that the linear solver's symbolic analysis stays valid; otherwise the plain sparse sum.
+    A, B: sparse (n, n); returns CSR."""
+    if B is None or B.nnz == 0:
+        return A
+    A = A.tocsr()
+    if not A.has_sorted_indices:
+        A = A.sorted_indices()
+    B = B.tocoo()
+    n = A.shape[1]
+    rows = np.repeat(np.arange(A.shape[0], dtype=np.int64), np.diff(A.indptr))
+    keys = rows * n + A.indices
+    want = B.row.astype(np.int64) * n + B.col
+    at = np.searchsorted(keys, want)
+    ok = at < keys.size
+    ok[ok] = keys[at[ok]] == want[ok]
+    if not ok.all():
+        return (A + B).tocsr()
+    data = A.data.copy()
+    np.add.at(data, at, B.data)
+    out = sp.csr_matrix((data, A.indices, A.indptr), shape=A.shape)
+    out.has_sorted_indices = True
+    return out
 
 
 def combine(terms):

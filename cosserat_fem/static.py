@@ -8,7 +8,7 @@ from time import perf_counter
 import numpy as np
 
 from .errors import SolverError
-from .linalg import combine, shift_diagonal
+from .linalg import add_on_pattern, combine, shift_diagonal
 from .secant import SecantPairs
 from .state import SolveRecord, State
 
@@ -45,7 +45,7 @@ class StaticEquations:
         contact = self.p.contact_terms(dofs, self.time, None, with_tangent)
         if contact is not None:  # barrier and lagged friction: part of the potential
             E, g = E + contact[0] + contact[1], g + contact[2]
-            K = combine([(1.0, K), (1.0, contact[3])]) if with_tangent else K
+            K = add_on_pattern(K, contact[3]) if with_tangent else K  # the tangent's pattern kept
         R = g - F
         R[self.p.fixed] = 0.0
         if with_tangent and KL is not None:

@@ -282,7 +282,7 @@ class Contact:
         gap = np.full(len(x), np.inf)
         for o in self.obstacles:
             if hasattr(o, "distance"):
-                gap = np.minimum(gap, o.distance(x, t)[0] - self.offset)
+                gap = np.minimum(gap, o.distance(x, t, hessian=False)[0] - self.offset)
         _, b1, _ = barrier(np.where(np.isfinite(gap), gap, 2 * self.dhat), self.dhat)
         with np.errstate(invalid="ignore"):
             pressure = -self.stiffness * b1 / self.dhat
@@ -336,8 +336,8 @@ class ObstacleContact:
         self.c = contact
         self.proxy = contact.proxy
 
-    def _gaps(self, o, x, t):
-        phi, n, H = o.distance(x, t)
+    def _gaps(self, o, x, t, hessian=False):
+        phi, n, H = o.distance(x, t, hessian)
         return phi - self.c.offset, n, H
 
     def clear(self, x, t):
@@ -360,7 +360,7 @@ class ObstacleContact:
         B = D = 0.0
         grads, rows, blocks = [], [], []
         for i, o in enumerate(self.obstacles):
-            d, n, Hphi = self._gaps(o, x, t)
+            d, n, Hphi = self._gaps(o, x, t, hessian=tangent and not c.projected)
             act = np.flatnonzero(d < c.dhat)
             if act.size:
                 if d[act].min() <= 0:

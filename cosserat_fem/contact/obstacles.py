@@ -6,8 +6,8 @@ The protocol (a new obstacle is a new class with these):
 - ``name`` (str), ``mu`` (friction coefficient >= 0), ``convex`` (bool: the signed distance is
   convex along straight lines, so its tangent line bounds it from below and the step bound of
   :meth:`Contact.max_step` is exact);
-- ``local_distance(X) -> (phi (n,), grad (n, 3), hess (n, 3, 3))``: the signed distance [length]
-  of points X (n, 3) given in the obstacle's own frame, > 0 outside;
+- ``local_distance(X, hessian=True) -> (phi (n,), grad (n, 3), hess (n, 3, 3) or None)``: the
+  signed distance [length] of points X (n, 3) given in the obstacle's own frame, > 0 outside;
 - optional ``local_mesh(extent) -> (V (m, 3), F (k, 3))``: a triangulation for pictures.
 
 The base class :class:`Obstacle` adds the motion: ``motion(t) -> (R (3, 3), T (3,))`` puts the
@@ -106,12 +106,15 @@ class Obstacle:
             raise ContactError(f"{self.name}: motion(t) at t = {t:g} returned an R that is not a rotation")
         return R, T
 
-    def distance(self, x, t=0.0):
-        """Signed distance of world points x (n, 3) at time t: (phi (n,), grad (n, 3), hess (n, 3, 3))."""
+    def distance(self, x, t=0.0, hessian=True):
+        """Signed distance of world points x (n, 3) at time t: (phi (n,), grad (n, 3), hess
+        (n, 3, 3), or None when not ``hessian``)."""
         R, T = self.frame(t)
         X = (np.asarray(x, dtype=float) - T) @ R  # R^T (x - T), row-wise
-        phi, g, H = self.local_distance(X)
-        return phi, g @ R.T, np.einsum("ij,njk,lk->nil", R, H, R)
+        phi, g, H = self.local_distance(X, hessian)
+        if not hessian:
+            return phi, g @ R.T, None
+        return phi, g @ R.T, H if self.motion is None else np.einsum("ij,njk,lk->nil", R, H, R)
 
     def carry(self, x, t0, t1):
         """Where the obstacle's material points at world positions x (n, 3) at time t0 are at t1."""
@@ -145,9 +148,9 @@ class Plane(Obstacle):
             raise ContactError(f"{self.name}: normal must not be zero")
         self.normal = n / np.linalg.norm(n)
 
-    def local_distance(self, X):
+    def local_distance(self, X, hessian=True):
         phi = (X - self.point) @ self.normal
-        return phi, np.broadcast_to(self.normal, X.shape).copy(), np.zeros((X.shape[0], 3, 3))
+        return phi, np.broadcast_to(self.normal, X.shape).copy(), np.zeros((X.shape[0], 3, 3)) if hessian else None
 
     def local_mesh(self, extent):
         n = self.normal
@@ -169,10 +172,12 @@ class Sphere(Obstacle):
         self.center = _vec(self.name, "center", center)
         self.radius = _num(self.name, "radius", radius)
 
-    def local_distance(self, X):
+    def local_distance(self, X, hessian=True):
         r = X - self.center
         rho = np.maximum(np.linalg.norm(r, axis=1), 1e-300)
         n = r / rho[:, None]
+        if not hessian:
+            return rho - self.radius, n, None
         H = (np.eye(3) - n[:, :, None] * n[:, None, :]) / rho[:, None, None]
         return rho - self.radius, n, H
 
@@ -191,16 +196,18 @@ class _RoundedCore(Obstacle):
         """(p (n, 3), Dp (n, 3, 3), inside depth (n,) (> 0 inside C), inward face normal (n, 3))."""
         raise NotImplementedError
 
-    def local_distance(self, X):
+    def local_distance(self, X, hessian=True):
         p, Dp, depth, face = self._closest(X)
         r = X - p
         dist = np.linalg.norm(r, axis=1)
         out = dist > 1e-12 * (1.0 + np.abs(X).max(initial=1.0))
         n = np.where(out[:, None], r / np.maximum(dist, 1e-300)[:, None], face)
+        phi = np.where(out, dist, -depth) - self.rounding
+        if not hessian:
+            return phi, n, None
         H = np.zeros((X.shape[0], 3, 3))
         I = np.eye(3)
         H[out] = (I - n[out, :, None] * n[out, None, :] - Dp[out]) / dist[out, None, None]
-        phi = np.where(out, dist, -depth) - self.rounding
         return phi, n, H
 
 
