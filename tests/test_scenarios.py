@@ -58,6 +58,14 @@ def test_scenario_runs_from_the_cli(name, tmp_path, capsys):
         for field in ("displacement", "mean_curvature", "gaussian_curvature", "energy_density", "codazzi"):
             assert np.all(np.isfinite(mesh.point_data[field]))
     assert "velocity" in mesh.point_data
+    if "contact" in summary:  # contact scenarios: the gap and pressure fields, and the summary entry
+        c = summary["contact"]
+        if load_scenario(name).obstacles:
+            gap, pressure = mesh.point_data["contact_gap"], mesh.point_data["contact_pressure"]
+            assert gap.min() > 0 and np.all(pressure >= 0) and pressure.max() > 0
+            assert c["min_distance_obstacles"] > 0 and c["max_active_pairs"] > 0 and c["barrier_energy"] > 0
+            assert np.linalg.norm(c["normal_force"]) > 0
+        assert c["min_distance_self"] is None or c["min_distance_self"] > 0
     # energy bookkeeping is written and balances to the integration error (with contact the
     # balance starts at the barrier energy of the initial state, and friction's work is dissipated)
     e = summary["energies"]
