@@ -47,9 +47,10 @@ CASES = {
     # Newmark's average acceleration rule leaves ringing (a different scheme, not the same states)
     "hang-alpha": (str(HERE / "scenarios" / "hang.toml"), None, 2.0, 0.5, {"integrator": "generalized-alpha"}),
     "curtain": (str(HERE / "scenarios" / "curtain-breeze.toml"), None, 2.0, 0.2),
-    "tablecloth-31": ("tablecloth", (31, 31), 3.0, 1.0),
+    # the paper's held nodes (the built-in tablecloth drapes by contact by default)
+    "tablecloth-31": ("tablecloth", (31, 31), 3.0, 1.0, {"support": "held"}),
     "flag-20": ("flag-20", None, 10.0, 2.0),
-    "tablecloth-101": ("tablecloth", (101, 101), 3.0, 0.15),
+    "tablecloth-101": ("tablecloth", (101, 101), 3.0, 0.15, {"support": "held"}),
 }
 
 
@@ -79,7 +80,9 @@ def run_case(name, quick):
     source, nodes, t_end, t_quick, *extra = CASES[name]
     t_end = t_quick if quick else t_end
     scenario = load_scenario(source)
-    shell, problem, x0 = scenario.build(nodes=nodes)
+    options = dict(extra[0]) if extra else {}
+    support = options.pop("support", None)
+    shell, problem, x0 = scenario.build(nodes=nodes, **({"support": support} if support else {}))
     timers = Timers()
     timers.wrap(shell, "assemble", "assembly")
     timers.wrap(shell, "damping_matrix", "damping matrix")
@@ -87,7 +90,7 @@ def run_case(name, quick):
     timers.wrap(problem.linear_solver, "resolve", "substitution")
     original = timers.wrap(static, "_line_search", "line search")
     tc = dict(scenario.time)
-    tc.update(extra[0] if extra else {})
+    tc.update(options)
     start = time.perf_counter()
     try:
         frames = problem.simulate(
