@@ -76,7 +76,7 @@ class Timers:
         return inner
 
 
-def run_case(name, quick):
+def run_case(name, quick, tolerance=1e-8):
     source, nodes, t_end, t_quick, *extra = CASES[name]
     t_end = t_quick if quick else t_end
     scenario = load_scenario(source)
@@ -100,6 +100,7 @@ def run_case(name, quick):
             initial=x0,
             integrator=tc["integrator"],
             rho_inf=tc["rho_inf"],
+            tolerance=tolerance,
         )
         state = list(frames)[-1]
     finally:
@@ -154,6 +155,13 @@ def main(argv=None):
     parser.add_argument("--cases", default=None, help="comma-separated subset of " + ", ".join(CASES))
     parser.add_argument("--save-reference", type=Path, default=None, help="write the final dofs here")
     parser.add_argument("--reference", type=Path, default=None, help="compare the final dofs with these")
+    parser.add_argument(
+        "--tolerance",
+        type=float,
+        default=1e-8,
+        help="Newton's tolerance (default the integrator's 1e-8); a tighter one shows whether two codes reach "
+        "the same states where the motion is sensitive (buckling, flutter)",
+    )
     args = parser.parse_args(argv)
     names = args.cases.split(",") if args.cases else [c for c in CASES if c != "tablecloth-101" or args.large]
     for n in names:
@@ -172,16 +180,17 @@ def main(argv=None):
         f"{'target':>7s} {'VBD':>6s} {'d/size':>8s}"
     )
     for name in names:
-        r = run_case(name, args.quick)
+        r = run_case(name, args.quick, args.tolerance)
         s = r["seconds"]
         solve = s.get("factorise + solve", 0.0) + s.get("substitution", 0.0)
         other = r["wall"] - s.get("assembly", 0.0) - solve - s.get("damping matrix", 0.0)
         diff = ""
         if args.save_reference is not None:
             args.save_reference.mkdir(parents=True, exist_ok=True)
-            np.savez(args.save_reference / f"{name}-{r['t_end']:g}.npz", dofs=r["dofs"])
-        if args.reference is not None and (args.reference / f"{name}-{r['t_end']:g}.npz").exists():
-            ref = np.load(args.reference / f"{name}-{r['t_end']:g}.npz")["dofs"]
+            np.savez(args.save_reference / f"{name}-{r['t_end']:g}-{args.tolerance:g}.npz", dofs=r["dofs"])
+        path = None if args.reference is None else args.reference / f"{name}-{r['t_end']:g}-{args.tolerance:g}.npz"
+        if path is not None and path.exists():
+            ref = np.load(path)["dofs"]
             diff = f"{np.abs(r['dofs'] - ref).max() / r['size']:.1e}"
         per = max(r["steps"], 1)
         target = TARGETS.get(name) if not args.quick else None
