@@ -76,8 +76,10 @@ class Timers:
         return inner
 
 
-def run_case(name, quick, tolerance=1e-8):
+def run_case(name, quick, tolerance=1e-8, folder=None):
     source, nodes, t_end, t_quick, *extra = CASES[name]
+    if folder is not None and source.endswith(".toml"):
+        source = str(folder / Path(source).name)
     t_end = t_quick if quick else t_end
     scenario = load_scenario(source)
     options = dict(extra[0]) if extra else {}
@@ -125,10 +127,10 @@ def run_case(name, quick, tolerance=1e-8):
     }
 
 
-def newton_iteration_21(repeats=10):
+def newton_iteration_21(repeats=10, folder=None):
     """Seconds of one full Newton iteration (gradient, tangent, factorisation, solve) at 21 x 21
     nodes, on the hanging cloth's state at t = 0.5 s (median of ``repeats``)."""
-    scenario = load_scenario(CASES["hang"][0])
+    scenario = load_scenario(CASES["hang"][0] if folder is None else str(folder / "hang.toml"))
     shell, problem, x0 = scenario.build()
     x = list(problem.simulate(0.5, 0.01, every=0.5, initial=x0))[-1].dofs
     M = shell.mass_matrix()
@@ -162,12 +164,15 @@ def main(argv=None):
         help="Newton's tolerance (default the integrator's 1e-8); a tighter one shows whether two codes reach "
         "the same states where the motion is sensitive (buckling, flutter)",
     )
+    parser.add_argument(
+        "--scenario-dir", type=Path, default=None, help="read hang.toml and curtain-breeze.toml from here instead"
+    )
     args = parser.parse_args(argv)
     names = args.cases.split(",") if args.cases else [c for c in CASES if c != "tablecloth-101" or args.large]
     for n in names:
         if n not in CASES:
             parser.error(f"unknown case {n!r}; the cases are {', '.join(CASES)}")
-    it, dofs = newton_iteration_21()
+    it, dofs = newton_iteration_21(folder=args.scenario_dir)
     print(
         f"one Newton iteration at 21 x 21 ({dofs} dofs): {1e3 * it['iteration']:.1f} ms "
         f"(tangent assembly {1e3 * it['tangent']:.1f}, factorisation + solve {1e3 * it['solve']:.1f}); "
@@ -180,7 +185,7 @@ def main(argv=None):
         f"{'target':>7s} {'VBD':>6s} {'d/size':>8s}"
     )
     for name in names:
-        r = run_case(name, args.quick, args.tolerance)
+        r = run_case(name, args.quick, args.tolerance, args.scenario_dir)
         s = r["seconds"]
         solve = s.get("factorise + solve", 0.0) + s.get("substitution", 0.0)
         other = r["wall"] - s.get("assembly", 0.0) - solve - s.get("damping matrix", 0.0)
