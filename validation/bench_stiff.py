@@ -84,7 +84,10 @@ def run_case(name, quick, tolerance=1e-8, folder=None):
     scenario = load_scenario(source)
     options = dict(extra[0]) if extra else {}
     support = options.pop("support", None)
-    shell, problem, x0 = scenario.build(nodes=nodes, **({"support": support} if support else {}))
+    try:
+        shell, problem, x0 = scenario.build(nodes=nodes, **({"support": support} if support else {}))
+    except TypeError:  # a checkout from before contact: its scenarios hold the table's nodes
+        shell, problem, x0 = scenario.build(nodes=nodes)
     timers = Timers()
     timers.wrap(shell, "assemble", "assembly")
     timers.wrap(shell, "damping_matrix", "damping matrix")
