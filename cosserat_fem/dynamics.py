@@ -359,6 +359,13 @@ def _simulate(
         generation = problem.linear_solver.generation
         guess = predictor.guess(x, v, a, t, h)
         step = _attempt(problem, scheme, M, C, (x, v, a, g, F), t, h, tangent, tolerance, max_iterations, frozen, guess)
+        fallback = None if step["ok"] else predictor.fallback()
+        if fallback is not None:  # Newton failed from the extrapolation: Newmark's guess before a cut-back
+            spent = step["iterations"]
+            step = _attempt(
+                problem, scheme, M, C, (x, v, a, g, F), t, h, tangent, tolerance, max_iterations, frozen, fallback
+            )
+            step["iterations"] += spent
         entry = {
             "time": t + h,
             "dt": h,

@@ -51,6 +51,16 @@ class Predictor:
         self._last = (newmark, extrapolated)
         return extrapolated if self.kind == "extrapolated" and extrapolated is not None else newmark
 
+    def fallback(self):
+        """Newmark's guess for the step in progress if the extrapolation was used, else None:
+        where Newton does not converge from the extrapolated iterate (measured once, the flag in
+        its stream at t = 9.7: it stalled at 5e-4 after 15 iterations), the step is tried from
+        Newmark's before it is cut back, so that the steps stay those of Newmark's predictor."""
+        if self._last is None or self._last[1] is None or self.kind != "extrapolated":
+            return None
+        self.kind = "newmark"
+        return self._last[0]
+
     def accept(self, t, x, x_new, scale):
         """The step from x at t was accepted with result x_new: keep x in the history and choose
         the predictor that came closer to x_new (max over the dofs of |error| / scale)."""

@@ -19,7 +19,7 @@ def test_the_extrapolation_is_exact_for_quadratic_motion_on_unequal_steps(rng):
 def test_newmarks_predictor_until_two_earlier_states_are_known(rng):
     x, v, a = rng.normal(size=(3, 5))
     p = Predictor(kind="extrapolated")
-    assert np.array_equal(p.guess(x, v, a, 0.0, 0.1), x + 0.1 * v + 0.005 * a)
+    assert np.allclose(p.guess(x, v, a, 0.0, 0.1), x + 0.1 * v + 0.5 * 0.1 * 0.1 * a, rtol=1e-14, atol=1e-15)
 
 
 def test_the_predictor_that_came_closer_is_used_next(rng):
@@ -42,3 +42,15 @@ def test_the_predictor_that_came_closer_is_used_next(rng):
 def test_a_bad_kind_is_refused():
     with pytest.raises(SolverError, match="predictor kind"):
         Predictor(kind="cubic")
+
+
+def test_a_failed_extrapolation_falls_back_to_newmarks_guess(rng):
+    x, v, a = rng.normal(size=(3, 6))
+    p = Predictor(history=((0.0, x - 0.2), (0.1, x - 0.1)), kind="extrapolated")
+    newmark = x + 0.1 * v + 0.5 * 0.1 * 0.1 * a
+    assert not np.allclose(p.guess(x, v, a, 0.2, 0.1), newmark, rtol=1e-12, atol=0)
+    assert np.allclose(p.fallback(), newmark, rtol=1e-14, atol=1e-15)
+    assert p.fallback() is None  # once: Newmark's guess has no fallback
+    p = Predictor(history=((0.0, x - 0.2), (0.1, x - 0.1)), kind="newmark")
+    p.guess(x, v, a, 0.2, 0.1)
+    assert p.fallback() is None
