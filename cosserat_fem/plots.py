@@ -6,6 +6,7 @@ factor it was taken at. Reads summary.json and history.json (written by the runn
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -64,7 +65,9 @@ def plot_run(folder, path=None, *, summary=None):
         fig = _static(plt, history.get("static", []), title)
     else:
         fig = _dynamic(plt, history, title)
-    fig.savefig(path, dpi=120)
+    with warnings.catch_warnings():  # a flat curve (one dt, constant iterations): matplotlib widens it itself
+        warnings.filterwarnings("ignore", message="Attempting to set identical low and high")
+        fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
 

@@ -208,7 +208,8 @@ def test_bad_contact_input_gets_one_line_errors():
         rigid_motion(velocity=(0, 0, float("inf")))
 
     def path(t):
-        return np.eye(3), np.array([0.0, 0.0, np.log(t)])  # -inf at t = 0
+        with np.errstate(divide="ignore"):
+            return np.eye(3), np.array([0.0, 0.0, np.log(t)])  # -inf at t = 0
 
     problem = Problem(
         shell, loads=[Gravity((0, 0, -G))], contact=Contact([Plane((0, 0, -0.005), motion=path)], dhat=0.01)
