@@ -3,6 +3,7 @@
 
 import math
 
+import ipctk  # noqa: E402, F401  (the test extra installs it: a missing ipctk fails, not skips)
 import numpy as np
 import pytest
 
@@ -11,8 +12,6 @@ from cosserat_fem.contact import Contact, Plane
 from cosserat_fem.contact.intersections import crossing_pairs, sampled_surface
 from cosserat_fem.contact.proxy import grid_triangles
 from cosserat_fem.errors import ContactError
-
-pytest.importorskip("ipctk")
 
 R = 0.2 / math.pi  # the fold's radius: the fold takes a1 in [0.4, 0.6]
 

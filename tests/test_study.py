@@ -9,10 +9,9 @@ import os
 import signal
 import time
 
+import distributed  # noqa: E402, F401  (the test extra installs both: missing, they fail, not skip)
+import pandas  # noqa: E402, F401
 import pytest
-
-pytest.importorskip("distributed")
-pytest.importorskip("pandas")
 
 from cosserat_fem.cli import main  # noqa: E402
 from cosserat_fem.errors import StudyError  # noqa: E402

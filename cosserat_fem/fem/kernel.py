@@ -187,6 +187,8 @@ class ElementKernel:
         # reference tables of the five derivatives, shape (5, 16, nq), and their physical scaling
         self.T = np.stack([tables[pq] for pq in DERIVATIVES])
         self.N0 = tables[(0, 0)]  # values of the 16 reference functions, (16, nq)
+        # products N_f(q) N_g(q) of the reference functions, (nq, 16 x 16): the mass matrices' table
+        self._basis_products = np.einsum("fq,gq->qfg", self.N0, self.N0).reshape(weights.size, 256)
         self.inv_h = np.stack([1.0 / (hx**p * hy**q) for p, q in DERIVATIVES], axis=1)  # (nel, 5)
         self.nq = weights.size
         ne = self.elements.shape[0]
@@ -303,12 +305,10 @@ class ElementKernel:
 
         The scalar element matrices come from one product of the point weights with the fixed
         table of basis products, and are added along the tangent's scatter plan (the damping
-        matrix of the paper's area rule is made at every time step: measured on 2026-12-17,
-        21 x 21 nodes, 18 ms -> see validation/bench_stiff.py)."""
+        matrix of the paper's area rule is made at every time step; on 2026-12-17 at 21 x 21 nodes
+        this was 2.5 to 3.5 times cheaper than adding its node blocks one by one)."""
         data = self.pattern.zeros()
         nq = self.nq
-        if not hasattr(self, "_basis_products"):  # (nq, 16 x 16): N_f(q) N_g(q)
-            self._basis_products = np.einsum("fq,gq->qfg", self.N0, self.N0).reshape(nq, 256)
         eye = np.eye(3).reshape(1, 1, 1, 3, 3, 1, 1)
         for index, chunk in enumerate(self.chunks):
             n = chunk.stop - chunk.start
