@@ -15,7 +15,7 @@ from .errors import (
 from .fem.shell import Shell
 from .fem.trishell import TriShell
 from .geometry import SurfaceGeometry
-from .loads import EdgeLoad, EdgeMoment, Fluid, Gravity, NormalLoad, PointLoad, SurfaceLoad
+from .loads import EdgeLoad, EdgeMoment, Fluid, Gravity, NormalLoad, PatchLoad, PointLoad, SurfaceLoad
 from .materials import Material, MixedMaterial
 from .orthotropic import OrthotropicMaterial
 from .problem import Problem
@@ -45,6 +45,7 @@ __all__ = [
     "MixedMaterial",
     "OrthotropicMaterial",
     "Pin",
+    "PatchLoad",
     "PointLoad",
     "Problem",
     "ScenarioError",

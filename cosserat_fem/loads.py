@@ -20,7 +20,17 @@ import scipy.sparse as sp
 from .errors import LoadError
 from .selection import select_nodes
 
-__all__ = ["LoadTerms", "SurfaceLoad", "PointLoad", "EdgeLoad", "EdgeMoment", "Gravity", "Fluid", "NormalLoad"]
+__all__ = [
+    "LoadTerms",
+    "SurfaceLoad",
+    "PatchLoad",
+    "PointLoad",
+    "EdgeLoad",
+    "EdgeMoment",
+    "Gravity",
+    "Fluid",
+    "NormalLoad",
+]
 
 
 @dataclass
@@ -108,6 +118,54 @@ class SurfaceLoad(_Cached):
 
     def __repr__(self):
         return f"SurfaceLoad(traction={self.traction!r})"
+
+
+class PatchLoad(_Cached):
+    """A dead force [F] spread over a small parametric disk around each of ``centers``: a finger
+    press, or a point force made well-posed. (A point force on a membrane has no continuum limit:
+    the displacement under it grows like log(1/h) under refinement; spread over a disk of fixed
+    size it converges.)
+
+    centers: (a1, a2) pairs; radius: the disks' parametric radius [L]; force: 3-vector, the total
+    on each disk. The traction is proportional to (1 - (r / radius)^2)^2 inside the disk (C1 at
+    its rim, so the quadrature of the load converges at the element's order) and is normalised on
+    the shell's own surface quadrature, so that each disk carries exactly ``force`` on every grid.
+    """
+
+    def __init__(self, centers, radius, force, *, factor=1.0):
+        c = np.asarray(centers, dtype=float)
+        if c.ndim == 1:
+            c = c[None, :]
+        if c.ndim != 2 or c.shape[1] != 2 or not c.size or not np.all(np.isfinite(c)):
+            raise LoadError(f"PatchLoad: centers must be finite (a1, a2) pairs, got {centers!r}")
+        if not (isinstance(radius, numbers.Real) and np.isfinite(radius) and radius > 0):
+            raise LoadError(f"PatchLoad: radius must be a positive number, got {radius!r}")
+        self.centers, self.radius = c, float(radius)
+        self.force = _vector("force", force)
+        self.factor = _factor(factor)
+
+    def _build(self, shell):
+        a1, a2, w = shell.surface_quadrature()
+        f = np.zeros((a1.size, 3))
+        for c1, c2 in self.centers:
+            s = ((a1 - c1) ** 2 + (a2 - c2) ** 2) / self.radius**2
+            p = np.where(s < 1.0, (1.0 - s) ** 2, 0.0)
+            total = float(p @ w)
+            if total <= 0.0:
+                raise LoadError(
+                    f"PatchLoad: the disk of radius {self.radius:g} around ({c1:g}, {c2:g}) holds no quadrature "
+                    "point of the shell: put it inside the domain, or make it larger than the element size"
+                )
+            f += (p / total)[:, None] * self.force
+        P = shell.point_operator(a1, a2)
+        return P.T @ (f * w[:, None]).ravel()
+
+    def terms(self, shell, dofs, time=0.0, velocity=None):
+        F = self.scale(time) * self._setup(shell)
+        return LoadTerms(F, None, -float(F @ dofs))
+
+    def __repr__(self):
+        return f"PatchLoad(centers={self.centers.tolist()}, radius={self.radius:g}, force={self.force.tolist()})"
 
 
 class PointLoad(_Cached):

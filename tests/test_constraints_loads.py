@@ -10,6 +10,7 @@ from cosserat_fem import (
     EdgeMoment,
     LoadError,
     Material,
+    PatchLoad,
     Pin,
     PointLoad,
     Problem,
@@ -87,6 +88,49 @@ def test_consistent_loads_sum_to_the_resultant(shell):
     assert edge.reshape(-1, 4, 3)[:, 0].sum(axis=0) == pytest.approx([3.0, 0, 0])  # edge length 3
     point = PointLoad([(1, 1), (2, 1)], (0.0, 1.0, 0.0)).terms(shell, shell.rest_dofs).force
     assert point.reshape(-1, 4, 3)[:, 0].sum(axis=0) == pytest.approx([0, 2.0, 0])
+
+
+@pytest.mark.parametrize("discretization", ["fem", "fd"])
+def test_a_patch_load_carries_its_force_exactly_and_converges_to_its_centroid(discretization):
+    """A PatchLoad's disks each carry exactly their force on every grid (FEM: the nodal value dofs
+    sum to it; FD: the node forces do), and its moment about the origin is force x centre to the
+    order of the quadrature (FD, node forces: the bump is C1, so their centroid approaches the centre)."""
+    from cosserat_fem.fd import FDShell
+
+    centers, force = [(1.2, 0.9), (2.1, 1.3)], np.array([0.3, -0.2, 1.0])
+    errors = []
+    for n in (9, 17, 33):
+        mesh = rectangle((0, 3.0), (0, 2.0), nodes=(n, n))
+        s = (Shell if discretization == "fem" else FDShell)(mesh, Material(1.0, 0.01, 0.001))
+        load = PatchLoad(centers, 0.4, force)
+        F = load.terms(s, s.rest_dofs).force
+        nodal = F.reshape(-1, 4, 3)[:, 0] if discretization == "fem" else F.reshape(-1, 3)
+        assert nodal.sum(axis=0) == pytest.approx(2 * force, rel=1e-12)
+        # the moment about the origin of the discrete load, against that of the forces at the centres
+        if discretization == "fd":  # node forces at the node positions (the FEM's slope dofs carry moments too)
+            X = s.rest_dofs.reshape(-1, 3)
+            moment = np.cross(X, nodal).sum(axis=0)
+            exact = sum(np.cross([c[0], c[1], 0.0], force) for c in centers)
+            errors.append(np.abs(moment - exact).max())
+    if errors:
+        assert errors[-1] < errors[0] / 4  # at least first order (measured: second)
+
+
+def test_a_patch_load_from_a_scenario_file_and_its_errors(shell):
+    from cosserat_fem.errors import ScenarioError
+    from cosserat_fem.scenarios.build import _load
+
+    make = _load("loads[0]", {"type": "patch", "centers": [[1.0, 1.0]], "radius": 0.9, "force": [0, 0, 2.0]})
+    F = make(shell.grid).terms(shell, shell.rest_dofs).force
+    assert F.reshape(-1, 4, 3)[:, 0].sum(axis=0) == pytest.approx([0, 0, 2.0])
+    with pytest.raises(ScenarioError, match="radius"):
+        _load("loads[0]", {"type": "patch", "centers": [[1.0, 1.0]], "radius": 0.0, "force": [0, 0, 1]})
+    with pytest.raises(ScenarioError, match="centers"):
+        _load("loads[0]", {"type": "patch", "radius": 0.5, "force": [0, 0, 1]})
+    with pytest.raises(LoadError, match="holds no quadrature point"):
+        PatchLoad([(9.0, 9.0)], 0.1, (0, 0, 1)).terms(shell, shell.rest_dofs)
+    with pytest.raises(LoadError, match="radius must be a positive"):
+        PatchLoad([(1.0, 1.0)], -1.0, (0, 0, 1))
 
 
 def test_edge_moment_derivatives(shell, rng):

@@ -23,7 +23,9 @@ except ModuleNotFoundError:  # pragma: no cover
 # were written: (nodes, t_end [s], a position metric and its value [m], elastic energy [J]). The
 # curtain moves in y and +z (lowest point z stays 0): its centroid's z, pushed by the breeze.
 SI_PINNED = {
-    "tablecloth-si": ("7x7", 0.05, "lowest_point", -0.013411578988546533, 0.0008323986120604425),
+    # tablecloth-si on its table by contact since 2026-12-17 (held nodes: -0.013411578988546533,
+    # 0.0008323986120604425)
+    "tablecloth-si": ("7x7", 0.05, "lowest_point", -0.014735815857536009, 0.000863554212119103),
     "curtain": ("7x7", 0.05, "centroid_z", 8.380824436653796e-05, 5.812877920800386e-06),
     # flag-si's gravity is along -x: since 2026-12-17 its lowest point is measured along gravity (the
     # height x; it was z, -0.00016590341741677542); the elastic energy, the physics, is unchanged
@@ -51,6 +53,10 @@ def test_si_scenario_runs_from_the_cli(name, tmp_path, capsys):
     measured = m["centroid"][2] if metric == "centroid_z" else m[metric]
     assert measured == pytest.approx(value, rel=1e-5, abs=1e-12)
     assert m["elastic_energy"] == pytest.approx(elastic, rel=1e-5)
+    if scenario.obstacles:  # on its obstacles by contact: never through them, and carried by them
+        c = summary["contact"]
+        assert 0 < c["min_distance_obstacles"] < c["dhat"]
+        assert c["normal_force"][2] > 0
 
 
 def test_paper_scenarios_say_paper_units(tmp_path):
@@ -67,7 +73,11 @@ def test_tablecloth_si_is_the_issue_s_cloth():
     s = load_scenario("tablecloth-si")
     assert s.size == [1.4, 1.4] and s.nodes == [41, 41] and s.fabric == "cotton-broadcloth"
     disk = tomllib.loads(builtin_text("tablecloth-si"))["constraints"][0]["where"]["disk"]
-    assert disk["radius"] == pytest.approx(0.45)  # a 0.9 m round table
+    assert disk["radius"] == pytest.approx(0.45)  # a 0.9 m round table (held nodes, support = "held")
+    data = tomllib.loads(builtin_text("tablecloth-si"))
+    (table,) = data["obstacles"]  # by default the table carries the cloth by contact
+    assert table["type"] == "cylinder" and table["radius"] == pytest.approx(0.45)
+    assert data["contact"]["support"] == "contact"
 
 
 def _si(edit=None, drop=None):

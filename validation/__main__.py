@@ -75,6 +75,8 @@ CONFIG = {
             ("flag", (15, 20, 30, 40), 2.0),
         ],
         "pole": [("flag-pole", (15, 20, 30, 40), 2.0)],
+        # the control of the point-load diagnosis: any grid (the forces are spread over disks)
+        "patch": [("folds-patch", (20, 29, 39), 2.0), ("creases-patch", (20, 29, 39), 2.0)],
         "symmetry": (31, 1.0, (16, 31, 61)),
         "invariance": [("flag", (15, 20, 40), 2.0), ("handkerchief", (16, 30, 60), 1.0)],
         "codazzi": ("flag", (15, 30), 2.0),
@@ -99,6 +101,7 @@ LABELS = (
     "fd vs fem",
     "resolved",
     "pole",
+    "patch",
     "symmetry",
     "invariance",
     "codazzi",
@@ -154,6 +157,7 @@ def main(argv=None):
         ("fd vs fem", lambda: shapes.fd_vs_fem(runner, cfg["dynamic"], cfg["static"])),
         ("resolved", lambda: resolved.resolved(runner, cfg["dynamic"], cfg["resolved"])),
         ("pole", lambda: resolved.pole(runner, cfg["pole"])),
+        ("patch", lambda: resolved.patch(runner, cfg.get("patch", []))),
         ("symmetry", lambda: shapes.symmetry(runner, *cfg["symmetry"])),
         ("invariance", lambda: shapes.invariance(runner, cfg["invariance"])),
         ("codazzi", lambda: geometry_checks.codazzi(runner, *cfg["codazzi"], every=None, out_dir=out)),
@@ -329,13 +333,13 @@ NOTES = [
     ),
     (
         "folds t=",
-        "The folds and creases sheets buckle: which way each fold goes is decided by differences at the "
-        "level of the discretisation error, so after the buckling the shapes of two discretisations need "
-        "not approach each other on these grids. Tested (2026-12-17) by the same comparison at the first "
-        "output time, t = 0.25: the distances do not shrink there either, so the buckling does not explain "
-        "it. Not verified: that the point loads (concentrated forces on a membrane, singular in the "
-        "continuum like the flag's point pins) are the cause; nor excluded: a defect that shows only under "
-        "point loads.",
+        "The folds and creases sheets are driven by node forces, concentrated forces on a membrane whose "
+        "continuum response is singular (the displacement under them grows like log(1 / h)): the FD-FEM "
+        "distances do not shrink, neither at the compared time nor at the first output time, before the folds "
+        "have grown (so the buckling, the first hypothesis, does not explain them). With the same forces "
+        "spread over disks of radius 1.5 (the section on folds and creases with spread forces) they shrink at "
+        "the predicted rate: measured 2026-12-17, FD conservative against FEM on 20 and 39 nodes, interior "
+        "rate 1.9 at t = 2 and 1.8 at the first output time, against -0.71 and -0.88 with the node forces.",
     ),
     ("creases t=", "See the note on the folds."),
     (

@@ -29,6 +29,7 @@ SECTION_ORDER = (
     "FD against FEM on the paper's scenarios",
     "FD against FEM where the bending length is resolved",
     "FD against FEM on a flag held along its pole",
+    "FD against FEM on folds and creases with the forces spread over disks",
     "The border artefact: 4-fold symmetry of the square tablecloth",
     "Mesh invariance of eta, xi, phi",
     "Mainardi-Codazzi residual over time",

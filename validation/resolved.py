@@ -88,3 +88,31 @@ def pole(runner, cases):
     sec.add("Relative distances, as in the FD-against-FEM section:", "")
     sec.table(DISTANCE_COLUMNS, rows)
     return sec
+
+
+PATCH_DOC = """The folds and creases sheets of the paper's Figures 4 and 5 are driven by four node forces, and
+their FD-FEM distances do not shrink on refinement, neither at the compared time nor at the first
+output time, before the folds have grown (the FD-against-FEM section). A force on one node is a
+concentrated force on a membrane, whose displacement under it has no grid-independent limit (it
+grows like log(1 / h)), the mechanism of the flag's point pins. This section spreads each force
+over a disk of radius 1.5 around its point (``validation/scenarios/folds-patch.toml`` and
+``creases-patch.toml``: ``PatchLoad``, a C1 bump carrying exactly the same total force on every
+grid; everything else is the paper's), which has a continuum limit: if the point loads are what
+keeps the shapes apart, the FD and FEM shapes approach each other here, at the compared time
+and at the first output time. Same distances, variants and tolerances as the FD-against-FEM
+section."""
+
+
+def patch(runner, cases):
+    """cases: the (name, grids, t_end) compared, FEM against every FD variant (and at the first
+    output time)."""
+    sec = Section("FD against FEM on folds and creases with the forces spread over disks")
+    sec.add(PATCH_DOC, "")
+    if not cases:
+        sec.add("Not run in this mode: the folds and creases are compared with the FD reference in full mode only.", "")
+    rows = []
+    for name, grids, t_end in cases:
+        compare_dynamic(sec, rows, runner, name, grids, t_end)
+    sec.add("Relative distances, as in the FD-against-FEM section:", "")
+    sec.table(DISTANCE_COLUMNS, rows)
+    return sec

@@ -42,7 +42,9 @@ class Run:
 
 
 #: scenarios of the validation suite that are not built in (variants of the paper's), by name
-VALIDATION_SCENARIOS = {"flag-pole": Path(__file__).parent / "scenarios" / "flag-pole.toml"}
+VALIDATION_SCENARIOS = {
+    name: Path(__file__).parent / "scenarios" / f"{name}.toml" for name in ("flag-pole", "folds-patch", "creases-patch")
+}
 
 
 def scenario(name):

@@ -89,7 +89,7 @@ def compare_dynamic(sec, rows, runner, name, grids, t_end, *, xi=None):
     variants = {v: {n: runner.dynamic(name, n, v, t_end, xi=xi) for n in grids} for v in VARIANTS}
     label = f"t={t_end}" if xi is None else f"t={t_end} xi={xi:g}"
     _compare_family(sec, rows, name, grids, fem, variants, label)
-    if name in BUCKLING and xi is None:  # the control of the buckling diagnosis: the first output time
+    if name in BUCKLING and xi is None:  # also at the first output time, before the folds have grown
         early = {n: _Early(r) for n, r in fem.items()}
         t = next((r.final.t for r in early.values() if r.final is not None), t_end / 8)
         runs = {v: {n: _Early(r) for n, r in rs.items()} for v, rs in variants.items()}
@@ -97,8 +97,9 @@ def compare_dynamic(sec, rows, runner, name, grids, t_end, *, xi=None):
 
 
 #: the scenarios whose sheets buckle during the compared time (their shapes are also compared at
-#: the first output time, the control of the diagnosis in validation/verdicts.py)
-BUCKLING = ("folds", "creases")
+#: the first output time, before the folds have grown), and their variants with the node forces
+#: spread over disks (the control of the point-load diagnosis in validation/verdicts.py)
+BUCKLING = ("folds", "creases", "folds-patch", "creases-patch")
 
 
 class _Early:

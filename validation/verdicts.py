@@ -101,18 +101,16 @@ DIAGNOSES = (
         "shapes apart",
     ),
     Diagnosis(
-        "buckled sheets",
-        rf"^fd-(finest )?fem (folds|creases) t=[^ ]+ fd:[a-z-]+: {_RATE}$",
-        "The folds and creases sheets buckle under their point loads: which way each fold goes is decided by "
-        "differences at the level of the discretisation error, so after the buckling two discretisations' shapes "
-        "need not approach each other on these grids. (Measured 2026-12-17: the control fails, the shapes do not "
-        "approach each other at t = 0.25 either, so this diagnosis does not explain them; the point loads, "
-        "concentrated forces on a membrane whose continuum response is singular like that of the flag's point "
-        "pins, are the remaining hypothesis, and the suite has no control for it: the same sheets with the loads "
-        "spread over small disks would be one.)",
-        rf"^fd-(finest )?fem (folds|creases) t=[^ ]+ early fd:[a-z-]+: {_RATE}$",
-        "the same comparison at the first output time (t_end / 8; the loads ramp up over the first time unit), "
-        "earlier in the buckling",
+        "point loads",
+        rf"^fd-(finest )?fem (folds|creases) t=[^ ]+( early)? fd:[a-z-]+: {_RATE}$",
+        "The folds and creases sheets are driven by four node forces. A concentrated force on a membrane has no "
+        "continuum limit (the displacement under it grows like log(1/h)), so near the loaded nodes each "
+        "discretisation's shape keeps changing with the grid, with its own constant, and the FD-FEM distance need "
+        "not shrink; it does not at the first output time either, before the folds have grown (so buckling, the "
+        "first hypothesis, does not explain it: measured 2026-12-17).",
+        rf"^fd-(finest )?fem (folds|creases)-patch t=[^ ]+( early)? fd:[a-z-]+: {_RATE}$",
+        "the same sheets with each force spread over a disk of radius 1.5 (PatchLoad, the same total force): the "
+        "FD-FEM distances shrink at the predicted rate, at the compared time and at the first output time",
     ),
     Diagnosis(
         "second stable drape",

@@ -14,7 +14,7 @@ import numpy as np
 from ..constraints import Clamp, Pin, Symmetry
 from ..domain import rectangle
 from ..errors import CosseratError, ScenarioError
-from ..loads import EdgeLoad, Fluid, Gravity, NormalLoad, PointLoad, SurfaceLoad
+from ..loads import EdgeLoad, Fluid, Gravity, NormalLoad, PatchLoad, PointLoad, SurfaceLoad
 from ..materials import Material
 from ..problem import Problem
 from ..units import DEFAULT_SYSTEM, UNIT_SYSTEMS
@@ -592,7 +592,7 @@ def _factor(f):
 def _load(path, spec):
     common = {"type", "ramp", "until"}
     kind = Fields(path, {"type": spec.get("type")} if "type" in spec else {}, {"type"}).choice(
-        "type", ("gravity", "fluid", "point", "normal", "surface", "edge"), required=True
+        "type", ("gravity", "fluid", "point", "patch", "normal", "surface", "edge"), required=True
     )
     allowed = (
         common
@@ -600,6 +600,7 @@ def _load(path, spec):
             "gravity": {"g"},
             "fluid": {"k", "velocity"},
             "point": {"where", "force"},
+            "patch": {"centers", "radius", "force"},
             "normal": {"where", "magnitude"},
             "surface": {"traction"},
             "edge": {"where", "force_per_length"},
@@ -616,6 +617,15 @@ def _load(path, spec):
     if kind == "surface":
         tr = f.vector("traction", 3, required=True)
         return lambda grid: SurfaceLoad(tr, factor=factor)
+    if kind == "patch":
+        centers = _pairs(
+            f"{path}.centers",
+            spec.get("centers", None) if f.has("centers") else _missing(path, "centers"),
+            "[a1, a2] parametric points",
+        )
+        radius = f.number("radius", required=True, low=0.0, low_open=True)
+        force = f.vector("force", 3, required=True)
+        return lambda grid: PatchLoad(centers, radius, force, factor=factor)
     where = _where(f"{path}.where", spec["where"] if f.has("where") else _missing(path, "where"))
     if kind == "point":
         force = f.vector("force", 3, required=True)
