@@ -28,6 +28,7 @@ import numpy as np
 from ..errors import MeshError
 from ..strain import Frame, curvature, metric, second_variation_factors, strain_jacobian, strains
 from ..threads import ordered_map
+from . import compiled
 from .hermite import DERIVATIVES, KINDS
 
 __all__ = ["ElementKernel"]
@@ -210,6 +211,8 @@ class ElementKernel:
             self._product_tables[i] = by_bytes[key]
         self._plans = {}  # chunk index -> ScatterPlan of its element matrices, made when needed
         self._local = threading.local()  # per-thread state: the workspace
+        #: "numba": the compiled point terms (:mod:`cosserat_fem.fem.compiled`), or "numpy"
+        self.backend = compiled.backend()
         # rest state at the quadrature points
         q0 = self.derivative_vectors(shell.rest_dofs, slice(0, ne))  # (ne*nq, 5, 3)
         G0 = metric(q0[:, 0], q0[:, 1])
@@ -394,9 +397,17 @@ class ElementKernel:
 
     def _point_terms(self, dofs, chunk, index, kind):
         """Energy, weighted variable gradients (n*nq, 5, 3) and, unless kind is None, weighted
-        15 x 15 Hessians of W dA0 (n*nq, 15, 15) at the quadrature points of a chunk."""
+        15 x 15 Hessians of W dA0 (n*nq, 15, 15) at the quadrature points of a chunk, columns
+        component-major (see :func:`_point_hessians`). The compiled point terms
+        (:attr:`backend` "numba") compute the same as the numpy ones below, to round-off; the
+        projected tangent always takes the numpy path (it needs an eigendecomposition per point)."""
         rows = self._rows(chunk)
         q = self.derivative_vectors(dofs, chunk, index)
+        if self.backend == "numba" and kind != "projected":
+            terms = compiled.point_terms(q, self.G0[rows], self.B0[rows], self.Q[rows], self.dA0[rows], kind)
+            if terms is not None:  # (None: numba failed to import)
+                energy, gq, H = terms
+                return energy, gq, (None if H is None else H.reshape(-1, 15, 15))
         frame = Frame(q)
         s, ds = strain_jacobian(q, self.G0[rows], self.B0[rows], frame=frame)
         Q2 = 2.0 * self.Q[rows]

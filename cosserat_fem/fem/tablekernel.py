@@ -25,6 +25,7 @@ import scipy.sparse as sp
 from ..errors import MeshError
 from ..strain import curvature, metric, strain_jacobian, strain_second_variation, strains
 from ..threads import ordered_map
+from . import compiled
 
 __all__ = ["ElementTables", "TableKernel"]
 
@@ -60,6 +61,8 @@ class TableKernel:
         self.t = tables
         n, k, nq = tables.values.shape
         self.k, self.nq = k, nq
+        #: "numba": the compiled point terms (:mod:`cosserat_fem.fem.compiled`), or "numpy"
+        self.backend = compiled.backend()
         self.chunks = [slice(a, min(a + CHUNK, n)) for a in range(0, n, CHUNK)]
         q0 = np.concatenate([self.derivative_vectors(rest_dofs, c) for c in self.chunks])
         G0 = metric(q0[:, 0], q0[:, 1])
@@ -150,6 +153,15 @@ class TableKernel:
             r = self._rows(chunk)
             Dq, Dt = self._layouts(chunk)
             q = np.matmul(Dq, self.local(dofs, chunk)).reshape(-1, 5, 3)
+            terms = None
+            if self.backend == "numba" and kind != "projected":  # the same point terms, compiled
+                terms = compiled.point_terms(q, self.G0[r], self.B0[r], self.Q[r], self.dA0[r], kind)
+            if terms is not None:  # (None: numba failed to import)
+                energy, gq, H = terms
+                ge = np.matmul(Dt, gq.reshape(n, self.nq * 5, 3)).reshape(n, 3 * self.k)
+                if H is None:
+                    return energy, ge, None
+                return energy, ge, self._sums(i, n, Dq, Dt, H.reshape(-1, 45, 5))
             s, ds = strain_jacobian(q, self.G0[r], self.B0[r])
             Q2 = 2.0 * self.Q[r]
             sigma = np.einsum("nij,nj->ni", Q2, s)
@@ -168,10 +180,7 @@ class TableKernel:
                 H = np.matmul(V * np.maximum(lam, 0.0)[:, None, :], np.swapaxes(V, 1, 2))
             # H[(x, a), (y, b)] -> [(x, a, b), y]; A = H D over y; K = D^T A over (q, x)
             H = np.ascontiguousarray(H.reshape(-1, 5, 3, 5, 3).transpose(0, 1, 2, 4, 3)).reshape(-1, 45, 5)
-            A = np.matmul(H, Dq.reshape(-1, 5, self.k))  # (n nq, 45, k): (x, a, b) x l
-            K = np.matmul(Dt, A.reshape(n, self.nq * 5, 9 * self.k))  # (n, k, 9 k): j x (a, b, l)
-            start, stop, offsets = self._plans[i]
-            return energy, ge, (start, np.bincount(offsets, weights=K.ravel(), minlength=stop - start))
+            return energy, ge, self._sums(i, n, Dq, Dt, H)
 
         energy = 0.0
         parts = []
@@ -188,6 +197,14 @@ class TableKernel:
         A = sp.csr_matrix((data, self._indices, self._indptr), shape=(self.t.dof_count,) * 2)
         A.has_sorted_indices = True
         return float(energy), g, A
+
+    def _sums(self, i, n, Dq, Dt, H):
+        """Chunk i's element matrices from point Hessians H[(n nq), (x, a, b), y], summed on
+        the slice of the CSR data they touch: (start, sums)."""
+        A = np.matmul(H, Dq.reshape(-1, 5, self.k))  # (n nq, 45, k): (x, a, b) x l
+        K = np.matmul(Dt, A.reshape(n, self.nq * 5, 9 * self.k))  # (n, k, 9 k): j x (a, b, l)
+        start, stop, offsets = self._plans[i]
+        return start, np.bincount(offsets, weights=K.ravel(), minlength=stop - start)
 
     def weighted_tensor_mass(self, D):
         """sum over the quadrature points of N_k N_l D_q (D: (n nq, 3, 3), weights included),
