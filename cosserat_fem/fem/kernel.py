@@ -210,6 +210,7 @@ class ElementKernel:
                 by_bytes[key] = _product_tables(Ts)
             self._product_tables[i] = by_bytes[key]
         self._plans = {}  # chunk index -> ScatterPlan of its element matrices, made when needed
+        self._diagonal_offsets = {}  # chunk index -> its plan's offsets of the entries a = b (the mass matrices')
         self._local = threading.local()  # per-thread state: the workspace
         #: "numba": the compiled point terms (:mod:`cosserat_fem.fem.compiled`), or "numpy"
         self.backend = compiled.backend()
@@ -309,20 +310,25 @@ class ElementKernel:
         The scalar element matrices come from one product of the point weights with the fixed
         table of basis products, and are added along the tangent's scatter plan (the damping
         matrix of the paper's area rule is made at every time step; on 2026-12-17 at 21 x 21 nodes
-        this was 2.5 to 3.5 times cheaper than adding its node blocks one by one)."""
+        this was 2.5 to 3.5 times cheaper than adding its node blocks one by one), on its entries
+        of equal components only (a third of the plan: the others are zero)."""
         data = self.pattern.zeros()
         nq = self.nq
-        eye = np.eye(3).reshape(1, 1, 1, 3, 3, 1, 1)
         for index, chunk in enumerate(self.chunks):
             n = chunk.stop - chunk.start
             w = (density * self.dA0)[self._rows(chunk)].reshape(n, nq)
             sc = np.tile(self.kind_scale[chunk], 4)  # (n, 16) per local function
             Ms = (w @ self._basis_products).reshape(n, 16, 16) * sc[:, :, None] * sc[:, None, :]
-            full = Ms.reshape(n, 4, 4, 1, 1, 4, 4) * eye  # (e, i, k, a, b, j, l), the plan's layout
             plan = self._plans.get(index)
             if plan is None:
                 plan = self._plans[index] = self.pattern.element_plan(chunk, len(KINDS))
-            self.pattern.add_sums(data, plan, self.pattern.element_sums(plan, full))
+            offsets = self._diagonal_offsets.get(index)
+            if offsets is None:  # the plan's entries with equal components a = b, (e, i, k, a, j, l)
+                full = plan.offsets.reshape(n, 4, 4, 3, 3, 4, 4)
+                offsets = self._diagonal_offsets[index] = np.ascontiguousarray(full[:, :, :, (0, 1, 2), (0, 1, 2)])
+            values = np.broadcast_to(Ms.reshape(n, 4, 4, 1, 4, 4), offsets.shape)
+            sums = np.bincount(offsets.ravel(), weights=values.ravel(), minlength=plan.stop - plan.start)
+            self.pattern.add_sums(data, plan, sums)
         return self.pattern.to_csr(data)
 
     def weighted_tensor_mass(self, D):
