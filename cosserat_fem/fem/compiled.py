@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import threading
 import warnings
 
 import numpy as np
@@ -217,6 +218,7 @@ def _point_terms(q, G0, B0, Q, dA0, mode, gq, H):
 
 
 _compiled = None
+_lock = threading.Lock()
 
 
 def _kernel():
@@ -224,13 +226,17 @@ def _kernel():
     s), or None when numba fails to import; then :data:`AVAILABLE` becomes False."""
     global _compiled, AVAILABLE
     if _compiled is None and AVAILABLE:
-        try:
-            from numba import njit
-        except Exception as exc:  # a numba that does not match this numpy, a broken install
-            AVAILABLE = False
-            warnings.warn(f"numba does not import ({exc}); the element kernels use numpy (slower)", stacklevel=3)
-            return None
-        _compiled = njit(cache=True, nogil=True, fastmath=False, error_model="numpy")(_point_terms)
+        with _lock:  # the kernel threads' first chunks arrive together
+            if _compiled is None and AVAILABLE:
+                try:
+                    from numba import njit
+                except Exception as exc:  # a numba that does not match this numpy, a broken install
+                    AVAILABLE = False
+                    warnings.warn(
+                        f"numba does not import ({exc}); the element kernels use numpy (slower)", stacklevel=4
+                    )
+                    return None
+                _compiled = njit(cache=True, nogil=True, fastmath=False, error_model="numpy")(_point_terms)
     return _compiled
 
 
