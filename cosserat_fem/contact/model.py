@@ -128,8 +128,8 @@ class Contact:
                     "(a pressure, about the contact pressure at which the gap is dhat / 2)"
                 )
             self.stiffness = 10.0 * pressure
-        analytic = [o for o in self.obstacles if hasattr(o, "distance")]
-        others = [o for o in self.obstacles if not hasattr(o, "distance")]
+        analytic = [o for o in self.obstacles if hasattr(o, "distance")]  # the proxy points' barrier, friction
+        others = [o for o in self.obstacles if hasattr(o, "model")]  # their own model too (meshes: edges, CCD)
         self.models = []
         if analytic:
             self.models.append(ObstacleContact(analytic))
@@ -431,6 +431,8 @@ class ObstacleContact:
             d, n, _ = self._gaps(o, x0, t)
             slope = np.einsum("ij,ij->i", n, dx)
             near = slope < 0
+            if hasattr(o, "model"):
+                continue  # its own model bounds the step (a mesh: ipctk's CCD)
             if o.convex and np.any(near):
                 alpha = min(alpha, float((0.9 * d[near] / -slope[near]).min()))
             elif not o.convex:

@@ -8,6 +8,8 @@ The keys are the Python arguments of the obstacles (``cosserat_fem.contact``), p
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from ..errors import CosseratError, ScenarioError
 from .schema import Fields
 
@@ -24,16 +26,22 @@ OBSTACLE_KEYS = {
 }
 
 
-def obstacle_entry(path, spec, base=None):  # base: the scenario file (for relative mesh paths, later)
-    """A validated ``[[obstacles]]`` entry -> (make() -> obstacle, support flag)."""
+def _mesh_file(name, base):
+    """A mesh obstacle's file: absolute, or relative to the scenario file (a built-in scenario's:
+    to the package's scenarios folder, where its meshes/ are)."""
+    path = Path(name)
+    if path.is_absolute():
+        return path
+    here = Path(base).parent if base and Path(base).parent.is_dir() and Path(base).is_file() else None
+    return (here or Path(__file__).parent) / path
+
+
+def obstacle_entry(path, spec, base=None):
+    """A validated ``[[obstacles]]`` entry -> (make() -> obstacle, support flag); base: the
+    scenario file (relative mesh files are read from its folder)."""
     kind = Fields(path, {"type": spec.get("type")} if "type" in spec else {}, {"type"}).choice(
         "type", tuple(OBSTACLE_KEYS), required=True
     )
-    if kind == "mesh":
-        raise ScenarioError(
-            f"{path}: type = 'mesh' (a triangulated obstacle from a file) is not available yet; use a plane, "
-            "sphere, cylinder or box"
-        )
     f = Fields(path, spec, _COMMON | OBSTACLE_KEYS[kind])
     mu = f.number("mu", default=0.0, low=0.0)
     name = f.text("name", default=f"{path} ({kind})")
@@ -56,6 +64,12 @@ def obstacle_entry(path, spec, base=None):  # base: the scenario file (for relat
             "center": f.vector("center", 3, required=True),
             "radius": f.number("radius", required=True, low=0.0, low_open=True),
         }
+    elif kind == "mesh":
+        args = {
+            "file": _mesh_file(f.text("file", required=True), base),
+            "scale": f.number("scale", default=1.0, low=0.0, low_open=True),
+            "translate": f.vector("translate", 3, default=[0.0, 0.0, 0.0]),
+        }
     else:
         args = {"center": f.vector("center", 2, required=True)}
         if kind == "cylinder":
@@ -69,7 +83,7 @@ def obstacle_entry(path, spec, base=None):  # base: the scenario file (for relat
     def make():
         from .. import contact as c
 
-        cls = {"plane": c.Plane, "sphere": c.Sphere, "cylinder": c.Cylinder, "box": c.Box}[kind]
+        cls = {"plane": c.Plane, "sphere": c.Sphere, "cylinder": c.Cylinder, "box": c.Box, "mesh": c.MeshObstacle}[kind]
         try:
             return cls(**args, mu=mu, motion=motion, name=name)
         except CosseratError as exc:

@@ -1,0 +1,97 @@
+"""Runs of the built-in contact scenarios with an independent crossing count on every frame.
+
+:func:`crossing_run` integrates a built-in scenario as ``cosserat-fem run`` does (its integrator,
+rho_inf, dt and frame interval) on a chosen grid and end time, and counts on every frame the
+crossing edge-triangle pairs of the surface sampled ``per_element`` times per element and
+direction (``cosserat_fem.contact.intersections``: orientation tests, no ipctk), finer than the
+collision proxy (2 per element by default). Also usable by hand:
+
+    python -m validation.contact_runs folds [--nodes 20] [--t-end 8] [--self on|off|file]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from cosserat_fem.contact.intersections import crossing_pairs, sampled_surface
+from cosserat_fem.scenarios import load_scenario
+
+__all__ = ["crossing_run", "CONTACT_SCENARIOS"]
+
+#: the built-in scenarios with contact (obstacles or self-contact)
+CONTACT_SCENARIOS = ("tablecloth", "square-tablecloth", "sphere-drape", "sliding", "handkerchief", "folds", "creases")
+
+
+def crossing_run(name, nodes=None, t_end=None, *, self_contact=None, per_element=4, every=None, scenario=None):
+    """Run ``name`` (or a loaded ``scenario``) and count crossings on every frame.
+
+    nodes: (n1, n2) or None (the file's); t_end: None (the file's); self_contact: None (the
+    file's), True or False; per_element: sampling of the crossing check (> the proxy's);
+    every: frame interval (None: the file's). Returns a dict: ``times``, ``crossings`` (per frame),
+    ``seconds`` (the integration alone, without the counting), ``summary`` (the contact entry),
+    ``steps``, ``iterations``, ``error`` (None or the message of a run that stopped)."""
+    sc = scenario if scenario is not None else load_scenario(name)
+    if self_contact is not None and sc.contact is not None:
+        sc.contact = dict(sc.contact, self_contact=bool(self_contact))
+    shell, problem, x0 = sc.build(nodes=nodes)
+    tc = sc.time
+    t_end = tc["t_end"] if t_end is None else t_end
+    every = tc.get("every") if every is None else every
+    out = {"times": [], "crossings": [], "seconds": 0.0, "error": None, "summary": None, "steps": 0, "iterations": 0}
+    gen = problem.simulate(
+        t_end,
+        tc["dt"],
+        every=every,
+        initial=x0,
+        integrator=tc.get("integrator", "newmark"),
+        rho_inf=tc.get("rho_inf"),
+    )
+    last = None
+    start = time.perf_counter()
+    try:
+        for state in gen:
+            out["seconds"] += time.perf_counter() - start
+            pts, faces = sampled_surface(shell, state.dofs, per_element)
+            out["times"].append(float(state.t))
+            out["crossings"].append(crossing_pairs(pts, faces))
+            last = state
+            start = time.perf_counter()
+    except Exception as exc:  # reported, not raised: the section turns it into a failed check
+        out["error"] = f"{type(exc).__name__}: {exc}"[:300]
+    if last is not None:
+        out["steps"] = len(last.record.steps)
+        out["iterations"] = int(last.record.iterations)
+        if problem.contact is not None:
+            out["summary"] = problem.contact.summary(last.dofs, last.t)
+    return out
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("name")
+    p.add_argument("--nodes", type=int, default=None)
+    p.add_argument("--t-end", type=float, default=None)
+    p.add_argument("--self", choices=("on", "off", "file"), default="file")
+    a = p.parse_args(argv)
+    r = crossing_run(
+        a.name,
+        None if a.nodes is None else (a.nodes, a.nodes),
+        a.t_end,
+        self_contact={"on": True, "off": False, "file": None}[a.self],
+    )
+    s = r["summary"] or {}
+    print(
+        f"{a.name} nodes={a.nodes} self={a.self}: {r['seconds']:.1f} s, {r['steps']} steps, {r['iterations']} "
+        f"iterations, frames {len(r['times'])}, crossings max {max(r['crossings'], default=-1)} "
+        f"last {r['crossings'][-1] if r['crossings'] else -1}, min self {s.get('min_distance_self')}, "
+        f"min obstacle {s.get('min_distance_obstacles')}, max active {s.get('max_active_pairs')}, error {r['error']}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    np.seterr(all="ignore")
+    raise SystemExit(main())
