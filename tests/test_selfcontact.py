@@ -68,3 +68,46 @@ def test_self_contact_refuses_a_dhat_too_large_for_the_proxy():
     shell = Shell(rectangle((0, 1), (0, 1), nodes=(9, 9)), Material(10.0, 1e-4), mass=1.0)
     with pytest.raises(ContactError, match=r"dhat = 0.1 is too large for self-contact .* keep dhat < 0.04419"):
         Problem(shell, loads=[Gravity((0, 0, -9.81))], contact=Contact([], dhat=0.1, self_contact=True))
+
+
+def test_kept_candidates_give_the_energy_gradient_and_step_bound_of_a_fresh_broad_phase():
+    """The folded sheet's proxy, its upper layer 0.02 above the lower (pairs within dhat): the
+    barrier, its gradient and the CCD step bound from candidates kept since a state up to
+    margin / 2 away equal those of ipctk's own broad phase at each state; a state farther away
+    rebuilds them."""
+    shell = Shell(rectangle((0, 1), (0, 1), nodes=(9, 9)), Material(10.0, 1e-4), mass=1.0, rest=folded)
+    contact = Contact([], dhat=0.035, stiffness=1.0, self_contact=True)
+    Problem(shell, contact=contact)
+    model = contact.models[0]
+
+    def squeezed(a1, a2):
+        x, y, z = folded(a1, a2)
+        return x, y, z * 0.02 / (2 * R)
+
+    x0 = contact.proxy.points(shell.interpolate(squeezed))
+    ipc = model.ipc
+    rng = np.random.default_rng(2)
+
+    def fresh(x):
+        col = ipc.NormalCollisions()
+        col.use_area_weighting = True
+        col.build(model.mesh, np.asfortranarray(x), contact.dhat, 0.0, model.broad)
+        X = np.asfortranarray(x)
+        return model.potential(col, model.mesh, X), model.potential.gradient(col, model.mesh, X)
+
+    model.terms(x0, 0.0, None, False)  # builds the candidates at x0
+    assert model.stats["builds"] == 1
+    for scale in (0.1, 0.45):  # of the margin: kept
+        x = x0 + scale * model.margin * rng.uniform(-1, 1, x0.shape) / math.sqrt(3)
+        B, _, g, _ = model.terms(x, 0.0, None, False)
+        B_ref, g_ref = fresh(x)
+        assert B > 0 and B == pytest.approx(B_ref, rel=1e-12)
+        assert np.allclose(g, contact.proxy.WT @ g_ref, rtol=1e-12, atol=1e-12 * np.abs(g).max())
+        step = model.max_step(x0, x, 0.0)
+        full = ipc.compute_collision_free_stepsize(
+            model.mesh, np.asfortranarray(x0), np.asfortranarray(x), 0.0, model.broad, model.ccd
+        )
+        assert step == pytest.approx(full, rel=1e-12)
+    assert model.stats["builds"] == 1 and model.stats["reuses"] == 2 and model.stats["ccd_reuses"] == 2
+    model.terms(x0 + 0.6 * model.margin, 0.0, None, False)  # every point moved 0.6 margin * sqrt 3: rebuilt
+    assert model.stats["builds"] == 2

@@ -17,7 +17,7 @@ from pathlib import Path
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-from . import benchmarks, energy_checks, geometry_checks, renders, resolved, shapes  # noqa: E402
+from . import benchmarks, contact_checks, energy_checks, geometry_checks, renders, resolved, shapes  # noqa: E402
 from .common import SECTION_ORDER  # noqa: E402
 from .runs import Runner  # noqa: E402
 from .verdicts import CLAIMS, DIAGNOSES, classify  # noqa: E402
@@ -44,6 +44,12 @@ CONFIG = {
         "invariance": [("flag", (8, 15, 20), 2.0)],
         "codazzi": ("flag", (8, 15), 2.0),
         "phi": [("folds", 20, 4.0), ("creases", 20, 4.0)],
+        # contact: three scenarios on small grids and short times (the full mode runs every one);
+        # no refinement study (its grids would be pre-asymptotic)
+        "contact": {
+            "crossings": [("handkerchief", 9, 1.0), ("folds", 8, 0.5), ("chair-drape", 5, 0.5)],
+            "refinement": None,
+        },
         # FEM and the paper's scheme only: the one-sided folds and creases would take another
         # minute of the test suite (dt 0.01 to t = 4), for renders the full mode makes
         "render_panels": ("fem", "fd:paper"),
@@ -81,6 +87,21 @@ CONFIG = {
         "invariance": [("flag", (15, 20, 40), 2.0), ("handkerchief", (16, 30, 60), 1.0)],
         "codazzi": ("flag", (15, 30), 2.0),
         "phi": [("folds", 20, 8.0), ("creases", 20, 8.0)],
+        # contact: every built-in scenario with contact; the tablecloths to t = 6 on 16 x 16 and the
+        # handkerchief on 16 x 16 (its 30 x 30 run to t = 20 takes 40 minutes); the others as their files
+        "contact": {
+            "crossings": [
+                ("tablecloth", 16, 6.0),
+                ("square-tablecloth", 16, 6.0),
+                ("sphere-drape", None, None),
+                ("sliding", None, None),
+                ("chair-drape", None, None),
+                ("handkerchief", 16, 20.0),
+                ("folds", None, None),
+                ("creases", None, None),
+            ],
+            "refinement": ((11, 16, 21, 31), 1.0),
+        },
         "renders": [
             ("flag", 15, 2.0, None),
             ("tablecloth", 31, 1.0, None),
@@ -106,6 +127,7 @@ LABELS = (
     "invariance",
     "codazzi",
     "phi",
+    "contact",
     "renders",
 )
 #: where each mode writes by default: the committed report is the full mode's only
@@ -162,6 +184,7 @@ def main(argv=None):
         ("invariance", lambda: shapes.invariance(runner, cfg["invariance"])),
         ("codazzi", lambda: geometry_checks.codazzi(runner, *cfg["codazzi"], every=None, out_dir=out)),
         ("phi", lambda: geometry_checks.phi_effect(runner, cfg["phi"])),
+        ("contact", lambda: contact_checks.contact_section(cfg["contact"])),
         ("renders", lambda: renders.renders(runner, cfg["renders"], out, cfg.get("render_panels", renders.PANELS))),
     ]
     assert tuple(label for label, _ in steps) == LABELS

@@ -10,7 +10,11 @@ of one invocation mean something):
 Printed: wall time of each, its ratio to the held run, and the share of a step spent in
 "broad phase + CCD": building the collision set (ipctk's broad phase and distances, for
 self-contact) and the step bounds (AdditiveCCD for self-contact, the tangent-line bound for the
-table), timed around those calls. Run: python validation/bench_contact.py [--rounds N]
+table), timed around those calls; for self-contact also how often its kept broad phase was
+rebuilt (selfcontact.py). With ``--handkerchief N,T`` also the handkerchief on N x N to t = T
+with and without self-contact (issue 14: 30,20, at most 3 x). NVIDIA Newton's VBD is not run
+here (41.8 s for the 31 x 31 drape, 3 s, table contact on, measured 2026-12-17: TOOLCHAIN.md).
+Run: python validation/bench_contact.py [--rounds N] [--handkerchief 30,20] [--no-tablecloth]
 """
 
 from __future__ import annotations
@@ -39,14 +43,30 @@ def _timed(cls, name):
     setattr(cls, name, wrapper)
 
 
-def run(mode, t_end=3.0):
-    scenario = load_scenario("tablecloth")
-    if mode == "table + self":
-        scenario.contact = dict(scenario.contact, self_contact=True)
-    shell, problem, x0 = scenario.build(support="held" if mode == "held" else "contact")
+def run(mode, t_end=3.0, nodes=None):
+    if mode.startswith("handkerchief"):
+        scenario = load_scenario("handkerchief")
+        scenario.contact = dict(scenario.contact, self_contact=mode.endswith("+ self"))
+    else:
+        scenario = load_scenario("tablecloth")
+        if mode == "table + self":
+            scenario.contact = dict(scenario.contact, self_contact=True)
+    shell, problem, x0 = scenario.build(
+        support="held" if mode == "held" else "contact", nodes=None if nodes is None else (nodes, nodes)
+    )
     TIMERS["broad phase + CCD"] = 0.0
+    tc = scenario.time
     start = time.perf_counter()
-    frames = list(problem.simulate(t_end, scenario.time["dt"], every=t_end, initial=x0))
+    frames = list(
+        problem.simulate(
+            t_end,
+            tc["dt"],
+            every=t_end,
+            initial=x0,
+            integrator=tc.get("integrator", "newmark"),
+            rho_inf=tc.get("rho_inf"),
+        )
+    )
     seconds = time.perf_counter() - start
     last = frames[-1]
     notes = f"{len(last.record.steps)} steps, {last.record.iterations} Newton iterations"
@@ -55,6 +75,13 @@ def run(mode, t_end=3.0):
         notes += f", min gap {s['min_distance_obstacles']:.3g}, max active {s['max_active_pairs']}"
         if s["min_distance_self"] is not None:
             notes += f", min self distance {s['min_distance_self']:.3g}"
+        for m in problem.contact.models:
+            if hasattr(m, "stats"):
+                st = m.stats
+                notes += (
+                    f", broad phase built {st['builds']} x, kept {st['reuses']} x; CCD on kept candidates "
+                    f"{st['ccd_reuses']} x, full {st['ccd_full']} x"
+                )
     return seconds, TIMERS["broad phase + CCD"], notes
 
 
@@ -62,6 +89,8 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=1)
     parser.add_argument("--t-end", type=float, default=3.0)
+    parser.add_argument("--handkerchief", default=None, help="N,T: also the handkerchief on N x N to t = T")
+    parser.add_argument("--no-tablecloth", action="store_true")
     args = parser.parse_args(argv)
     _timed(ObstacleContact, "max_step")
     try:
@@ -72,19 +101,45 @@ def main(argv=None):
         modes = ["held", "table", "table + self"]
     except ImportError:
         modes = ["held", "table"]
+    if args.no_tablecloth:
+        modes = []
+    hk = None
+    if args.handkerchief:
+        n, t = args.handkerchief.split(",")
+        hk = (int(n), float(t))
+        modes = modes + ["handkerchief", "handkerchief + self"]
     results = {m: [] for m in modes}
     for r in range(args.rounds):
         for m in modes if r % 2 == 0 else modes[::-1]:  # alternating order
-            results[m].append(run(m, args.t_end))
+            if m.startswith("handkerchief"):
+                results[m].append(run(m, hk[1], hk[0]))
+            else:
+                results[m].append(run(m, args.t_end))
             print(f"round {r + 1}: {m}: {results[m][-1][0]:.1f} s", flush=True)
-    held = np.median([s for s, _, _ in results["held"]])
-    print(f"\ntablecloth 31 x 31, {args.t_end:g} time units, median of {args.rounds} round(s)")
-    print(f"{'run':14s} {'seconds':>8s} {'/ held':>7s} {'broad+CCD':>10s}  notes")
-    for m in modes:
-        seconds = float(np.median([s for s, _, _ in results[m]]))
-        share = float(np.median([c / s for s, c, _ in results[m]]))
-        print(f"{m:14s} {seconds:8.1f} {seconds / held:7.2f} {100 * share:9.1f}%  {results[m][-1][2]}")
-    print("issue 14's target: table + self at most 2 x the held run")
+    groups = [
+        (f"tablecloth 31 x 31, {args.t_end:g} time units", "held", [m for m in modes if not m.startswith("hand")])
+    ]
+    if hk:
+        groups.append(
+            (
+                f"handkerchief {hk[0]} x {hk[0]}, {hk[1]:g} time units",
+                "handkerchief",
+                [m for m in modes if m.startswith("hand")],
+            )
+        )
+    for title, ref, group in groups:
+        if not group:
+            continue
+        base = np.median([s for s, _, _ in results[ref]])
+        print(f"\n{title}, median of {args.rounds} round(s)")
+        print(f"{'run':20s} {'seconds':>8s} {'/ ' + ref:>14s} {'broad+CCD':>10s}  notes")
+        for m in group:
+            seconds = float(np.median([s for s, _, _ in results[m]]))
+            share = float(np.median([c / s for s, c, _ in results[m]]))
+            print(f"{m:20s} {seconds:8.1f} {seconds / base:14.2f} {100 * share:9.1f}%  {results[m][-1][2]}")
+    print(
+        "issue 14's targets: table + self at most 2 x the held run; the handkerchief with self-contact at most 3 x without"
+    )
     return 0
 
 

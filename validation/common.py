@@ -34,6 +34,7 @@ SECTION_ORDER = (
     "Mesh invariance of eta, xi, phi",
     "Mainardi-Codazzi residual over time",
     "The effect of phi: folds and creases",
+    "Contact: no interpenetration on any frame, and the refinement of the contact drape",
     "Renders: FEM and FD side by side",
 )
 

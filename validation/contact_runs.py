@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from cosserat_fem.contact.intersections import crossing_pairs, sampled_surface
+from cosserat_fem.contact.intersections import chord_error, crossing_pairs, sampled_surface
 from cosserat_fem.scenarios import load_scenario
 
 __all__ = ["crossing_run", "CONTACT_SCENARIOS"]
@@ -40,7 +40,10 @@ def crossing_run(name, nodes=None, t_end=None, *, self_contact=None, per_element
     tc = sc.time
     t_end = tc["t_end"] if t_end is None else t_end
     every = tc.get("every") if every is None else every
-    out = {"times": [], "crossings": [], "seconds": 0.0, "error": None, "summary": None, "steps": 0, "iterations": 0}
+    out = {"times": [], "crossings": [], "chord": [], "seconds": 0.0, "error": None, "summary": None, "steps": 0}
+    out["iterations"] = 0
+    per = sc.contact.get("per_element", 2) if sc.contact else 2
+    out["dip"] = _dip(problem.contact)
     gen = problem.simulate(
         t_end,
         tc["dt"],
@@ -57,6 +60,7 @@ def crossing_run(name, nodes=None, t_end=None, *, self_contact=None, per_element
             pts, faces = sampled_surface(shell, state.dofs, per_element)
             out["times"].append(float(state.t))
             out["crossings"].append(crossing_pairs(pts, faces))
+            out["chord"].append(chord_error(shell, state.dofs, per, fine=4))
             last = state
             start = time.perf_counter()
     except Exception as exc:  # reported, not raised: the section turns it into a failed check
@@ -67,6 +71,23 @@ def crossing_run(name, nodes=None, t_end=None, *, self_contact=None, per_element
         if problem.contact is not None:
             out["summary"] = problem.contact.summary(last.dofs, last.t)
     return out
+
+
+def _dip(contact):
+    """h_p^2 / (8 rho): how far a flat proxy triangle whose corners are clear can reach into the
+    most curved analytic obstacle (rho its smallest radius of curvature: a sphere's radius, a
+    table's rounding; a plane: 0 dip; a mesh: 0, its CCD keeps the proxy's triangles off its
+    triangles). None without obstacles; inf for a sharp (unrounded) box or cylinder."""
+    if contact is None or not contact.obstacles:
+        return None
+    h = contact.proxy.spacing
+    dip = 0.0
+    for o in contact.obstacles:
+        rho = getattr(o, "rounding", None) if o.kind in ("cylinder", "box") else getattr(o, "radius", None)
+        if o.kind in ("plane", "mesh"):
+            continue
+        dip = max(dip, float("inf") if not rho else h * h / (8 * rho))
+    return dip
 
 
 def main(argv=None):
@@ -87,7 +108,8 @@ def main(argv=None):
         f"{a.name} nodes={a.nodes} self={a.self}: {r['seconds']:.1f} s, {r['steps']} steps, {r['iterations']} "
         f"iterations, frames {len(r['times'])}, crossings max {max(r['crossings'], default=-1)} "
         f"last {r['crossings'][-1] if r['crossings'] else -1}, min self {s.get('min_distance_self')}, "
-        f"min obstacle {s.get('min_distance_obstacles')}, max active {s.get('max_active_pairs')}, error {r['error']}"
+        f"min obstacle {s.get('min_distance_obstacles')}, max active {s.get('max_active_pairs')}, "
+        f"chord error max {max(r['chord'], default=float('nan')):.3g}, dip {r['dip']}, error {r['error']}"
     )
     return 0
 

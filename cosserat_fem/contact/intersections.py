@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["crossing_pairs", "sampled_surface"]
+__all__ = ["crossing_pairs", "sampled_surface", "chord_error"]
 
 
 def _orient(a, b, c, d):
@@ -64,3 +64,33 @@ def sampled_surface(shell, dofs, per_element=4):
     A1, A2 = sample_grid(shell, per_element)
     x = shell.evaluate(dofs, A1, A2).reshape(-1, 3)
     return x, grid_triangles(*A1.shape)
+
+
+def chord_error(shell, dofs, per_element=2, fine=4):
+    """The largest distance [length] between the surface r(a) and the proxy's flat triangles at
+    the same parameter, over a grid ``fine`` times finer than the proxy (``per_element`` samples
+    per element): for each fine point, |r(a) - the linear interpolation of its proxy triangle's
+    corners| (the proxy's triangles split each cell along the diagonal from (i, j) to (i + 1, j + 1),
+    as :func:`~cosserat_fem.contact.proxy.grid_triangles`). The true surface is within this of
+    the proxy, so it is clear of an obstacle when the proxy's gap exceeds it (plus the dip of a flat
+    triangle into a curved obstacle, h^2 / (8 rho)), and clear of itself when the proxy's smallest
+    self distance exceeds twice it."""
+    from ..sampling import sample_grid
+
+    A1, A2 = sample_grid(shell, per_element * fine)
+    X = shell.evaluate(dofs, A1, A2).reshape(A1.shape + (3,))
+    P = X[::fine, ::fine]  # the proxy's points are the fine grid's every fine-th
+    m1, m2 = P.shape[0] - 1, P.shape[1] - 1
+    k = np.arange(m1 * fine + 1)
+    i = np.minimum(k // fine, m1 - 1)
+    u = (k - i * fine) / fine
+    l_ = np.arange(m2 * fine + 1)
+    j = np.minimum(l_ // fine, m2 - 1)
+    v = (l_ - j * fine) / fine
+    I, J = np.meshgrid(i, j, indexing="ij")
+    U, V = np.meshgrid(u, v, indexing="ij")
+    a, b, c, d = P[I, J], P[I + 1, J], P[I + 1, J + 1], P[I, J + 1]
+    lower = (V <= U)[..., None]
+    Uc, Vc = U[..., None], V[..., None]
+    flat = np.where(lower, a + Uc * (b - a) + Vc * (c - b), a + Vc * (d - a) + Uc * (c - d))
+    return float(np.linalg.norm(X - flat, axis=-1).max())

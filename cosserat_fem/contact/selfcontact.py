@@ -12,6 +12,15 @@ not modelled (the ``friction`` key is refused when > 0).
 Neighbouring proxy triangles are excluded by ipctk (they share vertices); a grid's proxy at
 rest must keep dhat < h_proxy / sqrt(2), or non-adjacent neighbours start inside each other's
 barrier (checked in :meth:`bind`).
+
+The broad phase is kept between evaluations: the candidate pairs are built at positions x_b
+with the boxes inflated to catch every pair within dhat + margin (margin = dhat), and reused
+while no proxy point has moved more than margin / 2 from x_b. That is conservative: a point of a
+triangle or edge is a convex combination of its vertices, so it moves at most as far as the
+farthest of them, and the distance of two primitives changes by at most twice that, so a pair
+within dhat now was within dhat + margin at x_b. The step bound reuses them when both ends of
+the step are within margin / 2 of x_b (along a straight step every point stays within the
+larger of its two displacements), else it runs ipctk's own broad phase.
 """
 
 from __future__ import annotations
@@ -64,15 +73,35 @@ class SelfContact:
         self.broad = ipctk.LBVH()
         self.ccd = ipctk.AdditiveCCD()
         self._collisions = None
+        self.margin = contact.dhat
+        self._base = None  # positions the candidates were built at
+        self._candidates = None
+        self.stats = {"builds": 0, "reuses": 0, "ccd_reuses": 0, "ccd_full": 0}
 
     def _shortest_spacing(self, rest):
         e = self.proxy.edges
         return float(np.linalg.norm(rest[e[:, 0]] - rest[e[:, 1]], axis=1).min())
 
+    def _moved(self, x):
+        """The largest distance a proxy point is from where the candidates were built (inf: none)."""
+        if self._base is None:
+            return math.inf
+        return float(np.sqrt(np.einsum("ij,ij->i", x - self._base, x - self._base).max()))
+
+    def _candidates_at(self, x):
+        if self._moved(x) > 0.5 * self.margin:
+            cand = self.ipc.Candidates()
+            cand.build(self.mesh, np.asfortranarray(x), 0.5 * (self.c.dhat + self.margin), self.broad)
+            self._candidates, self._base = cand, np.array(x, dtype=float)
+            self.stats["builds"] += 1
+        else:
+            self.stats["reuses"] += 1
+        return self._candidates
+
     def _build(self, x):
         col = self.ipc.NormalCollisions()
         col.use_area_weighting = True
-        col.build(self.mesh, np.asfortranarray(x), self.c.dhat, 0.0, self.broad)
+        col.build(self._candidates_at(x), self.mesh, np.asfortranarray(x), self.c.dhat, 0.0)
         return col
 
     def clear(self, x, t):
@@ -102,11 +131,12 @@ class SelfContact:
         return B, 0.0, g, H
 
     def max_step(self, x0, x1, t):
-        return float(
-            self.ipc.compute_collision_free_stepsize(
-                self.mesh, np.asfortranarray(x0), np.asfortranarray(x1), 0.0, self.broad, self.ccd
-            )
-        )
+        X0, X1 = np.asfortranarray(x0), np.asfortranarray(x1)
+        if max(self._moved(x0), self._moved(x1)) <= 0.5 * self.margin:
+            self.stats["ccd_reuses"] += 1
+            return float(self._candidates.compute_collision_free_stepsize(self.mesh, X0, X1, 0.0, self.ccd))
+        self.stats["ccd_full"] += 1
+        return float(self.ipc.compute_collision_free_stepsize(self.mesh, X0, X1, 0.0, self.broad, self.ccd))
 
     def commit(self, x, t):
         pass

@@ -1,0 +1,179 @@
+"""Contact (issue 14): no interpenetration on any frame of the built-in contact scenarios, and
+the refinement of the contact-supported tablecloth drape.
+
+Both are predictions (validation/verdicts.py matches no diagnosis to them):
+
+- **Crossings.** Every built-in scenario with contact runs (on the grids and end times of the
+  mode's configuration: reduced where the file's would take too long, and the report says so),
+  and on every written frame the crossing edge-triangle pairs of the surface sampled 4 times
+  per element and direction (twice the proxy's density) are counted by orientation tests
+  (``cosserat_fem.contact.intersections``, no ipctk: independent of the self-contact that uses
+  it). The prediction: 0 on every frame. Scenarios without self-contact (the tablecloths,
+  sphere-drape, sliding, chair-drape: the file's settings) are counted too.
+- **Refinement.** The tablecloth on its table by contact (IPC barrier, friction), Newmark to
+  t_end on refining grids: the largest distance of the interior (at least 15 % of the side from
+  every border) to the finest grid's shape, / the side, and its fitted rate against h. The
+  held-node drape had no power rate (its support, a staircase of nodes, changes with the grid:
+  the "table edge layer" diagnosis); with contact the support is the same table on every grid.
+  The prediction: the distances shrink at a fitted rate > 1.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .common import Section, Timer, bound, failed, fitted_rate, shape_distance
+from .contact_runs import crossing_run
+
+__all__ = ["contact_section", "TITLE"]
+
+TITLE = "Contact: no interpenetration on any frame, and the refinement of the contact drape"
+
+
+def crossings(sec, runs):
+    """runs: [(scenario, nodes or None, t_end or None)]."""
+    rows = []
+    for name, n, t_end in runs:
+        with Timer() as clock:
+            r = crossing_run(name, None if n is None else (n, n), t_end)
+        s = r["summary"] or {}
+        grid = "file's" if n is None else f"{n} x {n}"
+        until = "file's" if t_end is None else f"{t_end:g}"
+        label = f"crossings {name} {grid if n is None else f'{n}x{n}'} t={until}: most on a frame"
+        if r["error"] or not r["crossings"]:
+            sec.checks.append(failed(label, "= 0", r["error"] or "no frame written"))
+        else:
+            sec.checks.append(
+                bound(label, max(r["crossings"]), below=0.5, source="issue 14: every frame free of intersections")
+            )
+        chord = max(r["chord"], default=float("nan"))
+        gap, gself = s.get("min_distance_obstacles"), s.get("min_distance_self")
+        if gap is not None and r["dip"] is not None:  # the true surface's clearance from the obstacles
+            sec.checks.append(
+                bound(
+                    f"clearance {name} {grid if n is None else f'{n}x{n}'} t={until}: proxy gap - chord - dip",
+                    gap - chord - r["dip"],
+                    above=0.0,
+                    source="docs/contact.md, the guarantee: the surface is within the chord error of the proxy",
+                )
+            )
+        if gself is not None:
+            sec.checks.append(
+                bound(
+                    f"clearance {name} {grid if n is None else f'{n}x{n}'} t={until}: self distance - 2 chord",
+                    gself - 2 * chord,
+                    above=0.0,
+                    source="docs/contact.md, the guarantee: each layer is within the chord error of its proxy",
+                )
+            )
+        rows.append(
+            [
+                name,
+                grid,
+                until,
+                len(r["times"]),
+                max(r["crossings"], default=-1),
+                f"{chord:.3g}",
+                _fmt(r["dip"]),
+                "on" if (s.get("min_distance_self") is not None or _self_on(name)) else "off",
+                _fmt(s.get("min_distance_obstacles")),
+                _fmt(s.get("min_distance_self")),
+                s.get("max_active_pairs", "-"),
+                f"{clock.seconds:.0f}",
+            ]
+        )
+    sec.add(
+        "Every frame of every built-in scenario with contact, counted by orientation tests on the surface sampled "
+        "4 x per element (the proxy: 2 x). Grids and end times as listed (\"file's\": the scenario's own). "
+        "The clearance checks fold the proxy's chord error (the largest distance of the surface from the proxy's "
+        "flat triangles, measured on every frame 4 x finer than the proxy) and the dip of a flat triangle into a "
+        "curved obstacle into the smallest proxy distances of the run (gaps over every accepted state, chord "
+        "errors over the frames).",
+        "",
+    )
+    sec.table(
+        [
+            "scenario",
+            "grid",
+            "t_end",
+            "frames",
+            "most crossings on a frame",
+            "chord error (max over frames)",
+            "dip h^2/(8 rho)",
+            "self-contact",
+            "min gap to obstacles",
+            "min self distance",
+            "max active pairs",
+            "s",
+        ],
+        rows,
+    )
+
+
+def _self_on(name):
+    from cosserat_fem.scenarios import load_scenario
+
+    return bool((load_scenario(name).contact or {}).get("self_contact"))
+
+
+def _fmt(v):
+    return "-" if v is None else f"{v:.3g}"
+
+
+def refinement(sec, grids, t_end, dt=0.05):
+    from cosserat_fem.scenarios import load_scenario
+
+    runs = {}
+    for n in grids:
+        sc = load_scenario("tablecloth")
+        shell, problem, x0 = sc.build(nodes=(n, n))
+        with Timer() as clock:
+            try:
+                last = None
+                for state in problem.simulate(t_end, dt, every=t_end, initial=x0):
+                    last = state
+                runs[n] = (shell, last, clock)
+            except Exception as exc:
+                sec.checks.append(
+                    failed(f"contact tablecloth {n}x{n} t={t_end:g}", "runs", f"{type(exc).__name__}: {exc}")
+                )
+                return
+    finest = max(grids)
+    fs, fstate, _ = runs[finest]
+    size = 60.0
+    A1, A2 = np.meshgrid(np.linspace(0, 60, 121), np.linspace(0, 60, 121), indexing="ij")
+    h, dist, rows = [], [], []
+    for n in sorted(grids)[:-1]:
+        shell, state, clock = runs[n]
+        d = shape_distance(shell, state.dofs, fs, fstate.dofs, points=(A1, A2), size=size)
+        h.append(60.0 / (n - 1))
+        dist.append(d["interior"])
+        rows.append(
+            [f"{n} x {n}", f"{h[-1]:.3g}", f"{d['interior']:.3e}", f"{d['interior_rms']:.3e}", f"{clock.seconds:.0f}"]
+        )
+    rate = fitted_rate(h, dist)
+    sec.checks.append(
+        bound(
+            f"contact tablecloth t={t_end:g} grids {'/'.join(map(str, grids))}: interior rate to finest",
+            rate,
+            above=1.0,
+            source="issue 14: the contact drape converges under refinement (the held-node staircase did not)",
+        )
+    )
+    sec.add(
+        "",
+        f"The tablecloth on its table by contact, Newmark dt = {dt:g} to t = {t_end:g}: interior distance to the "
+        f"{finest} x {finest} shape (/ the side 60), fitted rate {rate:.2f}.",
+        "",
+    )
+    sec.table(["grid", "h", "interior max", "interior rms", "s"], rows)
+
+
+def contact_section(cfg):
+    """cfg: {"crossings": [(name, n or None, t_end or None)], "refinement": (grids, t_end)}."""
+    sec = Section(TITLE)
+    crossings(sec, cfg["crossings"])
+    if cfg.get("refinement"):
+        grids, t_end = cfg["refinement"]
+        refinement(sec, grids, t_end)
+    return sec
