@@ -172,7 +172,7 @@ def _render(args):
     import json
 
     from .render import render_mesh
-    from .run import read_frame
+    from .run import read_frame, read_obstacles
 
     folder = Path(args.result)
     index = -1
@@ -191,11 +191,13 @@ def _render(args):
         cfg.update(saved.get("render", {}))
         gravity = saved.get("gravity")
     scalars = args.scalars or cfg.get("scalars") or "mean_curvature"
+    obstacles = read_obstacles(folder)  # a contact run's obstacles at its end, drawn instead of render.table
     out = render_mesh(
         mesh,
         Path(args.out),
         camera=cfg.get("camera"),
-        table=cfg.get("table"),
+        table=None if obstacles else cfg.get("table"),
+        obstacles=obstacles,
         scalars=scalars,
         gravity=gravity,
         window_size=args.size,

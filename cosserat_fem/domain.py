@@ -2,6 +2,12 @@
 
 Node (k, l) is 0-based, k along a1 and l along a2, as the paper counts nodes; its index in
 every node array is ``k * n2 + l``.
+
+A grid may be periodic along a1 and/or a2 (a tube, a sleeve, a torus): the last column (row) of
+nodes is then the first one seen again, a seam rather than two edges. The node arrays keep all
+n1 x n2 nodes (so that every array shaped like the grid stays so); the nodes of the last column
+are *images* of those of the first (:meth:`Grid.seam_alias`), their dofs are not unknowns, and a
+selection of nodes picks the first column for them.
 """
 
 from __future__ import annotations
@@ -26,8 +32,13 @@ class Grid:
 
     a1: np.ndarray
     a2: np.ndarray
+    periodic: tuple = ()  # the periodic directions: () or a subset of ("a1", "a2")
 
     def __post_init__(self):
+        axes = (self.periodic,) if isinstance(self.periodic, str) else tuple(self.periodic or ())
+        if any(a not in ("a1", "a2") for a in axes) or len(set(axes)) != len(axes):
+            raise MeshError(f"periodic must be None, 'a1', 'a2' or ('a1', 'a2'), got {self.periodic!r}")
+        object.__setattr__(self, "periodic", tuple(a for a in ("a1", "a2") if a in axes))
         for name in ("a1", "a2"):
             v = np.asarray(getattr(self, name), dtype=float)
             if v.ndim != 1 or v.size < 2:
@@ -45,8 +56,27 @@ class Grid:
                     f"grid coordinates {name}: element sizes must lie between 1e-50 and 1e50 (rescale the "
                     f"units), got smallest {step:.3g}, extent {extent:.3g}"
                 )
+            if name in self.periodic and v.size < 4:
+                raise MeshError(
+                    f"a grid periodic along {name} needs at least 4 nodes along it (3 elements), got {v.size}"
+                )
             v.setflags(write=False)
             object.__setattr__(self, name, v)
+
+    def seam_alias(self):
+        """The node each node stands for, shape (node_count,): itself, or for a node of the last
+        column (a1) or row (a2) of a periodic direction its image in the first."""
+        n1, n2 = self.shape
+        k, l = np.meshgrid(np.arange(n1), np.arange(n2), indexing="ij")
+        if "a1" in self.periodic:
+            k = np.where(k == n1 - 1, 0, k)
+        if "a2" in self.periodic:
+            l = np.where(l == n2 - 1, 0, l)
+        return (k * n2 + l).ravel()
+
+    def seam_images(self):
+        """Bool mask of the nodes that are images of others across a periodic seam (node_count,)."""
+        return self.seam_alias() != np.arange(self.node_count)
 
     @property
     def shape(self):
@@ -152,8 +182,10 @@ class Grid:
 
     def __repr__(self):
         n1, n2 = self.shape
+        seam = f", periodic along {' and '.join(self.periodic)}" if self.periodic else ""
         return (
-            f"Grid({n1} x {n2} nodes, a1 in [{self.a1[0]:g}, {self.a1[-1]:g}], a2 in [{self.a2[0]:g}, {self.a2[-1]:g}])"
+            f"Grid({n1} x {n2} nodes, a1 in [{self.a1[0]:g}, {self.a1[-1]:g}], a2 in [{self.a2[0]:g}, {self.a2[-1]:g}]"
+            f"{seam})"
         )
 
 
@@ -167,10 +199,13 @@ def _check_range(name, r):
     return lo, hi
 
 
-def rectangle(a1_range=(0.0, 1.0), a2_range=(0.0, 1.0), *, nodes=(11, 11)):
+def rectangle(a1_range=(0.0, 1.0), a2_range=(0.0, 1.0), *, nodes=(11, 11), periodic=None):
     """A uniform grid of the parametric rectangle a1_range x a2_range.
 
-    nodes: (n1, n2) node counts along a1 and a2, each >= 2. Returns a :class:`Grid`.
+    nodes: (n1, n2) node counts along a1 and a2, each >= 2 (>= 4 along a periodic direction).
+    periodic: None, "a1", "a2" or ("a1", "a2"): close the grid across a seam, where a1 = a1_max
+    meets a1 = a1_min (a tube, with a1 the angle around it: ``a1_range = (0, 2 pi)``). The rest
+    shape must close there, with its derivatives (the shell checks it). Returns a :class:`Grid`.
     """
     lo1, hi1 = _check_range("a1_range", a1_range)
     lo2, hi2 = _check_range("a2_range", a2_range)
@@ -181,7 +216,7 @@ def rectangle(a1_range=(0.0, 1.0), a2_range=(0.0, 1.0), *, nodes=(11, 11)):
     for name, n in (("nodes[0]", n1), ("nodes[1]", n2)):
         if not isinstance(n, numbers.Real) or isinstance(n, bool) or not float(n).is_integer() or int(n) < 2:
             raise MeshError(f"{name} must be an integer >= 2 (node count), got {n!r}")
-    return Grid(np.linspace(lo1, hi1, int(n1)), np.linspace(lo2, hi2, int(n2)))
+    return Grid(np.linspace(lo1, hi1, int(n1)), np.linspace(lo2, hi2, int(n2)), periodic or ())
 
 
 def grid(a1, a2):

@@ -43,7 +43,10 @@ class Problem:
         held = [
             np.asarray(_named(f"constraints[{i}]", c.dofs, shell), dtype=int) for i, c in enumerate(self.constraints)
         ]
-        self.fixed = np.unique(np.concatenate(held)) if held else np.zeros(0, dtype=int)
+        self.held = np.unique(np.concatenate(held)) if held else np.zeros(0, dtype=int)
+        # the dofs of the images across a periodic seam are no unknowns: held as well
+        seam = np.asarray(getattr(shell, "seam_dofs", ()), dtype=int)
+        self.fixed = np.union1d(self.held, seam) if seam.size else self.held
         free = np.ones(shell.dof_count, dtype=bool)
         free[self.fixed] = False
         self.free = np.flatnonzero(free)
@@ -92,7 +95,7 @@ class Problem:
         support the body: the check is left to the solve."""
         if self.contact is not None and self.contact.obstacles:
             return []
-        return check_supports(self.shell, self.fixed)
+        return check_supports(self.shell, self.held)
 
     # ----------------------------------------------------------------------------------------
     def initial_state(self):

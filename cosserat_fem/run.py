@@ -244,7 +244,13 @@ def run_scenario(
     )
     if contact is not None:
         summary["contact"] = contact.summary(last.dofs, last.t, summary.get("energies"))
-    obstacles = contact.meshes(last.t, body_size(shell)) if contact is not None and contact.obstacles else ()
+    obstacles = (
+        contact.meshes(last.t, body_size(shell), shell.positions(last.dofs).mean(axis=0))
+        if contact is not None and contact.obstacles
+        else ()
+    )
+    if obstacles:  # for `cosserat-fem render RUN_DIR`, which has no scenario to rebuild them from
+        _save_obstacles(out / "obstacles.npz", obstacles)
     if plots:
         from .plots import plot_run
 
@@ -408,3 +414,22 @@ def animate_frames(folder, render_cfg, *, scalars="mean_curvature", fmt="mp4", *
 
 def load_summary(folder):
     return json.loads((Path(folder) / "summary.json").read_text())
+
+
+def _save_obstacles(path, meshes):
+    """The obstacles' triangulations at the end of a run: V0, F0, V1, F1, ... in one .npz."""
+    arrays = {}
+    for i, (V, F) in enumerate(meshes):
+        arrays[f"V{i}"], arrays[f"F{i}"] = np.asarray(V, dtype=float), np.asarray(F, dtype=np.int64)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez(tmp, **arrays)
+    tmp.replace(path)
+
+
+def read_obstacles(folder):
+    """The triangulations [(V, F), ...] a run saved in ``obstacles.npz`` (empty if none)."""
+    path = Path(folder) / "obstacles.npz"
+    if not path.exists():
+        return []
+    with np.load(path) as data:
+        return [(data[f"V{i}"], data[f"F{i}"]) for i in range(len(data.files) // 2)]

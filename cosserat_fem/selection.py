@@ -53,6 +53,12 @@ def select_nodes(grid, where, *, what="selection"):
             )
         mask = np.zeros(grid.node_count, dtype=bool)
         mask[kl[:, 0] * n2 + kl[:, 1]] = True
+    if getattr(grid, "periodic", ()):  # a node on the far side of a seam is its image on the near side
+        alias = grid.seam_alias()
+        images = alias != np.arange(grid.node_count)
+        mask = mask.copy()
+        mask[alias[images & mask]] = True
+        mask[images] = False
     if not mask.any():
         raise ConstraintError(f"{what}: where selects no node; check the coordinates against the grid {grid!r}")
     return mask

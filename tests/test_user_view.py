@@ -192,3 +192,22 @@ def _read(path):
 def _png_size(path):
     image = _read(path)
     return image.shape[1], image.shape[0]
+
+
+def test_a_contact_run_draws_its_obstacles_where_the_body_is_also_when_rendered_again(tmp_path, capsys):
+    """The sliding sheet leaves the incline's anchor point behind: the plane is drawn under the
+    sheet (around its centroid's projection), the run keeps the obstacles in obstacles.npz, and
+    `cosserat-fem render RUN_DIR` draws them (not the scenario's render.table)."""
+    from cosserat_fem.run import read_obstacles
+
+    out = tmp_path / "slide"
+    args = ["run", "sliding", "--nodes", "5x5", "--t-end", "0.2", "--size", "400x300", "--quiet"]
+    assert main([*args, "--out", str(out)]) == 0
+    ((V, F),) = read_obstacles(out)
+    summary = json.loads((out / "summary.json").read_text())
+    centroid = np.asarray(summary["metrics"]["centroid"])
+    assert F.shape[1] == 3 and np.allclose(V[:, 2], -0.004)  # the incline z = -0.004
+    assert np.allclose(V[:, :2].mean(axis=0), centroid[:2])  # centred under the sheet, not at its anchor point
+    assert main(["render", str(out), "--out", str(tmp_path / "again.png"), "--size", "400x300"]) == 0
+    assert _png_size(tmp_path / "again.png") == (400, 300)
+    assert read_obstacles(tmp_path) == []  # a folder without obstacles has none

@@ -81,8 +81,13 @@ CONFIG = {
             ("flag", (15, 20, 30, 40), 2.0),
         ],
         "pole": [("flag-pole", (15, 20, 30, 40), 2.0)],
-        # the control of the point-load diagnosis: any grid (the forces are spread over disks)
-        "patch": [("folds-patch", (20, 29, 39), 2.0), ("creases-patch", (20, 29, 39), 2.0)],
+        # the control of the point-load diagnosis (the forces spread over disks), with time steps a
+        # quarter of the suite's: at dt 0.1 / 0.005 the time errors are a floor of the paper
+        # variant's FD-FEM distance (measured 2026-12-17, folds-patch at t = 0.25, 20 nodes: FEM dt 0.1
+        # against 0.025 differ by 0.0057, the paper variant's distance to FEM falls from 0.021 to
+        # 0.0084 with both steps quartered; on 39 nodes from 0.017 to 0.0044, rate 0.93)
+        "patch": [("folds-patch", (20, 39), 2.0), ("creases-patch", (20, 39), 2.0)],
+        "patch_dt": (0.025, 0.00125),
         "symmetry": (31, 1.0, (16, 31, 61)),
         "invariance": [("flag", (15, 20, 40), 2.0), ("handkerchief", (16, 30, 60), 1.0)],
         "codazzi": ("flag", (15, 30), 2.0),
@@ -179,7 +184,7 @@ def main(argv=None):
         ("fd vs fem", lambda: shapes.fd_vs_fem(runner, cfg["dynamic"], cfg["static"])),
         ("resolved", lambda: resolved.resolved(runner, cfg["dynamic"], cfg["resolved"])),
         ("pole", lambda: resolved.pole(runner, cfg["pole"])),
-        ("patch", lambda: resolved.patch(runner, cfg.get("patch", []))),
+        ("patch", lambda: resolved.patch(_runner(cfg.get("patch_dt"), runner, log, args), cfg.get("patch", []))),
         ("symmetry", lambda: shapes.symmetry(runner, *cfg["symmetry"])),
         ("invariance", lambda: shapes.invariance(runner, cfg["invariance"])),
         ("codazzi", lambda: geometry_checks.codazzi(runner, *cfg["codazzi"], every=None, out_dir=out)),
@@ -222,6 +227,13 @@ def main(argv=None):
     write_report(out / "README.md", sections, mode=mode, seconds=seconds, cfg=cfg, reruns=reruns)
     print(_closing_line(verdict) + f", {seconds:.0f} s ({mode} mode); report: {out / 'README.md'}")
     return 0 if verdict.ok else 1
+
+
+def _runner(dts, default, log, args):
+    """The suite's runner, or one with its own time steps (dt_newmark, dt_semi) for a section."""
+    if dts is None:
+        return default
+    return Runner(dt_newmark=dts[0], dt_semi=dts[1], log=log, progress=not args.quiet)
 
 
 def _closing_line(verdict):
@@ -434,6 +446,7 @@ QUESTIONS = {
     "FD against FEM on the paper's scenarios": "Do FEM and the FD reference converge to the same motion where the problem is well-posed?",
     "FD against FEM where the bending length is resolved": "Do they, once the bending length is resolved?",
     "FD against FEM on a flag held along its pole": "Do they, on the flag held along its pole (no point pins)?",
+    "FD against FEM on folds and creases with the forces spread over disks": "Do they, on folds and creases with the forces spread over disks (no point loads)?",
     "The border artefact: 4-fold symmetry of the square tablecloth": "Do the symmetric discretisations keep the square tablecloth's 4-fold symmetry?",
     "Mesh invariance of eta, xi, phi": "Do eta, xi, phi give converging shapes on finer grids (no retuning)?",
     "Mainardi-Codazzi residual over time": "Does the Mainardi-Codazzi residual shrink under refinement?",

@@ -100,7 +100,11 @@ over a disk of radius 1.5 around its point (``validation/scenarios/folds-patch.t
 grid; everything else is the paper's), which has a continuum limit: if the point loads are what
 keeps the shapes apart, the FD and FEM shapes approach each other here, at the compared time
 and at the first output time. Same distances, variants and tolerances as the FD-against-FEM
-section."""
+section; the time steps are a quarter of the suite's (Newmark dt = 0.025, semi-implicit dt =
+0.00125): at the suite's steps the time errors are a floor of the paper variant's distance
+(measured 2026-12-17 on folds-patch at t = 0.25: on 20 nodes FEM at dt 0.1 and 0.025 differ by
+0.0057 of the displacement, and the paper variant's distance to FEM falls from 0.021 to 0.0084
+with both steps quartered; on 39 nodes from 0.017 to 0.0044)."""
 
 
 def patch(runner, cases):

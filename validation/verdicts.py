@@ -107,10 +107,12 @@ DIAGNOSES = (
         "continuum limit (the displacement under it grows like log(1/h)), so near the loaded nodes each "
         "discretisation's shape keeps changing with the grid, with its own constant, and the FD-FEM distance need "
         "not shrink; it does not at the first output time either, before the folds have grown (so buckling, the "
-        "first hypothesis, does not explain it: measured 2026-12-17).",
+        "first hypothesis, does not explain it: measured 2026-12-17). For the paper variant a second cause adds to "
+        "it at the suite's time steps, a floor of time error (the control is run with the steps quartered).",
         rf"^fd-(finest )?fem (folds|creases)-patch t=[^ ]+( early)? fd:[a-z-]+: {_RATE}$",
-        "the same sheets with each force spread over a disk of radius 1.5 (PatchLoad, the same total force): the "
-        "FD-FEM distances shrink at the predicted rate, at the compared time and at the first output time",
+        "the same sheets with each force spread over a disk of radius 1.5 (PatchLoad, the same total force; time "
+        "steps a quarter of the suite's): the FD-FEM distances shrink at the predicted rate, at the compared time "
+        "and at the first output time",
     ),
     Diagnosis(
         "second stable drape",

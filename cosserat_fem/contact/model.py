@@ -266,9 +266,10 @@ class Contact:
         return out
 
     # ------------------------------------------------------------------------------------------
-    def meshes(self, t=0.0, extent=1.0):
-        """Triangulations (V, F) of the obstacles at time t, for pictures."""
-        return [o.mesh(t, extent) for o in self.obstacles if hasattr(o, "mesh")]
+    def meshes(self, t=0.0, extent=1.0, center=None):
+        """Triangulations (V, F) of the obstacles at time t, for pictures (unbounded ones cut at
+        ``extent`` around ``center``, e.g. the body's centroid)."""
+        return [o.mesh(t, extent, center) for o in self.obstacles if hasattr(o, "mesh")]
 
     def frame_fields(self, shell, state, per_element=2):
         """Point data for output frames on ``sample_grid(shell, per_element)``: contact_gap, the

@@ -124,11 +124,15 @@ class Obstacle:
         R1, T1 = self.frame(t1)
         return ((np.asarray(x, dtype=float) - T0) @ R0) @ R1.T + T1
 
-    def mesh(self, t=0.0, extent=1.0):
+    def mesh(self, t=0.0, extent=1.0, center=None):
         """A triangulation (V (m, 3), F (k, 3)) in world coordinates at time t, for pictures;
-        ``extent``: the size of the scene (unbounded obstacles are cut there)."""
-        V, F = self.local_mesh(extent)
+        ``extent``: the size of the scene (unbounded obstacles are cut there, around ``center``,
+        a world point such as the body's centroid, when given)."""
         R, T = self.frame(t)
+        if center is not None and hasattr(self, "local_mesh_around"):
+            V, F = self.local_mesh_around(extent, R.T @ (np.asarray(center, dtype=float) - T))
+        else:
+            V, F = self.local_mesh(extent)
         return V @ R.T + T, F
 
     def __repr__(self):
@@ -153,11 +157,15 @@ class Plane(Obstacle):
         return phi, np.broadcast_to(self.normal, X.shape).copy(), np.zeros((X.shape[0], 3, 3)) if hessian else None
 
     def local_mesh(self, extent):
+        return self.local_mesh_around(extent, self.point)
+
+    def local_mesh_around(self, extent, center):
+        """A square of half-side ``extent`` on the plane, centred at ``center``'s projection."""
         n = self.normal
         a = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 else [0, 1.0, 0])
         a /= np.linalg.norm(a)
         b = np.cross(n, a)
-        c = self.point
+        c = center - ((center - self.point) @ n) * n
         V = np.array([c + extent * (s * a + u * b) for s, u in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
         return V, np.array([[0, 1, 2], [0, 2, 3]])
 

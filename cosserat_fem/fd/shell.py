@@ -81,6 +81,11 @@ class FDShell:
     def __init__(self, mesh, material, *, rest=None, mass=1.0, damping=0.0, variant="paper"):
         if not isinstance(mesh, Grid):
             raise MeshError(f"mesh must be a Grid from cosserat_fem.rectangle(...), got {type(mesh).__name__}")
+        if mesh.periodic:
+            raise MeshError(
+                f"the finite-difference reference runs on open grids only, this one is periodic along "
+                f"{' and '.join(mesh.periodic)}: use the FEM shell (cosserat_fem.Shell) for a periodic seam"
+            )
         if not hasattr(material, "quadratic_form"):
             raise MaterialError(f"material must be a Material or MixedMaterial, got {type(material).__name__}")
         if variant not in VARIANTS:

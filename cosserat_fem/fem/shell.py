@@ -65,7 +65,11 @@ class Shell:
         self.rest = plane if rest is None else rest
         self.node_count = mesh.node_count
         self.dof_count = BLOCK * self.node_count
-        self.elements = mesh.elements()  # (nel, 4)
+        # a periodic seam: the elements of the last column (row) use the first one's nodes; the
+        # images' dofs are no unknowns (seam_dofs: the problem holds them, positions() mirrors them)
+        self._alias = mesh.seam_alias()
+        self.seam_dofs = self.dof_index(np.flatnonzero(mesh.seam_images()), range(KIND_COUNT), alias=False)
+        self.elements = self._alias[mesh.elements()]  # (nel, 4)
         hx, hy = mesh.element_sizes()
         self.element_sizes = np.column_stack([hx, hy])  # (nel, 2)
         nodes = self.elements[:, :, None] * BLOCK + np.arange(BLOCK)
@@ -81,7 +85,30 @@ class Shell:
         self.rest_dofs = self.interpolate(self.rest)
         tables = {pq: basis_2d(S.ravel(), T.ravel(), *pq) for pq in ((0, 0),) + DERIVATIVES}
         self.kernel = ElementKernel(self, tables, W)
+        if self.seam_dofs.size:  # first: across an open seam the surface folds back
+            self._check_seam()
         self._check_orientation()
+
+    def _check_seam(self, tolerance=1e-6):
+        """Refuse a periodic grid whose rest shape does not close across the seam: the values and
+        first derivatives at the images must be those at the nodes they stand for (to
+        ``tolerance`` of their largest magnitude over the grid)."""
+        images = np.flatnonzero(self.grid.seam_images())
+        q = self.rest_dofs.reshape(self.node_count, KIND_COUNT, 3)
+        gap = np.zeros(images.size)
+        for kind in (0, 1, 2):
+            scale = max(float(np.abs(q[:, kind]).max()), 1e-300)
+            gap = np.maximum(gap, np.abs(q[images, kind] - q[self._alias[images], kind]).max(axis=1) / scale)
+        worst = int(np.argmax(gap))
+        if gap[worst] > tolerance:
+            k, l = (int(v) for v in self.grid.node_kl()[images[worst]])
+            a1, a2 = self.grid.nodes()[images[worst]]
+            raise MeshError(
+                f"the periodic seam does not close: the rest shape at node ({k}, {l}), (a1, a2) = ({a1:.6g}, {a2:.6g}), "
+                f"differs from that across the seam by {gap[worst]:.3g} of its size (value or slope); a grid periodic "
+                f"along {' and '.join(self.grid.periodic)} needs a rest shape r(a1, a2) that repeats there with its "
+                "derivatives (e.g. a1 the angle around a tube, a1_range = (0, 2 pi))"
+            )
 
     # ----------------------------------------------------------------------------------------
     def _check_orientation(self, per_element=3, chunk=40000):
@@ -150,13 +177,17 @@ class Shell:
         return q.reshape(-1)
 
     def positions(self, dofs):
-        """Node positions r(k, l), shape (node_count, 3), from a dof vector (dof_count,)."""
-        return np.asarray(dofs).reshape(self.node_count, KIND_COUNT, 3)[:, 0].copy()
+        """Node positions r(k, l), shape (node_count, 3), from a dof vector (dof_count,) (on a
+        periodic grid the images across the seam take the positions of the nodes they stand for)."""
+        return np.asarray(dofs).reshape(self.node_count, KIND_COUNT, 3)[self._alias, 0].copy()
 
-    def dof_index(self, nodes, kinds=(0,), components=(0, 1, 2)):
+    def dof_index(self, nodes, kinds=(0,), components=(0, 1, 2), *, alias=True):
         """Global dof indices of some kinds (0: u, 1: u_1, 2: u_2, 3: u_12) and components at
-        the given node indices, shape (len(nodes) * len(kinds) * len(components),)."""
+        the given node indices, shape (len(nodes) * len(kinds) * len(components),); a node across
+        a periodic seam gives the dofs of the node it stands for (unless ``alias=False``)."""
         nodes = np.asarray(nodes, dtype=int).reshape(-1)
+        if alias:
+            nodes = self._alias[nodes]
         k = np.asarray(kinds, dtype=int)
         c = np.asarray(components, dtype=int)
         return (nodes[:, None, None] * BLOCK + 3 * k[None, :, None] + c[None, None, :]).ravel()
@@ -203,6 +234,9 @@ class Shell:
         sel = np.asarray(node_mask, dtype=bool)
         if sel.shape != (self.node_count,):
             raise MeshError(f"node mask must have shape ({self.node_count},), got {sel.shape}")
+        if self.seam_dofs.size:  # across a seam, a node and its image are selected together
+            sel = sel | sel[self._alias]
+            sel[self._alias[sel]] = True
         return sel.reshape(self.grid.shape)
 
     def point_operator(self, a1, a2, p=0, q=0):
