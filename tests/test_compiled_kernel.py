@@ -83,7 +83,11 @@ def test_a_numba_that_fails_to_import_falls_back_to_numpy(monkeypatch, rng):
     E, g, K = shell.assemble(x)
     monkeypatch.setattr(compiled, "_compiled", None)
     monkeypatch.setattr(compiled, "AVAILABLE", True)
+    import cosserat_fem.fem
+
     monkeypatch.setitem(sys.modules, "numba", None)  # makes "from numba import njit" fail
+    monkeypatch.setitem(sys.modules, "cosserat_fem.fem.numbakernels", None)
+    monkeypatch.delattr(cosserat_fem.fem, "numbakernels", raising=False)
     with pytest.warns(UserWarning, match="numba does not import"):
         E2, g2, K2 = shell.assemble(x)
     assert not compiled.AVAILABLE and compiled.backend() == "numpy"

@@ -210,6 +210,7 @@ class ElementKernel:
                 by_bytes[key] = _product_tables(Ts)
             self._product_tables[i] = by_bytes[key]
         self._plans = {}  # chunk index -> ScatterPlan of its element matrices, made when needed
+        self._compiled_tables = {}  # chunk index -> (element dofs, inv_h, kind scale) for the compiled loop
         self._diagonal_offsets = {}  # chunk index -> its plan's offsets of the entries a = b (the mass matrices')
         self._local = threading.local()  # per-thread state: the workspace
         #: "numba": the compiled point terms (:mod:`cosserat_fem.fem.compiled`), or "numpy"
@@ -404,16 +405,10 @@ class ElementKernel:
     def _point_terms(self, dofs, chunk, index, kind):
         """Energy, weighted variable gradients (n*nq, 5, 3) and, unless kind is None, weighted
         15 x 15 Hessians of W dA0 (n*nq, 15, 15) at the quadrature points of a chunk, columns
-        component-major (see :func:`_point_hessians`). The compiled point terms
-        (:attr:`backend` "numba") compute the same as the numpy ones below, to round-off; the
-        projected tangent always takes the numpy path (it needs an eigendecomposition per point)."""
+        component-major (see :func:`_point_hessians`). The numpy reference of
+        :meth:`_compiled_terms`."""
         rows = self._rows(chunk)
         q = self.derivative_vectors(dofs, chunk, index)
-        if self.backend == "numba" and kind != "projected":
-            terms = compiled.point_terms(q, self.G0[rows], self.B0[rows], self.Q[rows], self.dA0[rows], kind)
-            if terms is not None:  # (None: numba failed to import)
-                energy, gq, H = terms
-                return energy, gq, (None if H is None else H.reshape(-1, 15, 15))
         frame = Frame(q)
         s, ds = strain_jacobian(q, self.G0[rows], self.B0[rows], frame=frame)
         Q2 = 2.0 * self.Q[rows]
@@ -434,6 +429,24 @@ class ElementKernel:
             H = np.einsum("nij,nj,nkj->nik", V, np.maximum(lam, 0.0), V)[:, :, _COMPONENT_COLUMNS]
         return energy, gq, H
 
+    def _compiled_terms(self, dofs, chunk, index, kind):
+        """Energy, element vectors (n, 48) and point Hessians (n*nq, 15, 15, columns
+        component-major) of a chunk from the compiled loop (:func:`cosserat_fem.fem.compiled.element_terms`:
+        gather, point terms and the gradient's map back in one pass), the same as
+        :meth:`_point_terms` and :meth:`_to_element_vector` to round-off; None when numba does not
+        import. The projected tangent takes the numpy path (an eigendecomposition per point)."""
+        tables = self._compiled_tables.get(index)
+        if tables is None:
+            tables = self._compiled_tables[index] = (
+                np.ascontiguousarray(self.element_dofs[chunk]),
+                np.ascontiguousarray(self.inv_h[chunk]),
+                np.ascontiguousarray(np.tile(self.kind_scale[chunk], 4)),  # (n, 16) per local function
+            )
+        rows = self._rows(chunk)
+        return compiled.element_terms(
+            dofs, *tables[:1], self.T, *tables[1:], self.G0[rows], self.B0[rows], self.Q[rows], self.dA0[rows], kind
+        )
+
     def gradient(self, dofs):
         """(E, dE/ddofs)."""
         energy, g, _ = self.assemble(dofs, kind=None)
@@ -451,9 +464,15 @@ class ElementKernel:
         if kind not in (None, "exact", "gauss-newton", "projected"):
             raise MeshError(f"kind must be 'exact', 'gauss-newton', 'projected' (or None: no tangent), got {kind!r}")
 
+        dofs = np.ascontiguousarray(dofs, dtype=float)
+        compiled_path = self.backend == "numba" and kind != "projected"
+
         def chunk_terms(i, chunk):
-            e, gq, H = self._point_terms(dofs, chunk, i, kind)
-            vector = self._to_element_vector(gq, chunk, i)
+            terms = self._compiled_terms(dofs, chunk, i, kind) if compiled_path else None
+            if terms is None:  # numpy (or numba failed to import)
+                e, gq, H = self._point_terms(dofs, chunk, i, kind)
+                terms = e, self._to_element_vector(gq, chunk, i), H
+            e, vector, H = terms
             return e, vector, (None if H is None else self._tangent_sums(H, chunk, i))
 
         energy = 0.0
