@@ -137,7 +137,7 @@ def newton_iteration_21(repeats=10, folder=None):
     shell, problem, x0 = scenario.build()
     x = list(problem.simulate(0.5, 0.01, every=0.5, initial=x0))[-1].dofs
     M = shell.mass_matrix()
-    times = {"gradient": [], "tangent": [], "solve": [], "iteration": []}
+    times = {"gradient": [], "tangent": [], "solve": [], "iteration": [], "substitution": [], "damping": []}
     for _ in range(repeats):
         t0 = time.perf_counter()
         shell.assemble(x, kind=None)
@@ -146,10 +146,16 @@ def newton_iteration_21(repeats=10, folder=None):
         t2 = time.perf_counter()
         problem.reduced_solve(combine([(1.0, K), (1.0 / (0.25 * 0.01**2), M)]), -g)
         t3 = time.perf_counter()
+        problem.reduced_resolve(-g)  # a modified-Newton iteration's solve: the factorisation kept
+        t4 = time.perf_counter()
+        shell.damping_matrix(x)  # once per step (the paper's area rule)
+        t5 = time.perf_counter()
         times["gradient"].append(t1 - t0)
         times["tangent"].append(t2 - t1)
         times["solve"].append(t3 - t2)
         times["iteration"].append(t3 - t1)
+        times["substitution"].append(t4 - t3)
+        times["damping"].append(t5 - t4)
     return {k: float(np.median(v)) for k, v in times.items()}, shell.dof_count
 
 
@@ -179,7 +185,8 @@ def main(argv=None):
     print(
         f"one Newton iteration at 21 x 21 ({dofs} dofs): {1e3 * it['iteration']:.1f} ms "
         f"(tangent assembly {1e3 * it['tangent']:.1f}, factorisation + solve {1e3 * it['solve']:.1f}); "
-        f"a residual evaluation {1e3 * it['gradient']:.1f} ms; target 8 ms",
+        f"a residual evaluation {1e3 * it['gradient']:.1f} ms; target 8 ms. With the factorisation kept: a solve "
+        f"{1e3 * it['substitution']:.1f} ms; the damping matrix (once per step) {1e3 * it['damping']:.1f} ms",
         flush=True,
     )
     print(
