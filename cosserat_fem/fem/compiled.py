@@ -1,27 +1,32 @@
-"""The energy's point terms compiled with numba: the strain kernel of every quadrature point.
+"""The element kernels' inner loop compiled with numba: gather, point terms, gradient.
 
 At every quadrature point the energy depends on the five derivative vectors q = (r_1, r_2, r_11,
-r_12, r_22) only (:mod:`cosserat_fem.strain`). :func:`point_terms` computes there, in one loop
-over the points, what the element kernels need: the weighted energy, the weighted gradient
-dW/dq dA0 and (for the tangent) the weighted Hessian d2W/dq2 dA0, the Gauss-Newton part
-ds^T C ds plus, for the exact tangent, the second variation sum_m sigma_m d2s_m. The formulas
-are those of :func:`~cosserat_fem.strain.strain_jacobian` and
-:func:`~cosserat_fem.strain.second_variation_factors`, written out per point; the numpy versions
-stay the reference (``COSSERAT_KERNEL=numpy``, and the test that both agree to round-off).
+r_12, r_22) only (:mod:`cosserat_fem.strain`). :func:`element_terms` runs, for a chunk of
+elements, one loop that gathers each element's coefficients, takes q at its points from the
+derivative tables, computes there the weighted energy, the weighted gradient dW/dq dA0 and (for
+the tangent) the weighted Hessian d2W/dq2 dA0 (the Gauss-Newton part ds^T C ds plus, for the
+exact tangent, the second variation sum_m sigma_m d2s_m), and maps the gradient back to the
+element dofs. The formulas are those of :func:`~cosserat_fem.strain.strain_jacobian` and
+:func:`~cosserat_fem.strain.second_variation_factors`, written out per point
+(:mod:`cosserat_fem.fem.numbakernels`); the numpy versions stay the reference
+(``COSSERAT_KERNEL=numpy``, and the test that both agree to round-off).
 
 Why: the numpy point terms are dozens of calls on (N, 3) and (N, 15, 15) arrays per chunk; at
 21 x 21 nodes (6,400 points) their set-up and memory traffic cost more than the arithmetic
 (measured on 2026-12-17 on a loaded 2-core VM, one thread: 33 ms for the tangent's point terms,
-7 ms for the residual's; see docs/performance.md for the compiled ones).
+7 ms for the residual's; docs/performance.md has the compiled ones).
 
-The element products (contraction with the basis tables, scatter into the CSR data) stay in
-the kernels, so that the rectangles (:mod:`~cosserat_fem.fem.kernel`) and the triangles
-(:mod:`~cosserat_fem.fem.tablekernel`) share this function. It releases the GIL (``nogil``), so
-the kernels' chunk threads (:func:`cosserat_fem.threads.ordered_map`) run it in parallel; each
-call is sequential, so its sums do not depend on the thread count.
+The element products of the tangent (contraction of the point Hessians with the basis tables,
+BLAS-bound, and the scatter into the CSR data) stay in the kernels. The rectangles
+(:mod:`~cosserat_fem.fem.kernel`, one reference table and per-element scalings) and the
+triangles (:mod:`~cosserat_fem.fem.tablekernel`, a table per element) call the same function,
+so it is compiled once (about 15 s of CPU on a fresh install, then loaded from numba's cache
+beside the module). It releases the GIL (``nogil``), so the kernels' chunk threads
+(:func:`cosserat_fem.threads.ordered_map`) run it in parallel; each call is sequential, so its
+sums do not depend on the thread count.
 
-If numba does not import (a platform without wheels), :data:`AVAILABLE` is False and the kernels
-use the numpy point terms.
+If numba does not import (a platform without wheels), :data:`AVAILABLE` becomes False and the
+kernels use numpy.
 """
 
 from __future__ import annotations
@@ -33,13 +38,13 @@ import warnings
 
 import numpy as np
 
-__all__ = ["AVAILABLE", "backend", "element_terms", "point_terms"]
+__all__ = ["AVAILABLE", "backend", "element_terms"]
 
 #: whether numba is installed; it is imported on the first compiled call (0.3 s), so that a
 #: process that never assembles (the CLI's help, a file conversion) does not pay for it
 AVAILABLE = importlib.util.find_spec("numba") is not None
 
-#: Hessian layouts that :func:`point_terms` writes: none (residual only), Gauss-Newton, exact
+#: Hessian layouts that :func:`element_terms` writes: none (residual only), Gauss-Newton, exact
 RESIDUAL, GAUSS_NEWTON, EXACT = 0, 1, 2
 
 
@@ -80,52 +85,41 @@ def _kernel():
     return _compiled
 
 
-def point_terms(q, G0, B0, Q, dA0, kind):
-    """Weighted energy, gradient and Hessian of W dA0 at N quadrature points.
+def element_terms(dofs, element_dofs, D, inv_h, scale, G0, B0, Q, dA0, kind):
+    """Weighted energy, element gradients and point Hessians of a chunk of n elements of k local
+    functions, in one compiled loop: the gather of the element coefficients, the point terms at
+    every quadrature point and the map of the gradient back to the element dofs.
 
-    q: (N, 5, 3) derivative vectors; G0, B0: (N, 3) rest metric and curvature; Q: (N, 6, 6)
-    the material's quadratic form (W = s^T Q s); dA0: (N,) rest area weights; kind: None (no
-    Hessian), "gauss-newton" or "exact". Returns (energy: float, gq: (N, 5, 3) with
-    gq[n, x, a] = dW/dq_xa dA0, H: (N, 5, 3, 3, 5) with H[n, x, a, b, y] = d2W/dq_xa dq_yb dA0,
-    or None), the layout the element products of both kernels contract. Returns None instead
-    when numba does not import: the caller takes its numpy path.
-    """
-    kernel = _kernel()
-    if kernel is None:
-        return None
-    mode = {None: RESIDUAL, "gauss-newton": GAUSS_NEWTON, "exact": EXACT}[kind]
-    N = q.shape[0]
-    gq = np.empty((N, 5, 3))
-    H = np.empty((N if mode else 1, 5, 3, 3, 5))
-    energy = kernel.point_terms(
-        np.ascontiguousarray(q, dtype=float),
-        np.ascontiguousarray(G0, dtype=float),
-        np.ascontiguousarray(B0, dtype=float),
-        np.ascontiguousarray(Q, dtype=float),
-        np.ascontiguousarray(dA0, dtype=float),
-        mode,
-        gq,
-        H,
-    )
-    return float(energy), gq, (H if mode else None)
-
-
-def element_terms(dofs, element_dofs, T, inv_h, scale, G0, B0, Q, dA0, kind):
-    """:func:`point_terms` on a chunk of n rectangles, with the gather of their coefficients
-    and the map of the gradient back to the element dofs in the same compiled loop.
-
-    dofs: (dof_count,); element_dofs: (n, 48); T: (5, 16, nq) reference tables of the five
-    derivatives; inv_h: (n, 5) their physical scaling 1 / (hx^p hy^q); scale: (n, 16) the local
-    functions' kind scaling; G0, B0, Q, dA0: the rest data of the n nq points. Returns (energy,
-    element vectors (n, 48), H (n nq, 5, 3, 3, 5) or None) as the numpy path of
-    :class:`~cosserat_fem.fem.kernel.ElementKernel` does, or None when numba does not import.
+    dofs: (dof_count,); element_dofs: (n, 3 k), local dof 3 j + a (function j, component a);
+    D: (n, 5, k, nq) the parametric derivative tables (r_1, r_2, r_11, r_12, r_22 factors) of
+    every element, or (1, 5, k, nq) one table for all; inv_h: (n, 5) and scale: (n, k) scalings
+    of the derivatives and of the local functions (ones where D is already physical); G0, B0:
+    (n nq, 3) rest metric and curvature; Q: (n nq, 6, 6) the material's quadratic form
+    (W = s^T Q s); dA0: (n nq,) rest area weights; kind: None (no Hessian), "gauss-newton" or
+    "exact". Returns (energy: float, ge: (n, 3 k), H: (n nq, 5, 3, 3, 5) with
+    H[r, x, a, b, y] = d2W/dq_xa dq_yb dA0 at point r, or None), the layout that the element
+    products of both kernels contract; or None when numba does not import (the caller takes its
+    numpy path).
     """
     kernel = _kernel()
     if kernel is None:
         return None
     mode = {None: RESIDUAL, "gauss-newton": GAUSS_NEWTON, "exact": EXACT}[kind]
     n = element_dofs.shape[0]
-    ge = np.empty((n, 48))
-    H = np.empty((n * T.shape[2] if mode else 1, 5, 3, 3, 5))
-    energy = kernel.element_terms(dofs, element_dofs, T, inv_h, scale, G0, B0, Q, dA0, mode, ge, H)
+    ge = np.empty((n, 3 * D.shape[2]))
+    H = np.empty((n * D.shape[3] if mode else 1, 5, 3, 3, 5))
+    energy = kernel.element_terms(  # one layout and dtype per argument: one compiled version
+        np.ascontiguousarray(dofs, dtype=np.float64),
+        np.ascontiguousarray(element_dofs, dtype=np.int64),
+        np.ascontiguousarray(D, dtype=np.float64),
+        np.ascontiguousarray(inv_h, dtype=np.float64),
+        np.ascontiguousarray(scale, dtype=np.float64),
+        np.ascontiguousarray(G0, dtype=np.float64),
+        np.ascontiguousarray(B0, dtype=np.float64),
+        np.ascontiguousarray(Q, dtype=np.float64),
+        np.ascontiguousarray(dA0, dtype=np.float64),
+        mode,
+        ge,
+        H,
+    )
     return float(energy), ge, (H if mode else None)

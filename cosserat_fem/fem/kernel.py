@@ -443,8 +443,9 @@ class ElementKernel:
                 np.ascontiguousarray(np.tile(self.kind_scale[chunk], 4)),  # (n, 16) per local function
             )
         rows = self._rows(chunk)
+        edofs, inv_h, scale = tables
         return compiled.element_terms(
-            dofs, *tables[:1], self.T, *tables[1:], self.G0[rows], self.B0[rows], self.Q[rows], self.dA0[rows], kind
+            dofs, edofs, self.T[None], inv_h, scale, self.G0[rows], self.B0[rows], self.Q[rows], self.dA0[rows], kind
         )
 
     def gradient(self, dofs):

@@ -181,44 +181,36 @@ _scratch = njit(**_OPTIONS)(_scratch)
 
 
 @njit(**_OPTIONS)
-def point_terms(q, G0, B0, Q, dA0, mode, gq, H):
-    """Every point n of q (N, 5, 3): gq[n], H[n] (H[0] when mode is RESIDUAL); returns the
-    weighted energy, summed in point order."""
+def element_terms(dofs, edofs, D, inv_h, scale, G0, B0, Q, dA0, mode, ge, H):
+    """A chunk of n elements of k local functions: gathers the coefficients
+    c[j, a] = dofs[edofs[e, 3 j + a]] scale[e, j], takes q[x, a] = inv_h[e, x] sum_j
+    D_e[x, j, p] c[j, a] at every point p, the point terms there (:func:`_point`), and maps the
+    gradient back: ge[e, 3 j + a] = scale[e, j] sum_(p, x) D_e[x, j, p] inv_h[e, x] gq[p, x, a].
+    D: (n, 5, k, nq) the elements' derivative tables, or (1, 5, k, nq) one table for all
+    (rectangles: the reference tables, with their physical scaling in inv_h (n, 5) and scale
+    (n, k)); rest data per point (n nq rows); H: (n nq, 5, 3, 3, 5) (or (1, ...) for the
+    residual). Returns the weighted energy, summed in element and point order."""
     ds, Cds, Hv, s, sig, dg, m, a = _scratch()
-    energy = 0.0
-    for n in range(q.shape[0]):
-        ih = n if mode != RESIDUAL else 0
-        energy += _point(q, n, G0, B0, Q, dA0, n, mode, gq, H, ih, ds, Cds, Hv, s, sig, dg, m, a)
-    return energy
-
-
-@njit(**_OPTIONS)
-def element_terms(dofs, edofs, T, inv_h, scale, G0, B0, Q, dA0, mode, ge, H):
-    """A chunk of n rectangles: gathers the coefficients c[k, a] = dofs[edofs[e, 3 k + a]]
-    scale[e, k], takes q[x, a] = inv_h[e, x] sum_k T[x, k, p] c[k, a] at every point p, the point
-    terms there, and maps the gradient back: ge[e, 3 k + a] = scale[e, k] sum_(p, x) T[x, k, p]
-    inv_h[e, x] gq[p, x, a]. T: (5, 16, nq) reference tables; inv_h: (n, 5); scale: (n, 16);
-    rest data per point (n nq rows); H: (n nq, 5, 3, 3, 5) (or (1, ...) for the residual).
-    Returns the weighted energy, summed in element and point order."""
-    ds, Cds, Hv, s, sig, dg, m, a = _scratch()
-    nq = T.shape[2]
+    k = D.shape[2]
+    nq = D.shape[3]
     q = np.zeros((1, 5, 3))
     gq = np.zeros((1, 5, 3))
-    c = np.zeros((16, 3))
+    c = np.zeros((k, 3))
     acc3 = np.zeros(3)
     energy = 0.0
     for e in range(edofs.shape[0]):
-        for k in range(16):
+        T = D[e if D.shape[0] > 1 else 0]
+        for j in range(k):
             for b in range(3):
-                c[k, b] = dofs[edofs[e, 3 * k + b]] * scale[e, k]
-                ge[e, 3 * k + b] = 0.0
+                c[j, b] = dofs[edofs[e, 3 * j + b]] * scale[e, j]
+                ge[e, 3 * j + b] = 0.0
         for p in range(nq):
             for x in range(5):
                 acc3[:] = 0.0
-                for k in range(16):
-                    t = T[x, k, p]
+                for j in range(k):
+                    t = T[x, j, p]
                     for b in range(3):
-                        acc3[b] += t * c[k, b]
+                        acc3[b] += t * c[j, b]
                 for b in range(3):
                     q[0, x, b] = acc3[b] * inv_h[e, x]
             r = e * nq + p
@@ -227,13 +219,13 @@ def element_terms(dofs, edofs, T, inv_h, scale, G0, B0, Q, dA0, mode, ge, H):
             for x in range(5):
                 for b in range(3):
                     gq[0, x, b] *= inv_h[e, x]
-            for k in range(16):
+            for j in range(k):
                 for b in range(3):
                     acc = 0.0
                     for x in range(5):
-                        acc += T[x, k, p] * gq[0, x, b]
-                    ge[e, 3 * k + b] += acc
-        for k in range(16):
+                        acc += T[x, j, p] * gq[0, x, b]
+                    ge[e, 3 * j + b] += acc
+        for j in range(k):
             for b in range(3):
-                ge[e, 3 * k + b] *= scale[e, k]
+                ge[e, 3 * j + b] *= scale[e, j]
     return energy

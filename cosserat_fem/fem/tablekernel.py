@@ -63,6 +63,7 @@ class TableKernel:
         self.k, self.nq = k, nq
         #: "numba": the compiled point terms (:mod:`cosserat_fem.fem.compiled`), or "numpy"
         self.backend = compiled.backend()
+        self._ones = {}  # chunk size -> unit scalings (n, 5), (n, k) for the compiled loop
         self.chunks = [slice(a, min(a + CHUNK, n)) for a in range(0, n, CHUNK)]
         q0 = np.concatenate([self.derivative_vectors(rest_dofs, c) for c in self.chunks])
         G0 = metric(q0[:, 0], q0[:, 1])
@@ -145,23 +146,30 @@ class TableKernel:
         """(E, dE/ddofs, tangent CSR or None when kind is None)."""
         if kind not in (None, "exact", "gauss-newton", "projected"):
             raise MeshError(f"kind must be 'exact', 'gauss-newton', 'projected' (or None: no tangent), got {kind!r}")
-        dofs = np.asarray(dofs, dtype=float)
+        dofs = np.ascontiguousarray(dofs, dtype=float)
 
         def chunk_terms(i):
             chunk = self.chunks[i]
             n = chunk.stop - chunk.start
             r = self._rows(chunk)
-            Dq, Dt = self._layouts(chunk)
-            q = np.matmul(Dq, self.local(dofs, chunk)).reshape(-1, 5, 3)
             terms = None
-            if self.backend == "numba" and kind != "projected":  # the same point terms, compiled
-                terms = compiled.point_terms(q, self.G0[r], self.B0[r], self.Q[r], self.dA0[r], kind)
+            if self.backend == "numba" and kind != "projected":  # the same terms, compiled
+                ones = self._ones.get(n)
+                if ones is None:
+                    ones = self._ones[n] = (np.ones((n, 5)), np.ones((n, self.k)))
+                edofs = self.t.element_dofs[chunk]
+                D = self.t.derivatives[chunk]
+                terms = compiled.element_terms(
+                    dofs, edofs, D, *ones, self.G0[r], self.B0[r], self.Q[r], self.dA0[r], kind
+                )
             if terms is not None:  # (None: numba failed to import)
-                energy, gq, H = terms
-                ge = np.matmul(Dt, gq.reshape(n, self.nq * 5, 3)).reshape(n, 3 * self.k)
+                energy, ge, H = terms
                 if H is None:
                     return energy, ge, None
+                Dq, Dt = self._layouts(chunk)
                 return energy, ge, self._sums(i, n, Dq, Dt, H.reshape(-1, 45, 5))
+            Dq, Dt = self._layouts(chunk)
+            q = np.matmul(Dq, self.local(dofs, chunk)).reshape(-1, 5, 3)
             s, ds = strain_jacobian(q, self.G0[r], self.B0[r])
             Q2 = 2.0 * self.Q[r]
             sigma = np.einsum("nij,nj->ni", Q2, s)
