@@ -270,6 +270,9 @@ def main(argv=None):
     from .cli_fabrics import add_commands
 
     add_commands(sub)
+    from .cli_drape import add_commands as add_drape_command
+
+    add_drape_command(sub)
 
     from .study.cli import add_commands as add_study_commands  # sweep; calibrate scenario; plot of a sweep
 

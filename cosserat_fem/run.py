@@ -190,7 +190,9 @@ def run_scenario(
     try:
         if static:
             # the loads' long-time values: ramps complete, loads with an end time ('until') off
-            state = problem.solve_static(load_steps=10, initial=x0, progress=on_progress, time=math.inf)
+            state = problem.solve_static(
+                load_steps=tcfg.get("load_steps", 10), initial=x0, progress=on_progress, time=math.inf
+            )
             writer.write(shell, state)
             last = state
             summary["record"] = state.record.summary()

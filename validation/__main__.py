@@ -17,7 +17,7 @@ from pathlib import Path
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-from . import benchmarks, contact_checks, energy_checks, geometry_checks, renders, resolved, shapes  # noqa: E402
+from . import benchmarks, contact_checks, drape, energy_checks, geometry_checks, renders, resolved, shapes  # noqa: E402
 from .common import SECTION_ORDER  # noqa: E402
 from .runs import Runner  # noqa: E402
 from .verdicts import CLAIMS, DIAGNOSES, classify  # noqa: E402
@@ -62,6 +62,8 @@ CONFIG = {
             ("creases", 20, 4.0, None),
             ("square-tablecloth", 31, None, (16, 31)),
         ],
+        # none: a drape takes minutes even on the coarsest mesh (the full mode runs them)
+        "drape": (),
     },
     "full": {
         "dt_newmark": 0.1,
@@ -116,6 +118,8 @@ CONFIG = {
             ("creases", 20, 8.0, None),
             ("square-tablecloth", 61, None, (16, 31, 61)),
         ],
+        # mesh sizes [m] of the drape test, coarse to fine (the bending lengths are 19 and 21 mm)
+        "drape": (0.04, 0.03, 0.02),
     },
 }
 
@@ -134,6 +138,7 @@ LABELS = (
     "phi",
     "contact",
     "renders",
+    "drape",
 )
 #: where each mode writes by default: the committed report is the full mode's only
 DEFAULT_OUT = {"full": Path(__file__).parent / "report", "quick": Path(__file__).parent / "report-quick"}
@@ -191,6 +196,7 @@ def main(argv=None):
         ("phi", lambda: geometry_checks.phi_effect(runner, cfg["phi"])),
         ("contact", lambda: contact_checks.contact_section(cfg["contact"])),
         ("renders", lambda: renders.renders(runner, cfg["renders"], out, cfg.get("render_panels", renders.PANELS))),
+        ("drape", lambda: drape.drape(cfg["drape"], out)),
     ]
     assert tuple(label for label, _ in steps) == LABELS
     sections = []
@@ -451,6 +457,7 @@ QUESTIONS = {
     "Mesh invariance of eta, xi, phi": "Do eta, xi, phi give converging shapes on finer grids (no retuning)?",
     "Mainardi-Codazzi residual over time": "Does the Mainardi-Codazzi residual shrink under refinement?",
     "The effect of phi: folds and creases": "What does phi do to folds and creases (the paper's claims)?",
+    drape.TITLE: "Does the drape test predict measured drape coefficients and node counts (issue 17)?",
 }
 
 

@@ -36,6 +36,7 @@ SECTION_ORDER = (
     "The effect of phi: folds and creases",
     "Contact: no interpenetration on any frame, and the refinement of the contact drape",
     "Renders: FEM and FD side by side",
+    "The Cusick drape test against measured fabrics",
 )
 
 

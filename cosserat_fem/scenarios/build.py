@@ -107,6 +107,7 @@ class Scenario:
     obstacles: list = field(default_factory=list)  # [(make, support flag)] (scenarios/contact.py)
     contact: dict | None = None  # Contact settings, with "support": "contact" or "held"
     drape_disc: float | None = None  # [drape] disc: report the drape coefficient (cosserat_fem.drape)
+    drape_imperfection: dict | None = None  # [drape] imperfection: the start's fold lift (drape.imperfect_start)
 
     @staticmethod
     def from_dict(data, *, origin=""):
@@ -122,7 +123,11 @@ class Scenario:
         meta.text("notes")
         mesh = top.table("mesh", {"size", "nodes", "origin", "file", "shape"}, required=True)
         triangles = triangle_mesh_spec(mesh, origin)  # None: a rectangle grid
-        drape_disc = top.table("drape", {"disc"}).number("disc", default=None, low=0.0, low_open=True)
+        drape = top.table("drape", {"disc", "imperfection"})
+        drape_disc = drape.number("disc", default=None, low=0.0, low_open=True)
+        drape_imperfection = _drape_imperfection(drape) if drape.has("imperfection") else None
+        if drape_imperfection is not None and drape_disc is None:
+            raise ScenarioError("drape.imperfection needs drape.disc (the diameter of the clamping disc [m])")
         if drape_disc is not None and triangles is None:
             raise ScenarioError(
                 "drape.disc needs a triangle mesh of the specimen (mesh.shape = { disk = ... } or mesh.file)"
@@ -166,7 +171,7 @@ class Scenario:
                 "modes": p.vector("modes", 2, default=[1.0, 1.0]),
                 "component": p.choice("component", ("x", "y", "z"), default="z"),
             }
-        t = top.table("time", {"t_end", "dt", "every", "integrator", "rho_inf", "static"}, required=True)
+        t = top.table("time", {"t_end", "dt", "every", "integrator", "rho_inf", "static", "load_steps"}, required=True)
         time = {
             "t_end": t.number("t_end", required=True, low=0.0, low_open=True),
             "dt": t.number("dt", required=True, low=0.0, low_open=True),
@@ -175,6 +180,8 @@ class Scenario:
             "rho_inf": t.number("rho_inf", default=0.8, low=0.0, high=1.0),
             "static": bool(t.choice("static", (True, False), default=False)),
         }
+        if t.has("load_steps"):  # the static solve's first load increments (default 10)
+            time["load_steps"] = t.number("load_steps", integer=True, low=1)
         r = top.table("render", {"camera", "table", "scalars"})
         render = {
             "camera": None,
@@ -240,6 +247,7 @@ class Scenario:
             obstacles=obstacles,
             contact=contact,
             drape_disc=drape_disc,
+            drape_imperfection=drape_imperfection,
         )
 
     # ------------------------------------------------------------------------------------------
@@ -313,6 +321,12 @@ class Scenario:
             x0[problem.fixed] = shell.rest_dofs[problem.fixed]
             if not np.all(np.isfinite(x0)):
                 raise ScenarioError(f"initial.perturbation.amplitude = {p['amplitude']!r} gives non-finite positions")
+        if self.drape_imperfection is not None:
+            from ..drape import imperfect_start
+
+            specimen = 2.0 * float(np.hypot(*grid.points.T).max())
+            lift = imperfect_start(shell, problem.fixed, self.drape_disc, specimen, self.drape_imperfection)
+            x0 = x0 + (lift - shell.rest_dofs)
         return shell, problem, x0
 
     def support_mode(self, support=None):
@@ -399,6 +413,26 @@ def _fabric(f, units):
             'add [units] system = "SI" and give sizes in metres, or use the model constants eta, xi, phi'
         )
     return fabric(name)
+
+
+def _drape_imperfection(drape):
+    """[drape] imperfection = { amplitude = A, modes = [k, ...], seed = S }: the start's lift of
+    the free annulus (cosserat_fem.drape.imperfect_start); modes default 1 to 12, seed 0."""
+    f = drape.table("imperfection", {"amplitude", "modes", "seed"})
+    modes = f.data.get("modes", list(range(1, 13)))
+    if not (
+        isinstance(modes, list)
+        and modes
+        and all(isinstance(k, int) and not isinstance(k, bool) and k >= 1 for k in modes)
+    ):
+        raise ScenarioError(
+            f"drape.imperfection.modes must be a list of whole numbers >= 1 (fold counts), got {modes!r}"
+        )
+    return {
+        "amplitude": f.number("amplitude", required=True, low=0.0),
+        "modes": tuple(modes),
+        "seed": f.number("seed", default=0, integer=True, low=0),
+    }
 
 
 def _material(f):
