@@ -168,3 +168,14 @@ def test_top_view_outlines_the_shadow(tmp_path, specimen):
     image = np.asarray(Image.open(path).convert("RGB")).astype(int)
     red = (image[..., 0] > 200) & (image[..., 1] < 80) & (image[..., 2] < 80)
     assert red.sum() > 200  # the outline is drawn
+
+
+def test_a_mesh_size_that_asks_for_too_many_triangles_is_refused():
+    import tomllib
+
+    from cosserat_fem.scenarios import Scenario, builtin_text
+
+    data = tomllib.loads(builtin_text("cusick"))
+    data["mesh"]["shape"]["size"] = 1e-5
+    with pytest.raises(cf.errors.ScenarioError, match=r"mesh.shape.size = 1e-05 asks for about 1\.\de\+09 triangles"):
+        Scenario.from_dict(data)

@@ -38,8 +38,14 @@ PINNED = {
 }
 
 
+#: built-ins whose runs take minutes, tested elsewhere: their set-up in the tests named, their
+#: runs in the validation suite
+ELSEWHERE = {"cusick": "tests/test_drape.py (set-up, bad input); validation/drape.py (the drapes)"}
+
+
 def test_every_builtin_scenario_is_pinned():
-    assert sorted({**PINNED, **SI_PINNED}) == builtin_names()  # the SI ones in test_si_scenarios
+    # the SI ones in test_si_scenarios
+    assert sorted({**PINNED, **SI_PINNED, **ELSEWHERE}) == builtin_names()
 
 
 @pytest.mark.parametrize("name", sorted(PINNED))

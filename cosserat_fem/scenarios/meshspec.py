@@ -99,7 +99,31 @@ def triangle_mesh_spec(mesh, origin=""):
             "center": f.vector("center", 2, required=True),
             "radius": f.number("radius", required=True, low=0.0, low_open=True),
         }
+    _check_triangle_count(p, kind, args, size)
     return {"shape": kind, "size": size, "args": args}
+
+
+MAX_TRIANGLES = 4_000_000
+
+
+def _check_triangle_count(path, kind, args, size):
+    """Refuse a size that would ask Triangle for more than MAX_TRIANGLES triangles (estimated
+    from the shape's bounding area and the largest triangle, sqrt(3)/4 size^2)."""
+    import math
+
+    if kind in ("disk", "annulus"):
+        area = math.pi * args["radius" if kind == "disk" else "outer"] ** 2
+    elif kind == "polygon":
+        xs, ys = zip(*args["vertices"])
+        area = (max(xs) - min(xs)) * (max(ys) - min(ys))
+    else:
+        area = (args["a1_range"][1] - args["a1_range"][0]) * (args["a2_range"][1] - args["a2_range"][0])
+    count = area / (math.sqrt(3) / 4 * size**2)
+    if count > MAX_TRIANGLES:
+        raise ScenarioError(
+            f"mesh.shape.size = {size:g} asks for about {count:.2g} triangles on {path}; at most "
+            f"{MAX_TRIANGLES:,} are allowed: use a larger size"
+        )
 
 
 def make_triangle_mesh(spec):
