@@ -368,9 +368,19 @@ def test_calibration_recovers_a_known_xi(strip, client, tmp_path, capsys):
         )
     with pytest.raises(StudyError, match="did you mean 'lowest_point'"):
         calibrate(strip, "material.xi", (0.05, 0.5), "lowest", 5.0, out=tmp_path / "c3", scheduler=client)
-    args = ["calibrate", "drape", "--measured-dc", "0.62", "--fabric", "cotton", "--vary", "material.xi"]
-    assert main(args) == 2
-    assert "needs the drape test and its drape coefficient (issue 17)" in capsys.readouterr().err
+    for args, message in (
+        (["--measured-dc", "0.62", "--fabric", "cotton-brodcloth"], "(did you mean 'cotton-broadcloth'?)"),
+        (
+            ["--measured-dc", "62", "--fabric", "cotton-broadcloth"],
+            "--measured-dc must be a drape coefficient between 0",
+        ),
+        (["--measured-dc", "0.62", "--fabric", "cotton-broadcloth", "--vary", "material.eta"], "varies the bending"),
+        (["--measured-dc", "0.62", "--fabric", "cotton-broadcloth", "--disc", "0.4"], "must be smaller than the spec"),
+    ):
+        assert main(["calibrate", "drape", *args, "--out", str(tmp_path / "cd")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert message in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "cd").exists()
     args = ["calibrate", "scenario", strip, "--vary", "material.xi=0.05", "--metric", "area", "--target", "1"]
     assert main([*args, "--out", str(tmp_path / "c4")]) == 2
     assert "--vary takes FIELD=LOW,HIGH" in capsys.readouterr().err
@@ -544,3 +554,33 @@ def test_a_tls_scheduler_with_distributed_security(strip, tmp_path):
             sweep(strip, {"material.xi": [0.2]}, out=tmp_path / "t", scheduler=address, progress=False)
     finally:
         cluster.close()
+
+
+@pytest.mark.slow  # 8 to 10 static drapes of 40 nodes: about 20 s on a quiet machine
+def test_drape_calibration_recovers_a_known_bending_rigidity(client, tmp_path, capsys):
+    """The drape coefficient of a simulated Cusick test (a 24 cm specimen on an 18 cm disc, a
+    coarse mesh) at 0.6 times the preset's xi is the 'measurement'; calibrate drape, its
+    evaluations run as sweep points, brackets that xi and recovers it within 2 % (the issue's)."""
+    from cosserat_fem.scenarios import Scenario
+    from cosserat_fem.study.calibrate_drape import calibrate_drape, drape_base
+
+    sizes = {"specimen": 0.24, "disc": 0.18, "size": 0.029}
+    base, xi = drape_base("cotton-broadcloth", **sizes)
+    truth = 0.6 * xi[0]
+    raw = apply(base.raw, "material.xi", [truth, truth * xi[1] / xi[0], truth * xi[2] / xi[0]])
+    ref = run_scenario(Scenario.from_dict(raw), tmp_path / "truth", render=False, plots=False, progress=False)
+    dc = ref["metrics"]["drape_coefficient"]
+    assert 0.5 < dc < 0.99  # it drapes
+    fit = calibrate_drape(
+        dc,
+        "cotton-broadcloth",
+        out=tmp_path / "cal",
+        bounds=(0.3 * xi[0], 1.2 * xi[0]),
+        rtol=0.01,
+        scheduler=client,
+        progress=False,
+        **sizes,
+    )
+    assert fit.converged and fit.bracket[0] <= truth <= fit.bracket[1]
+    assert abs(fit.value / truth - 1) < 0.02
+    print(f"drape calibration: xi {fit.value:.6g} for {truth:.6g} ({fit.value / truth - 1:+.2e}), {fit.summary()}")

@@ -78,13 +78,16 @@ def calibrate(
     progress=True,
     stream=None,
     timeout=10.0,
+    values_of=None,
     **run,
 ):
     """Find the value of ``field`` in ``bounds`` = (low, high) at which the sweep metric
     ``metric`` of ``scenario`` equals ``target``; evaluations run as sweep points (``run``:
     static, t_end, dt, discretization, checkpoint_every as for :func:`sweep`). scale: "linear"
     or "log" (search in log(value); the bounds must be > 0). Stops when the bracket is narrower
-    than ``rtol`` times the value, or after ``max_rounds`` rounds. Returns a :class:`Calibration`."""
+    than ``rtol`` times the value, or after ``max_rounds`` rounds. values_of: a callable from the
+    searched number to what the field is set to (default the number itself; e.g. a triple that
+    keeps a material's ratios). Returns a :class:`Calibration`."""
     base = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     if metric not in METRICS:
         raise StudyError(
@@ -119,7 +122,7 @@ def calibrate(
         def evaluate(values, round_):
             result = sweep(
                 base,
-                {field: values},
+                {field: values if values_of is None else [values_of(v) for v in values]},
                 mode="zip",
                 out=out / f"round-{round_:02d}",
                 scheduler=client,

@@ -77,11 +77,24 @@ def add_commands(sub):
     cal.add_argument("--per-round", type=_positive_int, default=None, help="evaluations per round (default: workers)")
     _run_options(cal)
     cal.set_defaults(func=_calibrate)
-    drape = tests.add_parser("drape", help="bending rigidity from a measured drape coefficient (needs issue 17)")
-    drape.add_argument("--measured-dc", type=float, default=None, help="the measured drape coefficient")
-    drape.add_argument("--fabric", default=None, help="a fabric preset")
-    drape.add_argument("--vary", default="material.xi", help="the field to fit (default material.xi)")
-    drape.add_argument("--out", default=None)
+    drape = tests.add_parser(
+        "drape", help="bending rigidity (material.xi) from a measured drape coefficient (Cusick drape test)"
+    )
+    drape.add_argument("--measured-dc", type=float, required=True, help="the measured drape coefficient (0.62: 62 %%)")
+    drape.add_argument("--fabric", required=True, help="a fabric preset: the start and everything but the bending")
+    drape.add_argument(
+        "--vary",
+        default="material.xi",
+        metavar="material.xi[=LOW,HIGH]",
+        help="the bending rigidity's xi [N m] (its first entry, B_warp / 6; default bounds 1/8 to 8 times the preset's)",
+    )
+    drape.add_argument("--specimen", type=float, default=0.30, help="specimen diameter [m] (default 0.30)")
+    drape.add_argument("--disc", type=float, default=0.18, help="disc diameter [m] (default 0.18)")
+    drape.add_argument("--size", type=float, default=None, help="mesh edge length [m] (default the cusick scenario's)")
+    drape.add_argument("--rtol", type=float, default=0.01, help="relative width of the final bracket (default 0.01)")
+    drape.add_argument("--max-rounds", type=_positive_int, default=8, help="rounds of evaluations (default 8)")
+    drape.add_argument("--per-round", type=_positive_int, default=None, help="evaluations per round (default: workers)")
+    _run_options(drape)
     drape.set_defaults(func=_calibrate_drape)
 
     plot = sub.choices.get("plot")
@@ -184,12 +197,41 @@ def _calibrate(args):
 
 def _calibrate_drape(args):
     from ..errors import StudyError
+    from .calibrate_drape import calibrate_drape
 
-    raise StudyError(
-        "calibrate drape needs the drape test and its drape coefficient (issue 17), which do not exist yet; "
-        "calibrate a scenario against a metric it has: cosserat-fem calibrate scenario SCENARIO "
-        "--vary material.xi=LOW,HIGH --metric lowest_point --target Z --out DIR"
+    field, sep, bounds = args.vary.partition("=")
+    if sep:
+        try:
+            lo, hi = (float(v) for v in bounds.split(","))
+        except ValueError:
+            raise StudyError(f"--vary takes material.xi or material.xi=LOW,HIGH [N m], got {args.vary!r}") from None
+    options = {k: v for k, v in _run_kwargs(args).items() if k in ("scheduler", "workers", "threads", "timeout")}
+    result = calibrate_drape(
+        args.measured_dc,
+        args.fabric,
+        out=args.out,
+        vary=field.strip(),
+        bounds=(lo, hi) if sep else None,
+        specimen=args.specimen,
+        disc=args.disc,
+        size=args.size,
+        rtol=args.rtol,
+        max_rounds=args.max_rounds,
+        per_round=args.per_round,
+        overwrite=args.overwrite,
+        stream=sys.stdout,
+        **options,
     )
+    print(result.summary())
+    for e in result.evaluations:
+        print(
+            f"  round {e['round']}: material.xi = {e['value']:.6g} N m (B_warp = {6 * e['value']:.4g} N m) -> "
+            f"drape coefficient {e['metric']:.4f} ({e['status']})"
+        )
+    print(
+        f"  bending rigidity B_warp = 6 xi = {6 * result.value:.4g} N m ({6 * result.value / 9.80665e-5:.4g} gf cm^2/cm)"
+    )
+    return 0 if result.converged else 1
 
 
 def _plot_dispatch(fallback):
