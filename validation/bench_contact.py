@@ -72,7 +72,9 @@ def run(mode, t_end=3.0, nodes=None):
     notes = f"{len(last.record.steps)} steps, {last.record.iterations} Newton iterations"
     if problem.contact is not None:
         s = problem.contact.summary(last.dofs, last.t)
-        notes += f", min gap {s['min_distance_obstacles']:.3g}, max active {s['max_active_pairs']}"
+        if s["min_distance_obstacles"] is not None:
+            notes += f", min gap {s['min_distance_obstacles']:.3g}"
+        notes += f", max active {s['max_active_pairs']}"
         if s["min_distance_self"] is not None:
             notes += f", min self distance {s['min_distance_self']:.3g}"
         for m in problem.contact.models:

@@ -1,28 +1,26 @@
 """A rigid obstacle given as a triangulated surface (any file meshio reads), through ipctk.
 
 :class:`MeshObstacle` is an obstacle (name, mu, the prescribed motion x = R X + T of
-:class:`~cosserat_fem.contact.obstacles.Obstacle`) whose ``model()`` is a :class:`MeshContact`:
-the collision mesh holds the proxy's points (the cloth, indices < n) and the obstacle's
-vertices at their prescribed positions (indices >= n); ipctk's filters keep only cloth-obstacle
-pairs (``make_static_obstacle_filter`` & ``make_connected_components_filter``: the proxy is one
-connected grid), its LBVH finds them, ``AdditiveCCD`` bounds every Newton step (TOOLCHAIN.md:
-the default CCD can take minutes on flat-on-flat contact), and the gradient and Hessian of the
-cloth's block come back to the dofs through the proxy's map (W^T g, W^T H W).
+:class:`~cosserat_fem.contact.obstacles.Obstacle`) in two parts:
 
-The energy is the one of the analytic obstacles, kappa / dhat * sum_c w_c b(d_c - offset) with b
-the IPC log barrier of the (unsquared) distance (:class:`_LogBarrier`: ipctk passes squared
-distances), so that a sheet on a meshed plane or box top has the same energy as on the analytic
-one. The weight w_c of a pair is the cloth's rest area it stands for, not ipctk's area weighting
-(which would weigh a coarse obstacle's large triangles): a proxy point against the obstacle (its
-face, edge or vertex) weighs the point's rest area; an obstacle vertex or edge against the
-cloth weighs the mean rest area of the cloth's vertices in the pair, and nothing when that
-vertex or edge lies inside a flat region of the obstacle (two coplanar triangles: a proxy point
-already sees that region). Friction is ipctk's lagged, smoothed Coulomb potential on the
-displacement since the last accepted state (both sides: the obstacle's own motion enters as the
-displacement of its vertices), with eps = eps_v dt (statics: eps_u), as for the analytic ones.
+- its ``local_distance`` is the exact distance to the triangles (``trisurface.surface_distance``),
+  so the proxy points' barrier kappa / dhat * sum_k w_k b(d_k - offset) and their lagged friction
+  are those of the analytic obstacles (:class:`~cosserat_fem.contact.model.ObstacleContact`): a
+  sheet on a meshed plane or box top has the energy it has on the analytic one;
+- its ``model()``, a :class:`MeshContact`, bounds every Newton step: ipctk's collision mesh holds
+  the proxy's points (indices < n) and the obstacle's vertices at their prescribed positions
+  (indices >= n), its filters keep only cloth-obstacle pairs (``make_static_obstacle_filter`` &
+  ``make_connected_components_filter``: the proxy is one connected grid), LBVH finds them and
+  ``AdditiveCCD`` gives the step (TOOLCHAIN.md: the default CCD can take minutes on flat-on-flat
+  contact). No proxy triangle then crosses an obstacle triangle, so the obstacle's edges and
+  corners cannot pass between proxy points either. It also refuses an overlapping start (a
+  closed mesh holding cloth points: the count and the depth; an open one crossing the cloth).
 
-ipctk calls the Python barrier from its worker threads; that needs the GIL, so the barrier and
-friction evaluations run with one ipctk thread (:func:`_one_thread`).
+Not in the potential: a barrier of the obstacle's sharp edges and corners against the cloth's
+triangles and edges (:meth:`MeshContact.feature_terms` computes one through ipctk's
+area-weighted collision set, whose energy jumps when an edge-edge pair degenerates: see
+docs/contact.md). ipctk calls the Python barrier (:func:`_log_barrier_class`) from its worker
+threads; that needs the GIL, so those evaluations run with one ipctk thread (:func:`_one_thread`).
 """
 
 from __future__ import annotations
@@ -98,15 +96,6 @@ class MeshObstacle(Obstacle):
 
     def local_mesh(self, extent):
         return self.vertices, self.faces
-
-    def gap(self, x, t=0.0):
-        """Distance of world points x (n, 3) to the surface at time t [length], negative inside
-        a closed surface."""
-        V = self.world_vertices(t)
-        d, _ = surface_distance(x, V, self.faces)
-        if self.closed:
-            d = np.where(np.abs(winding_number(x, V, self.faces)) > 0.5, -d, d)
-        return d
 
     def __repr__(self):
         return (

@@ -14,7 +14,8 @@ rest must keep dhat < h_proxy / sqrt(2), or non-adjacent neighbours start inside
 barrier (checked in :meth:`bind`).
 
 The broad phase is kept between evaluations: the candidate pairs are built at positions x_b
-with the boxes inflated to catch every pair within dhat + margin (margin = dhat), and reused
+with the boxes inflated to catch every pair within dhat + margin (margin: half the room between
+dhat and spacing / sqrt 2, see :meth:`bind`), and reused
 while no proxy point has moved more than margin / 2 from x_b. That is conservative: a point of a
 triangle or edge is a convex combination of its vertices, so it moves at most as far as the
 farthest of them, and the distance of two primitives changes by at most twice that, so a pair
@@ -73,7 +74,11 @@ class SelfContact:
         self.broad = ipctk.LBVH()
         self.ccd = ipctk.AdditiveCCD()
         self._collisions = None
-        self.margin = contact.dhat
+        # the margin: half the room between dhat and the spacing at which a grid's non-neighbouring
+        # triangles start (spacing / sqrt 2), so that a flat sheet's candidates stay few (a margin
+        # of dhat made them every second ring of triangles: the tablecloth's CCD and narrow phase
+        # took two thirds of the run), at least dhat / 20
+        self.margin = max(0.05 * contact.dhat, min(contact.dhat, 0.5 * (spacing / math.sqrt(2) - contact.dhat)))
         self._base = None  # positions the candidates were built at
         self._candidates = None
         self.stats = {"builds": 0, "reuses": 0, "ccd_reuses": 0, "ccd_full": 0}
