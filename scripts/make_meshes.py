@@ -5,9 +5,10 @@
 - ``shirt_front_panel.msh``: the front panel of a T-shirt (chest 0.52 m, length 0.70 m, sleeve
   stubs and a round neckline), edge length about 4 cm, in metres;
 
-and the obstacle of the ``chair-drape`` scenario, ``cosserat_fem/scenarios/meshes/chair.obj``
-(shipped with the package, as the scenario is): a chair of six boxes (seat, backrest, four
-legs), 72 triangles, in the paper's length units.
+and the obstacle of the ``mesh-drape`` scenario, ``cosserat_fem/scenarios/meshes/ball.obj``
+(shipped with the package, as the scenario is): sphere-drape's sphere (radius 10 about (20, 20,
+-10.4)) as an icosahedron subdivided 3 times, 642 vertices, 1,280 triangles, in the paper's
+length units.
 """
 
 import meshio
@@ -31,36 +32,42 @@ def shirt_outline():
     return np.array([(-0.26, 0.0)] + right[:] + [(0.09, 0.70)] + neck[1:-1] + [(-0.09, 0.70)] + left[:-1])
 
 
-def _box(lo, hi, offset):
-    """8 vertices and 12 outward triangles of the box [lo, hi] (vertex indices from offset)."""
-    V = [[x, y, z] for z in (lo[2], hi[2]) for y in (lo[1], hi[1]) for x in (lo[0], hi[0])]
-    F = [[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4]]
-    F += [[2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]]
-    return V, [[offset + i for i in f] for f in F]
+def icosphere(center, radius, subdivisions):
+    """(V, F) of an icosahedron subdivided ``subdivisions`` times, projected on the sphere."""
+    t = (1 + 5**0.5) / 2
+    V = [[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t], [0, -1, -t], [0, 1, -t]]
+    V += [[t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]]
+    V = [list(np.array(v) / np.linalg.norm(v)) for v in V]
+    F = [[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4], [11, 10, 2]]
+    F += [[10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8], [3, 8, 9], [4, 9, 5]]
+    F += [[2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]]
+    for _ in range(subdivisions):
+        mid, G = {}, []
 
+        def middle(a, b, mid=mid):
+            key = (min(a, b), max(a, b))
+            if key not in mid:
+                m = np.add(V[a], V[b])
+                V.append(list(m / np.linalg.norm(m)))
+                mid[key] = len(V) - 1
+            return mid[key]
 
-def chair():
-    """(V, F): seat 20 x 20 (top at z = -10), backrest along y = 28..30 up to z = -0.4, legs 2 x 2
-    down to z = -30 (the floor), centred on (20, 20)."""
-    boxes = [((10, 10, -12), (30, 30, -10)), ((10, 28, -10), (30, 30, -0.4))]
-    boxes += [((x, y, -30), (x + 2, y + 2, -12)) for x in (10, 28) for y in (10, 28)]
-    V, F = [], []
-    for lo, hi in boxes:
-        v, f = _box(lo, hi, len(V))
-        V += v
-        F += f
-    return np.array(V, float), np.array(F)
+        for a, b, c in F:
+            ab, bc, ca = middle(a, b), middle(b, c), middle(c, a)
+            G += [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
+        F = G
+    return np.asarray(center) + radius * np.array(V), np.array(F)
 
 
 def _write_obj(V, F, path):
     with open(path, "w") as out:
-        out.write("# chair of the chair-drape scenario (scripts/make_meshes.py): 6 boxes, paper length units\n")
+        out.write("# the ball of the mesh-drape scenario (scripts/make_meshes.py): an icosphere, paper length units\n")
         out.writelines(f"v {x:g} {y:g} {z:g}\n" for x, y, z in V)
         out.writelines(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in F)
     print(f"{path}: {len(V)} vertices, {len(F)} triangles")
 
 
 if __name__ == "__main__":
-    _write_obj(*chair(), "cosserat_fem/scenarios/meshes/chair.obj")
+    _write_obj(*icosphere((20.0, 20.0, -10.4), 10.0, 3), "cosserat_fem/scenarios/meshes/ball.obj")
     _write(disk(0.15, size=0.015), "meshes/cusick_specimen.msh")
     _write(polygon(shirt_outline(), size=0.04), "meshes/shirt_front_panel.msh")

@@ -129,12 +129,12 @@ def test_bad_mesh_input_gets_one_line_errors(tmp_path):
 
 
 def test_scenario_files_read_mesh_obstacles_relative_to_the_file(tmp_path):
-    """chair-drape's chair (a built-in's mesh, shipped with the package) and a scenario of one's
+    """mesh-drape's ball (a built-in's mesh, shipped with the package) and a scenario of one's
     own with a mesh file beside it, scaled and moved; a bad file is a ScenarioError naming the entry."""
-    chair = load_scenario("chair-drape")
-    shell, problem, x0 = chair.build(nodes=(6, 6))
+    shell, problem, x0 = load_scenario("mesh-drape").build(nodes=(6, 6))
     mesh = next(o for o in problem.contact.obstacles if isinstance(o, MeshObstacle))
-    assert mesh.name == "chair" and len(mesh.faces) == 72 and mesh.closed and mesh.mu == 0.4
+    assert mesh.name == "ball" and len(mesh.faces) == 1280 and mesh.closed and mesh.mu == 0.4
+    assert np.allclose(np.linalg.norm(mesh.vertices - [20.0, 20.0, -10.4], axis=1), 10.0)
     V, F = box_mesh([0, 0, 0], [1, 1, 1])
     (tmp_path / "m").mkdir()
     (tmp_path / "m" / "cube.obj").write_text(

@@ -23,8 +23,8 @@ PINNED = {
     "tablecloth": ("9x9", -0.4525048165937363, 2.804177220116851),
     "square-tablecloth": ("9x9", -0.4542095563266372, 3.250755205635286),
     "sphere-drape": ("9x9", -0.43084996797273756, 0.572369380846074),
-    # a triangulated obstacle (meshes/chair.obj through ipctk), written 2026-12-17
-    "chair-drape": ("5x5", -0.4588669096670958, 2.073245029800042),
+    # a triangulated obstacle (meshes/ball.obj through ipctk), written 2026-12-17
+    "mesh-drape": ("5x5", -0.45956652039098295, 0.6400406813719461),
     # the incline's gravity is tilted from -z: since 2026-12-17 the lowest point is measured along
     # gravity (it was z, 0.00021560962614465909); the elastic energy, the physics, is unchanged
     "sliding": ("5x5", -0.4371331921129685, 2.831160206463147e-06),

@@ -47,7 +47,7 @@ CONFIG = {
         # contact: three scenarios on small grids and short times (the full mode runs every one);
         # no refinement study (its grids would be pre-asymptotic)
         "contact": {
-            "crossings": [("handkerchief", 9, 1.0), ("folds", 8, 0.5), ("chair-drape", 5, 0.5)],
+            "crossings": [("handkerchief", 9, 1.0), ("folds", 8, 0.5), ("mesh-drape", 5, 0.5)],
             "refinement": None,
         },
         # FEM and the paper's scheme only: the one-sided folds and creases would take another
@@ -102,7 +102,7 @@ CONFIG = {
                 ("square-tablecloth", 16, 6.0),
                 ("sphere-drape", None, None),
                 ("sliding", None, None),
-                ("chair-drape", None, None),
+                ("mesh-drape", None, None),
                 ("handkerchief", 16, 20.0),
                 ("folds", None, None),
                 ("creases", None, None),

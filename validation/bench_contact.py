@@ -56,6 +56,7 @@ def run(mode, t_end=3.0, nodes=None):
     )
     TIMERS["broad phase + CCD"] = 0.0
     tc = scenario.time
+    cpu = time.process_time()
     start = time.perf_counter()
     frames = list(
         problem.simulate(
@@ -68,6 +69,7 @@ def run(mode, t_end=3.0, nodes=None):
         )
     )
     seconds = time.perf_counter() - start
+    cpu = time.process_time() - cpu
     last = frames[-1]
     notes = f"{len(last.record.steps)} steps, {last.record.iterations} Newton iterations"
     if problem.contact is not None:
@@ -84,7 +86,7 @@ def run(mode, t_end=3.0, nodes=None):
                     f", broad phase built {st['builds']} x, kept {st['reuses']} x; CCD on kept candidates "
                     f"{st['ccd_reuses']} x, full {st['ccd_full']} x"
                 )
-    return seconds, TIMERS["broad phase + CCD"], notes
+    return seconds, TIMERS["broad phase + CCD"], notes + f"; CPU {cpu:.1f} s"
 
 
 def main(argv=None):

@@ -9,7 +9,7 @@ Both are predictions (validation/verdicts.py matches no diagnosis to them):
   per element and direction (twice the proxy's density) are counted by orientation tests
   (``cosserat_fem.contact.intersections``, no ipctk: independent of the self-contact that uses
   it). The prediction: 0 on every frame. Scenarios without self-contact (the tablecloths,
-  sphere-drape, sliding, chair-drape: the file's settings) are counted too.
+  sphere-drape, sliding, mesh-drape: the file's settings) are counted too.
 - **Refinement.** The tablecloth on its table by contact (IPC barrier, friction), Newmark to
   t_end on refining grids: the largest distance of the interior (at least 15 % of the side from
   every border) to the finest grid's shape, / the side, and its fitted rate against h. The
@@ -158,6 +158,17 @@ def refinement(sec, grids, t_end, dt=0.05):
             rate,
             above=1.0,
             source="issue 14: the contact drape converges under refinement (the held-node staircase did not)",
+        )
+    )
+    # a fitted rate can pass on one big first drop: every refinement must also shrink the distance
+    # (measured 2026-12-17: 11 -> 16 shrank it 2.4 x, 16 -> 21 not at all, 5.82e-4 both)
+    shrink = min(dist[k] / dist[k + 1] for k in range(len(dist) - 1)) if len(dist) > 1 else float("nan")
+    sec.checks.append(
+        bound(
+            f"contact tablecloth t={t_end:g}: smallest shrink of the interior distance per refinement",
+            shrink,
+            above=1.1,
+            source="issue 14: the contact drape converges under refinement",
         )
     )
     sec.add(

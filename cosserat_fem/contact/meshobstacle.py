@@ -247,7 +247,8 @@ class MeshContact:
         """The barrier of the obstacle's corners and edges against the cloth's triangles and
         edges, through ipctk's area-weighted collision set (not used in the potential yet: its
         energy is not continuous when an edge-edge pair degenerates to a point-edge pair, which
-        the energy balance of chair-drape showed, 0.22 of 119 over one time unit)."""
+        the energy balance of a cloth dropped on a chair of boxes showed, 0.22 of 119 over one time
+        unit)."""
         V = self._V(x, t)
         col = self._build(V)
         m = 3 * self.n
