@@ -94,12 +94,14 @@ CONFIG = {
         "invariance": [("flag", (15, 20, 40), 2.0), ("handkerchief", (16, 30, 60), 1.0)],
         "codazzi": ("flag", (15, 30), 2.0),
         "phi": [("folds", 20, 8.0), ("creases", 20, 8.0)],
-        # contact: every built-in scenario with contact; the tablecloths to t = 6 on 16 x 16 and the
-        # handkerchief on 16 x 16 (its 30 x 30 run to t = 20 takes 40 minutes); the others as their files
+        # contact: every built-in scenario with contact; the tablecloths to t = 6 on 16 x 16 (the SI one
+        # to 1 s on 21 x 21) and the handkerchief on 16 x 16 (its 30 x 30 run to t = 20 takes 40
+        # minutes); the others as their files
         "contact": {
             "crossings": [
                 ("tablecloth", 16, 6.0),
                 ("square-tablecloth", 16, 6.0),
+                ("tablecloth-si", 21, 1.0),
                 ("sphere-drape", None, None),
                 ("sliding", None, None),
                 ("mesh-drape", None, None),

@@ -22,7 +22,17 @@ from cosserat_fem.scenarios import load_scenario
 __all__ = ["crossing_run", "CONTACT_SCENARIOS"]
 
 #: the built-in scenarios with contact (obstacles or self-contact)
-CONTACT_SCENARIOS = ("tablecloth", "square-tablecloth", "sphere-drape", "sliding", "handkerchief", "folds", "creases")
+CONTACT_SCENARIOS = (
+    "tablecloth",
+    "square-tablecloth",
+    "tablecloth-si",
+    "sphere-drape",
+    "sliding",
+    "mesh-drape",
+    "handkerchief",
+    "folds",
+    "creases",
+)
 
 
 def crossing_run(name, nodes=None, t_end=None, *, self_contact=None, per_element=4, every=None, scenario=None):
