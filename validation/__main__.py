@@ -121,7 +121,7 @@ CONFIG = {
             ("square-tablecloth", 61, None, (16, 31, 61)),
         ],
         # mesh sizes [m] of the drape test, coarse to fine (the bending lengths are 19 and 21 mm)
-        "drape": (0.04, 0.03, 0.02),
+        "drape": (0.05, 0.04, 0.03, 0.02),
     },
 }
 

@@ -119,7 +119,10 @@ def drape(sizes, out):
                     "< 1",
                     bool(ratio < 1),
                     "a converging sequence: the DC changes less from mesh to mesh",
-                    "DCs " + ", ".join(f"{100 * v:.1f} %" for v in dcs) + f"; fitted rate {rate:.2f}",
+                    "DCs "
+                    + ", ".join(f"{100 * v:.1f} %" for v in dcs)
+                    + f"; fitted rate {rate:.2f}"
+                    + (" (negative: the changes grow, pre-asymptotic)" if rate < 0 else ""),
                 )
             )
     sec.add(
