@@ -240,7 +240,10 @@ def test_scenario_files_carry_obstacles_and_contact_and_the_held_support():
     cases = [
         (("obstacles", 0, "radious", 1.0), r"obstacles\[0\]\.radious: unknown key; did you mean 'normal'|unknown key"),
         (("obstacles", 0, "type", "cone"), r"obstacles\[0\]\.type = 'cone' is not allowed"),
-        (("obstacles", 0, "type", "mesh"), r"obstacles\[0\]\.point: unknown key\. Allowed keys: .*file"),  # a mesh takes a file
+        (
+            ("obstacles", 0, "type", "mesh"),
+            r"obstacles\[0\]\.point: unknown key\. Allowed keys: .*file",
+        ),  # a mesh takes a file
         (("obstacles", 0, "mu", -0.2), r"obstacles\[0\]\.mu must be >= 0"),
         (("obstacles", 0, "velocity", [0, 0]), r"obstacles\[0\]\.velocity must be a list of 3 numbers"),
         (("contact", None, "dhat", 0.0), r"contact\.dhat must be > 0"),

@@ -556,7 +556,12 @@ def test_a_tls_scheduler_with_distributed_security(strip, tmp_path):
         cluster.close()
 
 
-@pytest.mark.slow  # 8 to 10 static drapes of 40 nodes: about 20 s on a quiet machine
+@pytest.mark.slow
+@pytest.mark.skipif(
+    not os.environ.get("COSSERAT_SLOW"),
+    reason="about 10 drapes of 71 nodes, each about 60 s of CPU (its reference: 1,156 Newton iterations, the "
+    "folds snap): minutes even on 2 workers, too long for the suite; run with COSSERAT_SLOW=1",
+)
 def test_drape_calibration_recovers_a_known_bending_rigidity(client, tmp_path, capsys):
     """The drape coefficient of a simulated Cusick test (a 24 cm specimen on an 18 cm disc, a
     coarse mesh) at 0.6 times the preset's xi is the 'measurement'; calibrate drape, its
