@@ -408,7 +408,8 @@ def test_the_commands_join_existing_plot_and_calibrate_commands(grid, tmp_path, 
     assert args.func(args) == 0 and (tmp_path / "a.png").exists()
     args = parser.parse_args(["calibrate", "cantilever"])
     assert args.func(args) == "cantilever"
-    assert parser.parse_args(["calibrate", "drape"]).func.__name__ == "_calibrate_drape"
+    drape = ["calibrate", "drape", "--measured-dc", "0.6", "--fabric", "cotton-broadcloth", "--out", str(tmp_path)]
+    assert parser.parse_args(drape).func.__name__ == "_calibrate_drape"
 
 
 def test_the_default_is_a_local_cluster_on_the_loopback(strip, tmp_path, monkeypatch):
