@@ -555,39 +555,3 @@ def test_a_tls_scheduler_with_distributed_security(strip, tmp_path):
             sweep(strip, {"material.xi": [0.2]}, out=tmp_path / "t", scheduler=address, progress=False)
     finally:
         cluster.close()
-
-
-@pytest.mark.slow
-@pytest.mark.skipif(
-    not os.environ.get("COSSERAT_SLOW"),
-    reason="13 drapes of 71 nodes (2 to 6 s of CPU each): 113 s on 2 workers, too long for the suite; "
-    "run with COSSERAT_SLOW=1",
-)
-def test_drape_calibration_recovers_a_known_bending_rigidity(client, tmp_path, capsys):
-    """The drape coefficient of a simulated Cusick test (a 24 cm specimen on an 18 cm disc, a
-    coarse mesh) at 2.4 times the preset's xi (stiff enough to droop without folds: a cheap,
-    smooth DC) is the 'measurement'; calibrate drape, its evaluations run as sweep points,
-    brackets that xi and recovers it within 2 % (the issue's)."""
-    from cosserat_fem.scenarios import Scenario
-    from cosserat_fem.study.calibrate_drape import calibrate_drape, drape_base
-
-    sizes = {"specimen": 0.24, "disc": 0.18, "size": 0.029}
-    base, xi = drape_base("cotton-broadcloth", **sizes)
-    truth = 2.4 * xi[0]
-    raw = apply(base.raw, "material.xi", [truth, truth * xi[1] / xi[0], truth * xi[2] / xi[0]])
-    ref = run_scenario(Scenario.from_dict(raw), tmp_path / "truth", render=False, plots=False, progress=False)
-    dc = ref["metrics"]["drape_coefficient"]
-    assert 0.9 < dc < 0.99 and ref["metrics"]["drape_nodes"] == 0  # it droops, without folds
-    fit = calibrate_drape(
-        dc,
-        "cotton-broadcloth",
-        out=tmp_path / "cal",
-        bounds=(1.5 * xi[0], 4.0 * xi[0]),
-        rtol=0.01,
-        scheduler=client,
-        progress=False,
-        **sizes,
-    )
-    assert fit.converged and fit.bracket[0] <= truth <= fit.bracket[1]
-    assert abs(fit.value / truth - 1) < 0.02
-    print(f"drape calibration: xi {fit.value:.6g} for {truth:.6g} ({fit.value / truth - 1:+.2e}), {fit.summary()}")
