@@ -88,7 +88,16 @@ class _Cached:
         return f
 
 
-class SurfaceLoad(_Cached):
+class _DeadLoad(_Cached):
+    """A load fixed in direction and magnitude: ``_build(shell)`` gives its consistent force
+    vector (dof_count,), scaled by the factor; its potential is -F . dofs, its stiffness none."""
+
+    def terms(self, shell, dofs, time=0.0, velocity=None):
+        F = self.scale(time) * self._setup(shell)
+        return LoadTerms(F, None, -float(F @ dofs))
+
+
+class SurfaceLoad(_DeadLoad):
     """A dead load per unit rest area [F/L^2], fixed in direction and magnitude.
 
     traction: 3-vector, or a callable (a1, a2) -> array (..., 3) for a varying load.
@@ -112,15 +121,11 @@ class SurfaceLoad(_Cached):
         P = shell.point_operator(a1, a2)
         return P.T @ (f * w[:, None]).ravel()
 
-    def terms(self, shell, dofs, time=0.0, velocity=None):
-        F = self.scale(time) * self._setup(shell)
-        return LoadTerms(F, None, -float(F @ dofs))
-
     def __repr__(self):
         return f"SurfaceLoad(traction={self.traction!r})"
 
 
-class PatchLoad(_Cached):
+class PatchLoad(_DeadLoad):
     """A dead force [F] spread over a small parametric disk around each of ``centers``: a finger
     press, or a point force made well-posed. (A point force on a membrane has no continuum limit:
     the displacement under it grows like log(1/h) under refinement; spread over a disk of fixed
@@ -160,15 +165,11 @@ class PatchLoad(_Cached):
         P = shell.point_operator(a1, a2)
         return P.T @ (f * w[:, None]).ravel()
 
-    def terms(self, shell, dofs, time=0.0, velocity=None):
-        F = self.scale(time) * self._setup(shell)
-        return LoadTerms(F, None, -float(F @ dofs))
-
     def __repr__(self):
         return f"PatchLoad(centers={self.centers.tolist()}, radius={self.radius:g}, force={self.force.tolist()})"
 
 
-class PointLoad(_Cached):
+class PointLoad(_DeadLoad):
     """A dead force [F] on each selected node.
 
     where: callable (a1, a2) -> bool array, or node indices (k, l); force: 3-vector.
@@ -193,15 +194,11 @@ class PointLoad(_Cached):
         P = shell.node_operator(nodes)
         return P.T @ np.tile(self.force, nodes.size)
 
-    def terms(self, shell, dofs, time=0.0, velocity=None):
-        F = self.scale(time) * self._setup(shell)
-        return LoadTerms(F, None, -float(F @ dofs))
-
     def __repr__(self):
         return f"PointLoad(where={self.where!r}, force={self.force.tolist()})"
 
 
-class EdgeLoad(_Cached):
+class EdgeLoad(_DeadLoad):
     """A dead load per unit rest length [F/L] along boundary segments whose two end nodes are
     selected, as consistent nodal loads."""
 
@@ -217,10 +214,6 @@ class EdgeLoad(_Cached):
             raise LoadError("EdgeLoad: where selects no boundary segment (two neighbouring boundary nodes)")
         P = shell.point_operator(eq.a1, eq.a2)
         return P.T @ (np.outer(eq.weight, self.force_per_length)).ravel()
-
-    def terms(self, shell, dofs, time=0.0, velocity=None):
-        F = self.scale(time) * self._setup(shell)
-        return LoadTerms(F, None, -float(F @ dofs))
 
     def __repr__(self):
         return f"EdgeLoad(where={self.where!r}, force_per_length={self.force_per_length.tolist()})"
@@ -317,7 +310,7 @@ class EdgeMoment(_Cached):
         )
 
 
-class Gravity(_Cached):
+class Gravity(_DeadLoad):
     """Weight mu0 g per unit rest area, mu0 = mass / rest area (the paper's f = mu g, eq. 37,
     with the mass conserved). g: acceleration 3-vector [L/T^2]."""
 
@@ -330,10 +323,6 @@ class Gravity(_Cached):
         mu0 = shell.mass / shell.rest_area()
         P = shell.point_operator(a1, a2)
         return P.T @ np.outer(mu0 * w, self.g).ravel()
-
-    def terms(self, shell, dofs, time=0.0, velocity=None):
-        F = self.scale(time) * self._setup(shell)
-        return LoadTerms(F, None, -float(F @ dofs))
 
     def __repr__(self):
         return f"Gravity(g={self.g.tolist()})"

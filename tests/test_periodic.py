@@ -47,12 +47,14 @@ def test_the_seam_closes_the_mesh():
     assert abs(shell.energy(shell.rest_dofs)) < 1e-20
 
 
-def test_no_seam_in_the_energy():
+@pytest.mark.parametrize("make", ["triangles", "rectangles"])
+def test_no_seam_in_the_energy(make):
     """A smooth, non-symmetric deformation and the same one turned by one, three and seven
     columns (so that its features cross the seam) have the same energy, and the energy is
-    invariant under a rotation about the axis. (An open mesh passes this too for a periodic
-    field; the pressure test below is the one an open seam fails.)"""
-    shell = _tube()
+    invariant under a rotation about the axis; on the periodic triangle mesh and on the periodic
+    Hermite rectangle. (An open mesh passes this too for a periodic field; the pressure tests
+    below are the ones an open seam fails.)"""
+    shell = _tube() if make == "triangles" else _hermite_tube()
     h = 2 * np.pi / 16
 
     def state(shift):
@@ -136,30 +138,6 @@ def test_a_periodic_rectangle_closes_its_seam():
     far = cf.Pin(lambda a1, a2: np.isclose(a1, 2 * np.pi)).dofs(shell)
     near = cf.Pin(lambda a1, a2: np.isclose(a1, 0.0)).dofs(shell)
     assert np.array_equal(far, near) and far.max() < 12 * n2
-
-
-def test_no_seam_in_the_energy_of_a_periodic_rectangle():
-    """As on the triangles: a deformation turned by one, three and seven columns (across the seam)
-    keeps its energy, and so does a rotation about the axis."""
-    shell = _hermite_tube()
-    h = 2 * np.pi / 16
-
-    def state(shift):
-        def shape(a1, a2):
-            b = a1 + shift
-            w = 0.05 * np.cos(2 * b) * (1 + a2) + 0.03 * np.sin(3 * b) * a2**2
-            return (R + w) * np.cos(a1), (R + w) * np.sin(a1), a2 + 0.02 * np.sin(b)
-
-        return shell.interpolate(shape)
-
-    E0 = shell.energy(state(0.0))
-    assert E0 > 1e-6
-    for k in (1, 3, 7):
-        assert shell.energy(state(k * h)) == pytest.approx(E0, rel=1e-9)
-    x = state(0.0)
-    phi = 0.377
-    Rz = np.array([[np.cos(phi), -np.sin(phi), 0], [np.sin(phi), np.cos(phi), 0], [0, 0, 1]])
-    assert shell.energy((x.reshape(-1, 3) @ Rz.T).ravel()) == pytest.approx(E0, rel=1e-12)
 
 
 def _pressurised(shell):

@@ -78,16 +78,24 @@ the point supports are what keeps the shapes apart, the FD and FEM shapes approa
 here. Same distances, variants and tolerances as the FD-against-FEM section."""
 
 
-def pole(runner, cases):
-    """cases: the (name, grids, t_end) compared, FEM against every FD variant."""
-    sec = Section("FD against FEM on a flag held along its pole")
-    sec.add(POLE_DOC, "")
+def _family(title, doc, runner, cases, empty=None):
+    """A section of FEM against every FD variant (and, for the buckling sheets, at the first
+    output time) for the (name, grids, t_end) ``cases``; ``empty``: what to say when there are none."""
+    sec = Section(title)
+    sec.add(doc, "")
+    if not cases and empty:
+        sec.add(empty, "")
     rows = []
     for name, grids, t_end in cases:
         compare_dynamic(sec, rows, runner, name, grids, t_end)
     sec.add("Relative distances, as in the FD-against-FEM section:", "")
     sec.table(DISTANCE_COLUMNS, rows)
     return sec
+
+
+def pole(runner, cases):
+    """cases: the (name, grids, t_end) compared, FEM against every FD variant."""
+    return _family("FD against FEM on a flag held along its pole", POLE_DOC, runner, cases)
 
 
 PATCH_DOC = """The folds and creases sheets of the paper's Figures 4 and 5 are driven by four node forces, and
@@ -110,13 +118,10 @@ with both steps quartered; on 39 nodes from 0.017 to 0.0044)."""
 def patch(runner, cases):
     """cases: the (name, grids, t_end) compared, FEM against every FD variant (and at the first
     output time)."""
-    sec = Section("FD against FEM on folds and creases with the forces spread over disks")
-    sec.add(PATCH_DOC, "")
-    if not cases:
-        sec.add("Not run in this mode: the folds and creases are compared with the FD reference in full mode only.", "")
-    rows = []
-    for name, grids, t_end in cases:
-        compare_dynamic(sec, rows, runner, name, grids, t_end)
-    sec.add("Relative distances, as in the FD-against-FEM section:", "")
-    sec.table(DISTANCE_COLUMNS, rows)
-    return sec
+    return _family(
+        "FD against FEM on folds and creases with the forces spread over disks",
+        PATCH_DOC,
+        runner,
+        cases,
+        empty="Not run in this mode: the folds and creases are compared with the FD reference in full mode only.",
+    )
