@@ -2,6 +2,7 @@
 anything but the documented errors (cosserat_fem.errors.CosseratError and its subclasses)."""
 
 import copy
+import os
 import tempfile
 import tomllib
 from pathlib import Path
@@ -19,7 +20,9 @@ KEYS = sorted(
     | {"type", "where", "components", "g", "k", "velocity", "force", "magnitude", "traction", "ramp", "until"}
     | {"all", "disk", "box", "edge", "points", "center", "radius", "a1", "a2", "t_end", "dt", "every", "static"}
 )
-FUZZ = settings(max_examples=200, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+#: examples per property: 100 in the default run (the suite's time), more with COSSERAT_FUZZ=N
+EXAMPLES = int(os.environ.get("COSSERAT_FUZZ", "100"))
+FUZZ = settings(max_examples=EXAMPLES, deadline=None, database=None, suppress_health_check=list(HealthCheck))
 
 numbers = st.one_of(
     st.integers(-(10**6), 10**6),
@@ -98,7 +101,7 @@ def test_random_tables_raise_only_documented_errors(data):
     _load_and_build(data)
 
 
-@settings(FUZZ, max_examples=60)  # each damaged file that still parses builds a shell: slower
+@settings(FUZZ, max_examples=max(1, 3 * EXAMPLES // 10))  # each damaged file that still parses builds a shell: slower
 @given(st.sampled_from(builtin_names()), st.data())
 def test_mutated_toml_text_raises_only_documented_errors(name, data):
     """Character-level damage to a file: cut, insert, or replace a span."""

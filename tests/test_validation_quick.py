@@ -21,7 +21,8 @@ SECTIONS = set(SECTION_ORDER)  # every step's section, once
 def test_quick_validation_runs_and_shows_the_claims(tmp_path):
     out = tmp_path / "report"
     result = subprocess.run(
-        [sys.executable, "-m", "validation", "--quick", "--out", str(out)],
+        # two processes (the sections shared out, validation/jobs.py): the checks are those of one process
+        [sys.executable, "-m", "validation", "--quick", "--jobs", "2", "--out", str(out)],
         cwd=ROOT,
         capture_output=True,
         text=True,
@@ -58,6 +59,25 @@ def test_quick_validation_runs_and_shows_the_claims(tmp_path):
             assert c["passed"], (name, c["value"], c["tolerance"])
     assert any(n.startswith("D4 deviation fd:paper") for n in checks)
     print(result.stdout.splitlines()[-1])
+
+
+def test_jobs_keep_bundles_together_balance_and_keep_step_order():
+    from validation.__main__ import LABELS
+    from validation.jobs import BUNDLES, COST, shares
+
+    for mode in ("quick", "full"):
+        for jobs in (1, 2, 3, 20):
+            groups = shares(list(LABELS), jobs, mode)
+            assert sorted(x for g in groups for x in g) == sorted(LABELS)  # each section once
+            assert len(groups) <= jobs
+            for g in groups:
+                assert g == sorted(g, key=LABELS.index)
+            for bundle in BUNDLES:  # the sections that share runs stay in one job
+                assert sum(any(x in g for x in bundle) for g in groups) == 1
+            costs = [sum(COST[mode][x] for x in g) for g in groups]
+            biggest = max(sum(COST[mode][x] for x in b) for b in [*BUNDLES, *([x] for x in LABELS)])
+            assert max(costs) <= max(biggest, sum(costs) / len(groups) + biggest)  # the longest-first bound
+    assert shares(["energy", "contact"], 4, "quick") == [["contact"], ["energy"]]
 
 
 def test_rerun_sections_are_merged_in_step_order_and_recorded(tmp_path):
