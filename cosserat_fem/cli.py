@@ -125,8 +125,15 @@ def _run(args):
     )
     if "energies" in summary:
         e = summary["energies"]
+        barrier = (summary.get("contact") or {}).get("barrier_energy")
+        stored = (  # the energies' "elastic" is the stored energy: the shell's and, with contact, the barrier's
+            f"elastic {q(e['elastic'], 'energy')}"
+            if not barrier
+            else f"stored {q(e['elastic'], 'energy')} (elastic {q(m['elastic_energy'], 'energy')}, barrier "
+            f"{q(barrier, 'energy')})"
+        )
         print(
-            f"  t = {q(summary['t'], 'time')}: kinetic {q(e['kinetic'], 'energy')}, elastic {q(e['elastic'], 'energy')}, "
+            f"  t = {q(summary['t'], 'time')}: kinetic {q(e['kinetic'], 'energy')}, {stored}, "
             f"external work {q(e['external_work'], 'energy')}, dissipated {q(e['dissipated'], 'energy')}"
         )
     along = "height along -g" if m.get("height_along") == "-gravity" else "z"

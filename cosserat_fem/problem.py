@@ -133,6 +133,11 @@ class Problem:
             self.contact.commit(dofs, time)
 
     # contact (cosserat_fem.contact): the hooks of the equations, inert without contact ----------
+    def check_contact(self, dofs, time=0.0):
+        """Raise ContactError if ``dofs`` overlaps an obstacle or itself (nothing without contact)."""
+        if self.contact is not None:
+            self.contact.check(dofs, time)
+
     def start_contact(self, dofs, time=0.0, velocity=None):
         """At the start of a solve: refuse an overlap, lag the friction; (barrier energy, force:
         the barrier's and the sliding friction's at ``velocity``) or None without contact."""

@@ -127,6 +127,8 @@ def run_scenario(
     gravity = gravity_of(problem)
     every = tcfg["every"] or tcfg["dt"]
     settings = _settings(scenario, shell, tcfg, discretization, static, checkpoint_every)
+    if not resume:  # an obstacle overlapping the start is refused before the folder is touched
+        problem.check_contact(x0, 0.0)
     _prepare_folder(out, resume=resume, overwrite=overwrite)
     previous = load_checkpoint(out) if resume else None
     if previous is not None:
@@ -400,6 +402,8 @@ def read_frame(folder, index=-1):
     from .render import import_pyvista
 
     folder = Path(folder)
+    if not folder.is_dir():
+        raise ScenarioError(f"{folder} does not exist: give the folder of a run (cosserat-fem run ... --out DIR)")
     frames = sorted((folder / "frames").glob("frame_*.vtu"))
     if not frames:
         raise ScenarioError(f"{folder} holds no frames (frames/frame_*.vtu): is it a run folder?")

@@ -281,3 +281,22 @@ def test_the_square_tablecloth_draped_by_contact_keeps_its_d4_symmetry():
         print(f"{what}: {deviation:.2e} of the sag {sag:.4g}")
         assert deviation < 1e-8
     assert sag > 10.0 and problem.contact.report(state.dofs)["models"][0]["min_distance"] > 0
+
+
+def test_an_overlapping_obstacle_is_refused_before_the_run_folder_is_touched(tmp_path):
+    """The sphere of sphere-drape raised through the flat cloth: one line naming it and the depth,
+    and no folder written (a corrected file then runs into the same --out without --overwrite)."""
+    import tomllib
+
+    from cosserat_fem.run import run_scenario
+    from cosserat_fem.scenarios import Scenario, builtin_text
+
+    raw = tomllib.loads(builtin_text("sphere-drape"))
+    sphere = next(o for o in raw["obstacles"] if o["type"] == "sphere")
+    sphere["center"][2] = -0.5 * sphere["radius"]  # its top half a radius above the flat cloth (z = 0)
+    scenario = Scenario.from_dict(raw, origin="overlap")
+    out = tmp_path / "run"
+    with pytest.raises(ContactError, match=r"obstacle 'sphere' overlaps the cloth at t = 0: .* the deepest by") as err:
+        run_scenario(scenario, out, nodes=(5, 5), t_end=0.1, render=False, progress=False)
+    assert "\n" not in str(err.value)
+    assert not out.exists()

@@ -11,7 +11,7 @@ from test_contact import G, sheet
 from cosserat_fem import Gravity, Pin, Problem
 from cosserat_fem.contact import Box, Contact, MeshObstacle, Plane
 from cosserat_fem.contact.trisurface import surface_distance, winding_number
-from cosserat_fem.errors import ContactError, ScenarioError
+from cosserat_fem.errors import ContactError, CosseratError, ScenarioError
 from cosserat_fem.scenarios import load_scenario
 
 DHAT = 0.01
@@ -157,3 +157,18 @@ def test_scenario_files_read_mesh_obstacles_relative_to_the_file(tmp_path):
     with pytest.raises(ScenarioError, match=r"obstacles\[0\].*does not exist") as err:
         load_scenario(scenario)
     assert "\n" not in str(err.value)
+
+
+def test_a_shown_builtin_finds_its_shipped_mesh_from_any_folder(tmp_path):
+    """`cosserat-fem show mesh-drape > file.toml` in another folder: the relative meshes/ball.obj is
+    not next to the file, so the shipped one is read; a file next to the scenario comes first."""
+    from cosserat_fem.scenarios import builtin_text, load_scenario
+
+    path = tmp_path / "md.toml"
+    path.write_text(builtin_text("mesh-drape"))
+    _, problem, _ = load_scenario(str(path)).build(nodes=(4, 4))
+    assert problem.contact is not None and problem.contact.obstacles
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "meshes" / "ball.obj").write_text("not a mesh\n")  # a local file of that name wins, and is read
+    with pytest.raises(CosseratError, match="ball.obj"):
+        load_scenario(str(path)).build(nodes=(4, 4))

@@ -249,6 +249,23 @@ def test_zip_lengths_and_cli_values(strip, tmp_path, capsys):
     assert "an empty sweep" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("missing", ["distributed", "pandas"])
+def test_a_missing_study_extra_is_named_before_any_folder_is_made(strip, tmp_path, monkeypatch, missing):
+    import builtins
+
+    real = builtins.__import__
+
+    def blocked(name, *args, **kwargs):
+        if name == missing or name.startswith(missing + "."):
+            raise ImportError(f"No module named {name!r}")
+        return real(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", blocked)
+    with pytest.raises(StudyError, match=rf"{missing!r} is not installed: install the 'study' extra"):
+        sweep(strip, {"material.xi": [1, 2]}, out=tmp_path / "s", progress=False)
+    assert not (tmp_path / "s").exists()
+
+
 def test_unreachable_scheduler_is_named_within_its_timeout(strip, tmp_path, monkeypatch):
     start = time.perf_counter()
     with pytest.raises(StudyError, match=r"cannot reach the Dask scheduler at 'tcp://127.0.0.1:9' within 1 s"):

@@ -185,6 +185,13 @@ class Contact:
             alpha = min(alpha, m.max_step(x0, x1, time))
         return alpha
 
+    def check(self, dofs, time):
+        """Raise ContactError if the state ``dofs`` overlaps an obstacle or itself at ``time``
+        (naming the obstacle and the depth); nothing else (no friction lagged, no history)."""
+        x = self.proxy.points(dofs)
+        for m in self.models:
+            m.check(x, time)
+
     def start(self, dofs, time, velocity=None):
         """Check the state a solve starts from (an overlap is refused, naming the obstacle and
         the depth) and lag the friction there. Returns (barrier energy, force): the barrier's
@@ -349,9 +356,11 @@ class ObstacleContact:
             d = self._gaps(o, x, t)[0]
             if d.min() <= 0:
                 k = int(np.argmin(d))
+                where = f"at ({x[k, 0]:.4g}, {x[k, 1]:.4g}, {x[k, 2]:.4g})"
+                depth = f"the deepest by {-d[k]:.4g} {where}" if d[k] < 0 else f"touching it (gap 0) {where}"
                 raise ContactError(
                     f"obstacle {o.name!r} overlaps the cloth at t = {t:g}: {int(np.sum(d <= 0))} surface point(s) "
-                    f"inside it, the deepest by {-d[k]:.4g} at ({x[k, 0]:.4g}, {x[k, 1]:.4g}, {x[k, 2]:.4g})"
+                    f"inside it or on it, {depth}"
                     f"{' (gap measured from offset ' + format(self.c.offset, 'g') + ')' if self.c.offset else ''}; "
                     "move the obstacle or the cloth apart (the gap must be > 0 at the start)"
                 )

@@ -298,7 +298,7 @@ class Scenario:
         if contact is not None and discretization != "fem":
             raise ScenarioError(
                 f"contact needs discretization 'fem' (the finite differences have no contact); got {discretization!r}: "
-                "run the scenario with support = 'held' or without [[obstacles]]"
+                'set [contact] support = "held" in the scenario file (the paper\'s held nodes) or remove its [[obstacles]]'
             )
         problem = Problem(shell, constraints=constraints, loads=loads, solver=solver, contact=contact)
         x0 = shell.rest_dofs.copy()

@@ -27,13 +27,18 @@ OBSTACLE_KEYS = {
 
 
 def _mesh_file(name, base):
-    """A mesh obstacle's file: absolute, or relative to the scenario file (a built-in scenario's:
-    to the package's scenarios folder, where its meshes/ are)."""
+    """A mesh obstacle's file: absolute, or relative to the scenario file's folder, else to the
+    package's scenarios folder (where the built-in scenarios' meshes/ are: a file written by
+    ``cosserat-fem show`` still finds ``meshes/ball.obj``). A file found nowhere is named at the
+    first of these places when it is read."""
     path = Path(name)
     if path.is_absolute():
         return path
     here = Path(base).parent if base and Path(base).parent.is_dir() and Path(base).is_file() else None
-    return (here or Path(__file__).parent) / path
+    shipped = Path(__file__).parent / path
+    if here is None or (not (here / path).exists() and shipped.exists()):
+        return shipped
+    return here / path
 
 
 def obstacle_entry(path, spec, base=None):

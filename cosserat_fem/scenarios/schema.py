@@ -28,8 +28,8 @@ class Fields:
         if unknown:
             key = unknown[0]
             close = difflib.get_close_matches(key, list(allowed), n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise ScenarioError(f"{self._name(key)}: unknown key{hint}. Allowed keys: {', '.join(sorted(allowed))}")
+            hint = f"; did you mean {close[0]!r}?" if close else "."
+            raise ScenarioError(f"{self._name(key)}: unknown key{hint} Allowed keys: {', '.join(sorted(allowed))}")
 
     def _name(self, key):
         return f"{self.path}.{key}" if self.path else key

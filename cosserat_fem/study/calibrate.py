@@ -26,7 +26,7 @@ from ..errors import StudyError
 from ..output import atomic_write_text
 from ..scenarios import Scenario, load_scenario
 from ..scenarios.schema import did_you_mean
-from .cluster import client_for
+from .cluster import client_for, require_study
 from .folder import METRICS, is_sweep
 from .sweep import sweep
 
@@ -88,6 +88,7 @@ def calibrate(
     than ``rtol`` times the value, or after ``max_rounds`` rounds. values_of: a callable from the
     searched number to what the field is set to (default the number itself; e.g. a triple that
     keeps a material's ratios). Returns a :class:`Calibration`."""
+    require_study()  # before any folder is made
     base = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     if metric not in METRICS:
         raise StudyError(

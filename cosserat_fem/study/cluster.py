@@ -26,14 +26,23 @@ def machine_cpus():
 
 
 def _import_distributed():
-    try:
-        import distributed
-    except ImportError:
-        raise StudyError(
-            "sweeps run on Dask: install the 'study' extra (pip install 'cosserat-fem[study]', "
-            "or bash scripts/install.sh test)"
-        ) from None
+    require_study()
+    import distributed
+
     return distributed
+
+
+def require_study():
+    """Raise StudyError (naming the extra to install) unless the study extra's packages import:
+    Dask's distributed runs the points, pandas writes the table."""
+    for module in ("distributed", "pandas"):
+        try:
+            __import__(module)
+        except ImportError:
+            raise StudyError(
+                f"sweeps run on Dask and write a pandas table, and {module!r} is not installed: install the "
+                "'study' extra (pip install 'cosserat-fem[study]', or bash scripts/install.sh test)"
+            ) from None
 
 
 def local_cluster(workers=None, threads=None, *, points=None):

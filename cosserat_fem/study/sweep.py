@@ -18,7 +18,7 @@ from pathlib import Path
 from ..dynamics import _positive
 from ..errors import StudyError
 from ..scenarios import Scenario, discretization_name, load_scenario
-from .cluster import client_for, workers_per_host
+from .cluster import client_for, require_study, workers_per_host
 from .folder import KIND, METRICS, SweepFolder, row_of
 from .progress import SweepProgress
 from .spec import check, normalize, point_label, points
@@ -80,6 +80,7 @@ def sweep(
     another scenario or sweep definition is refused unless ``overwrite``. on_point(index, row):
     called as each point finishes. Returns a :class:`SweepResult`.
     """
+    require_study()  # before any folder is made
     base = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     params = normalize(parameters)
     pts = points(params, mode)
