@@ -30,7 +30,7 @@ def resting(obstacle):
     two nodes) resting on ``obstacle``; returns (state, the obstacle model's report)."""
     shell = sheet()
     corners = Pin(lambda a1, a2: np.isclose(a2, 0) & (np.isclose(a1, 0) | np.isclose(a1, 1)), components="xy")
-    contact = Contact([obstacle], dhat=DHAT)
+    contact = Contact([obstacle], dhat=DHAT, guarantee=False)  # the distances alone (no dip, no margins)
     problem = Problem(shell, constraints=[corners], loads=[Gravity((0, 0, -G))], contact=contact)
     state = problem.solve_static(load_steps=1)
     return state, contact.report(state.dofs)["models"][0]

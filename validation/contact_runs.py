@@ -52,7 +52,7 @@ def crossing_run(name, nodes=None, t_end=None, *, self_contact=None, per_element
     every = tc.get("every") if every is None else every
     out = {"times": [], "crossings": [], "chord": [], "seconds": 0.0, "error": None, "summary": None, "steps": 0}
     out["iterations"] = 0
-    per = sc.contact.get("per_element", 2) if sc.contact else 2
+    per = problem.contact.proxy.per_element if problem.contact is not None else 2
     out["dip"] = _dip(problem.contact)
     gen = problem.simulate(
         t_end,

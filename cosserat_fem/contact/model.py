@@ -36,7 +36,19 @@ from ..errors import ContactError
 from .barrier import barrier, friction_mollifier
 from .proxy import Proxy
 
-__all__ = ["Contact", "ObstacleContact"]
+__all__ = ["Contact", "ObstacleContact", "ratchet"]
+
+
+def ratchet(previous, target, growth):
+    """The margins of the next solve: towards ``target`` (safety x the chord bound (+ the dip)),
+    growing by at most ``growth`` [length] and never shrinking. A margin is an offset of the
+    obstacle: one that jumped to the bound, or followed its step-to-step variation, would be an
+    obstacle kicking or vibrating against the cloth (measured: a sheet on an incline, 5 x 5
+    elements, dhat 0.01, whose bound rose from 0 to 3e-3 in its first step and then varied by
+    2 x from step to step, was thrown off the plane). ``previous`` None: ``target`` at once."""
+    if previous is None:
+        return target
+    return np.maximum(previous, np.minimum(target, previous + growth))
 
 
 def _positive(name, value, allow_none=False, allow_zero=False):
@@ -57,10 +69,17 @@ class Contact:
     the long-time values of the loads); eps_v: friction smoothing speed [length/time] (default
     1e-3 x the body's size per time unit); eps_u: its length in static solves [length] (default
     dhat / 10); offset: a thickness the gap is measured from [length] (e.g. half the cloth's
-    thickness; 0 default); per_element: proxy samples per element and direction;
-    self_contact: also keep the surface off itself (ipctk; ``self_friction`` its mu);
-    projected: PSD-project the barrier Hessian of each pair (drops the negative curvature term:
-    the solution is the same, only Newton's path changes)."""
+    thickness; 0 default); per_element: proxy samples per element and direction (None: 2, or
+    more where the dip of a proxy triangle into a curved obstacle would exceed dhat / 2, see
+    :meth:`bind`); self_contact: also keep the surface off itself (ipctk; ``self_friction`` its
+    mu); projected: PSD-project the barrier Hessian of each pair (drops the negative curvature
+    term: the solution is the same, only Newton's path changes); guarantee: fold the proxy's
+    chord bound (and the dip) into the distances, so that the true surface, not only the proxy,
+    stays clear (docs/contact.md, "The guarantee"); safety: the factor on the chord bound,
+    which is lagged over a step (>= 1); self_margin: also give every self-contact pair the
+    minimum distance safety x (b_A + b_B) (off by default: measured 8 x slower on a folded
+    sheet, and it cannot hold through a fold sharper than the proxy resolves; without it the
+    self clearance is measured at every accepted state, not enforced)."""
 
     def __init__(
         self,
@@ -71,10 +90,13 @@ class Contact:
         eps_v=None,
         eps_u=None,
         offset=0.0,
-        per_element=2,
+        per_element=None,
         self_contact=False,
         self_friction=0.0,
         projected=True,
+        guarantee=True,
+        safety=1.5,
+        self_margin=False,
     ):
         if hasattr(obstacles, "local_distance") or hasattr(obstacles, "model"):
             obstacles = [obstacles]
@@ -87,9 +109,15 @@ class Contact:
         self.eps_v = _positive("eps_v", eps_v, allow_none=True)
         self.eps_u = _positive("eps_u", eps_u, allow_none=True)
         self.offset = _positive("offset", offset, allow_zero=True)
-        if not (isinstance(per_element, numbers.Integral) and 1 <= per_element <= 16):
+        if per_element is not None and not (isinstance(per_element, numbers.Integral) and 1 <= per_element <= 16):
             raise ContactError(f"contact: per_element must be a whole number from 1 to 16, got {per_element!r}")
-        self.per_element = int(per_element)
+        self.per_element = None if per_element is None else int(per_element)
+        self.guarantee = bool(guarantee)
+        self.self_margin = bool(self_margin)
+        self.safety = _positive("safety", safety)
+        if self.safety < 1:
+            raise ContactError(f"contact: safety must be >= 1 (a factor on the chord bound), got {safety!r}")
+        self.bounds = None  # the chord bound of every proxy point at the last accepted state [length]
         self.self_contact = bool(self_contact)
         self.self_friction = _positive("self_friction", self_friction, allow_zero=True)
         self.projected = bool(projected)
@@ -99,6 +127,13 @@ class Contact:
         self.anchor = None  # dofs of the last accepted state
         self.last_eps = None  # the friction smoothing length of the last evaluation
         self.history = {"min_obstacle": math.inf, "min_self": math.inf, "max_active": 0, "friction_work": 0.0}
+        # the true surface's clearance (proxy distance - chord bound (- dip)) over the accepted
+        # states, and the number of accepted states where it was not positive
+        self.history.update({"clearance_obstacles": math.inf, "clearance_self": math.inf, "misses": 0})
+        self.history["margin_work"] = 0.0  # the barrier energy the margins' updates put in (commit)
+        self._lag_work = 0.0  # that of the last commit
+        self._dt = None  # the time step of the last evaluation (None: statics)
+        self.growth = math.inf  # how much the margins may grow at this commit [length]
         self._friction_previous = 0.0  # friction force (dofs gradient) at the end of the last step
 
     # ------------------------------------------------------------------------------------------
@@ -108,7 +143,9 @@ class Contact:
         from ..static import body_size
 
         shell = problem.shell
-        self.proxy = Proxy(shell, self.per_element)
+        self.shell = shell
+        self.proxy = self._proxy(shell)
+        self.bounds = np.zeros(self.proxy.count)
         self.size = body_size(shell)
         if self.eps_v is None:
             self.eps_v = 1e-3 * self.size
@@ -143,6 +180,36 @@ class Contact:
             m.bind(self, problem)
         return self
 
+    def _proxy(self, shell):
+        """The collision proxy: ``per_element`` given, or chosen (from 2 up to 8) as the
+        smallest whose dip into the most curved analytic obstacle, h_p^2 / (8 rho), is at most
+        dhat / 2 (a larger dip would take most of the barrier's room; it is folded into the
+        gaps), and with self-contact the finest that keeps the room between dhat and the
+        shortest proxy edge / sqrt 2 at least dhat / 4 (neighbouring triangles must start outside
+        each other's barrier; the chord error falls as the spacing squared)."""
+        if self.per_element is not None:
+            return Proxy(shell, self.per_element)
+        from .chordbound import obstacle_dip
+
+        proxy = Proxy(shell, 2)
+        if not self.guarantee or not hasattr(shell, "point_operator"):
+            return proxy
+
+        def fits_self(px):
+            rest = px.points(shell.rest_dofs)
+            shortest = float(np.linalg.norm(rest[px.edges[:, 0]] - rest[px.edges[:, 1]], axis=1).min())
+            return shortest / math.sqrt(2) >= 1.25 * self.dhat
+
+        for p in range(3, 9):
+            dip = max((obstacle_dip(o, proxy.spacing) for o in self.obstacles), default=0.0)
+            if dip <= 0.5 * self.dhat and not self.self_contact:
+                break
+            finer = Proxy(shell, p)
+            if self.self_contact and not fits_self(finer):
+                break
+            proxy = finer
+        return proxy
+
     @property
     def scale(self):
         """kappa / dhat: the factor of w_k b(d_k) in the energy [pressure / length]."""
@@ -157,6 +224,7 @@ class Contact:
         x = self.proxy.points(dofs)
         eps = self._eps_u(dt)
         self.last_eps = eps
+        self._dt = dt
         B = D = 0.0
         g = np.zeros(dofs.shape[0])
         H = None
@@ -202,6 +270,7 @@ class Contact:
         for m in self.models:
             m.check(x, time)
         self.anchor = None  # a new solve: no step before this state
+        self._lag_work = 0.0
         self.commit(dofs, time)
         B, _, g, _ = self.terms(dofs, time, None, tangent=False)
         self.history.setdefault("barrier_energy_start", float(B))
@@ -222,11 +291,30 @@ class Contact:
                 (self._friction_previous + g) @ (np.asarray(dofs) - self.anchor)
             )
             self._friction_previous = g
+        # the margins grow at most at the speed eps_v (below which friction treats motion as
+        # creep) in a time integration; in statics (load steps) they take the bound at once
+        self.growth = math.inf if self._dt is None else self.eps_v * max(t - self.time, 0.0)
         self.time = t
         self.anchor = np.array(dofs, dtype=float)
         x = self.proxy.points(dofs)
+        relag = self.guarantee and hasattr(self.shell, "derivatives")
+        if relag:  # the margins change here: the barrier's energy at this state jumps by the lag's work
+            from .chordbound import point_bounds
+
+            before = self.terms(self.anchor, t, None, tangent=False)[0]
+            self.bounds = point_bounds(self.shell, self.anchor, self.proxy)
+        misses = 0
         for m in self.models:
             m.commit(x, self.time)
+        if relag:
+            after = self.terms(self.anchor, t, None, tangent=False)[0]
+            self._lag_work = float(after - before) if math.isfinite(after - before) else 0.0
+            self.history["margin_work"] += self._lag_work
+            c = getattr(m, "clearance", math.inf)
+            key = "clearance_self" if getattr(m, "is_self", False) else "clearance_obstacles"
+            self.history[key] = min(self.history[key], c)
+            misses += c <= 0
+        self.history["misses"] += int(misses > 0)
         self._record(x)
 
     def _friction_gradient(self, dofs, time):
@@ -243,7 +331,8 @@ class Contact:
         ends of the step, as the average-acceleration rule sees them (f_n: the force of the
         previous step, or of the sliding start)."""
         g = self._friction_gradient(dofs, time)
-        return 0.5 * float((self._friction_previous + g) @ (np.asarray(dofs) - self.anchor))
+        friction = 0.5 * float((self._friction_previous + g) @ (np.asarray(dofs) - self.anchor))
+        return friction - self._lag_work  # the last commit's margin update put energy in
 
     def admissible(self, dofs, time):
         """``dofs`` if no proxy point overlaps at ``time``; else the furthest admissible point on
@@ -316,7 +405,13 @@ class Contact:
             "barrier_energy": float(B),
             "barrier_energy_start": self.history.get("barrier_energy_start"),
             "friction_work": float(self.history["friction_work"]),
+            "margin_work": float(self.history["margin_work"]),
             "proxy_points": int(self.proxy.count),
+            "per_element": int(self.proxy.per_element),
+            "guarantee": self.guarantee,
+            "clearance_obstacles": _finite(self.history["clearance_obstacles"]),
+            "clearance_self": _finite(self.history["clearance_self"]),
+            "guarantee_misses": int(self.history["misses"]),
         }
 
 
@@ -341,19 +436,33 @@ class ObstacleContact:
         self.friction_force = np.zeros(3)  # total friction force on the cloth over the last accepted step
 
     def bind(self, contact, problem):
+        from .chordbound import obstacle_dip
+
         self.c = contact
         self.proxy = contact.proxy
+        self.dips = [obstacle_dip(o, self.proxy.spacing) if contact.guarantee else 0.0 for o in self.obstacles]
+        self.margins = [0.0] * len(self.obstacles)  # per obstacle: (n,) margins of the points, or 0
+        self.solved = [0.0] * len(self.obstacles)  # the margins before the last commit (its state was solved with)
+        self.clearance = math.inf
+        self.started = False  # the first commit sets the margins at once (the start is clear)
 
-    def _gaps(self, o, x, t, hessian=False):
+    def _raw(self, o, x, t, hessian=False):
+        """The proxy points' gaps phi - offset (without the margins), normals, Hessians of phi."""
         phi, n, H = o.distance(x, t, hessian)
         return phi - self.c.offset, n, H
+
+    def _gaps(self, o, x, t, hessian=False):
+        """The gaps the barrier sees: phi - offset - margin (the margins fixed since the last
+        commit: chord bound x safety + dip, :meth:`commit`)."""
+        d, n, H = self._raw(o, x, t, hessian)
+        return d - self.margins[self.obstacles.index(o)], n, H
 
     def clear(self, x, t):
         return all(self._gaps(o, x, t)[0].min() > 0 for o in self.obstacles)
 
     def check(self, x, t):
         for o in self.obstacles:
-            d = self._gaps(o, x, t)[0]
+            d = self._raw(o, x, t)[0]
             if d.min() <= 0:
                 k = int(np.argmin(d))
                 where = f"at ({x[k, 0]:.4g}, {x[k, 1]:.4g}, {x[k, 2]:.4g})"
@@ -467,17 +576,40 @@ class ObstacleContact:
             return force, np.zeros(self.proxy.W.shape[1])
         return force, self.proxy.gradient(np.concatenate(parts), np.concatenate(rows))
 
+    def _margins(self, x, t):
+        """At an accepted state: the true surface's clearance min_k (gap_k - b_k - dip) (b_k the
+        chord bound of point k's cells: the surface over them is within b_k of the proxy, and a
+        flat triangle dips at most dip into the obstacle), and the margins of the next solve,
+        safety x b_k + dip, each capped at 0.9 x the point's gap so that the state stays
+        admissible (a capped point is a miss of the guarantee only if its clearance is <= 0)."""
+        c = self.c
+        b = c.bounds if c.bounds is not None else np.zeros(len(x))
+        self.clearance = math.inf
+        for i, o in enumerate(self.obstacles):
+            raw = self._raw(o, x, t)[0]
+            self.clearance = min(self.clearance, float((raw - b - self.dips[i]).min()))
+            self.solved[i] = self.margins[i]
+            if c.guarantee:
+                self.margins[i] = np.minimum(
+                    ratchet(self.margins[i] if self.started else None, c.safety * b + self.dips[i], c.growth),
+                    0.9 * np.maximum(raw, 0.0),
+                )
+        self.started = True
+
     def commit(self, x, t):
         c, w = self.c, self.proxy.weights
         self.friction_force, _ = self._step_friction(x, t)
+        self._margins(x, t)
         for i, o in enumerate(self.obstacles):
-            d, n, _ = self._gaps(o, x, t)
+            raw, n, _ = self._raw(o, x, t)
+            d = raw - self.solved[i]  # the normal force this state was solved with (Coulomb's lambda)
             act = np.flatnonzero((d < c.dhat) & (d > 0))
             _, b1, _ = barrier(d[act], c.dhat)
             lam = -c.scale * w[act] * b1  # normal force magnitude per point [force]
             nn = n[act]
             P = np.eye(3) - nn[:, :, None] * nn[:, None, :]
-            surface = x[act] - (d[act] + c.offset)[:, None] * nn  # closest obstacle points
+            phi = self._raw(o, x[act], t)[0] + c.offset
+            surface = x[act] - phi[:, None] * nn  # closest obstacle points
             t0 = t
 
             def delta(t1, o=o, s=surface, t0=t0):
@@ -490,16 +622,17 @@ class ObstacleContact:
         out = {"self": False, "min_distance": math.inf, "active": 0, "normal_force": np.zeros(3)}
         gap = np.full(len(x), math.inf)
         pressure = np.zeros(len(x))
-        for o in self.obstacles:
-            d, n, _ = self._gaps(o, x, t)
-            gap = np.minimum(gap, d)
+        for i, o in enumerate(self.obstacles):  # forces with the margins this state was solved with
+            raw, n, _ = self._raw(o, x, t)
+            d = raw - self.solved[i]
+            gap = np.minimum(gap, raw)
             act = np.flatnonzero((d < c.dhat) & (d > 0))
             _, b1, _ = barrier(d[act], c.dhat)
             lam = -c.scale * w[act] * b1
             pressure[act] += lam / w[act]
             out["normal_force"] = out["normal_force"] + (lam[:, None] * n[act]).sum(axis=0)
             out["active"] += int(act.size)
-            out["min_distance"] = min(out["min_distance"], float(d.min()))
+            out["min_distance"] = min(out["min_distance"], float(raw.min()))  # the proxy's own gap
         out["friction_force"] = self.friction_force.copy()
         out["gap"], out["pressure"] = gap, pressure
         return out

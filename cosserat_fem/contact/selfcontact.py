@@ -22,6 +22,18 @@ farthest of them, and the distance of two primitives changes by at most twice th
 within dhat now was within dhat + margin at x_b. The step bound reuses them when both ends of
 the step are within margin / 2 of x_b (along a straight step every point stays within the
 larger of its two displacements), else it runs ipctk's own broad phase.
+
+The guarantee (docs/contact.md): the true surface over a proxy cell is within the cell's chord
+bound b of the proxy (``chordbound``), so two patches cannot cross while their proxy primitives
+stay more than b_A + b_B apart. Every commit measures that clearance. With ``self_margin``
+(off by default, see :class:`~cosserat_fem.contact.Contact`), every collision pair gets its own minimum distance (ipctk's
+``dmin``, set per collision) safety x (b_A + b_B), b of a primitive the largest of its
+vertices' bounds, lagged from the last accepted state (fixed during a Newton solve, so the
+barrier, its gradient and Hessian stay exact); the barrier is +inf below it, so the line search
+backs off any step that would bring a pair closer, and the CCD (minimum distance 0) keeps
+pairs from jumping through each other. Pairs are collected within dhat + the largest dmin.
+A pair already closer than its dmin at the commit gets 0.9 x its distance (the state stays
+admissible); the commit measures the clearance min (d - b_A - b_B) over the pairs.
 """
 
 from __future__ import annotations
@@ -32,7 +44,13 @@ import numpy as np
 
 from ..errors import ContactError
 
-__all__ = ["SelfContact", "import_ipctk"]
+__all__ = ["SelfContact", "import_ipctk", "NEAR"]
+
+#: primitives whose first vertices are within NEAR proxy cells of each other on the parameter
+#: grid keep the minimum distance 0: they are one patch of the surface (the chord bound is about
+#: two layers, and a patch a few cells wide cannot pass through itself unless the surface folds
+#: more sharply than the proxy resolves; not proved here)
+NEAR = 3
 
 
 def import_ipctk():
@@ -48,6 +66,8 @@ def import_ipctk():
 
 class SelfContact:
     """The proxy against itself: barrier and AdditiveCCD step bound through ipctk."""
+
+    is_self = True
 
     def bind(self, contact, problem):
         ipctk = import_ipctk()
@@ -82,6 +102,13 @@ class SelfContact:
         self._base = None  # positions the candidates were built at
         self._candidates = None
         self.stats = {"builds": 0, "reuses": 0, "ccd_reuses": 0, "ccd_full": 0}
+        self.F, self.E = F, E
+        self.vertex_bound = np.zeros(self.proxy.count)  # safety x the chord bound per proxy point
+        self.reach = 0.0  # the largest pair dmin: pairs are collected within dhat + reach
+        self._built_reach = 0.0  # the reach the kept candidates were built for
+        self._caps = {}  # pair -> dmin cap (0.9 x its distance at the commit)
+        self.clearance = math.inf
+        self._started = False
 
     def _shortest_spacing(self, rest):
         e = self.proxy.edges
@@ -94,20 +121,50 @@ class SelfContact:
         return float(np.sqrt(np.einsum("ij,ij->i", x - self._base, x - self._base).max()))
 
     def _candidates_at(self, x):
-        if self._moved(x) > 0.5 * self.margin:
+        if self._moved(x) > 0.5 * self.margin or self.reach > self._built_reach:
             cand = self.ipc.Candidates()
-            cand.build(self.mesh, np.asfortranarray(x), 0.5 * (self.c.dhat + self.margin), self.broad)
+            cand.build(self.mesh, np.asfortranarray(x), 0.5 * (self.c.dhat + self.reach + self.margin), self.broad)
             self._candidates, self._base = cand, np.array(x, dtype=float)
+            self._built_reach = self.reach
             self.stats["builds"] += 1
         else:
             self.stats["reuses"] += 1
         return self._candidates
 
-    def _build(self, x):
+    def _build(self, x, bound=None):
         col = self.ipc.NormalCollisions()
         col.use_area_weighting = True
-        col.build(self._candidates_at(x), self.mesh, np.asfortranarray(x), self.c.dhat, 0.0)
+        col.build(self._candidates_at(x), self.mesh, np.asfortranarray(x), self.c.dhat, self.reach)
+        if self.reach > 0:
+            for key, pair, need in self._pairs(col, self.vertex_bound if bound is None else bound):
+                pair.dmin = min(need, self._caps.get(key, math.inf))
         return col
+
+    def _pairs(self, col, bound):
+        """(key, collision, bound_A + bound_B) of every collision: bound per proxy point, a
+        primitive's the largest of its vertices'; 0 for primitives within NEAR proxy cells of
+        each other on the parameter grid (one patch of the surface, not two layers)."""
+        F, E = self.F, self.E
+        for c in col.fv_collisions:
+            a, b = (c.vertex_id,), F[c.face_id]
+            yield ("fv", c.vertex_id, c.face_id), c, self._need(a, b, bound)
+        for c in col.ee_collisions:
+            a, b = E[c.edge0_id], E[c.edge1_id]
+            yield ("ee", c.edge0_id, c.edge1_id), c, self._need(a, b, bound)
+        for c in col.ev_collisions:
+            a, b = E[c.edge_id], (c.vertex_id,)
+            yield ("ev", c.edge_id, c.vertex_id), c, self._need(a, b, bound)
+        for c in col.vv_collisions:
+            a, b = (c.vertex0_id,), (c.vertex1_id,)
+            yield ("vv", c.vertex0_id, c.vertex1_id), c, self._need(a, b, bound)
+
+    def _need(self, a, b, bound):
+        m2 = self.proxy.shape[1]
+        i, j = divmod(int(a[0]), m2)
+        k, l_ = divmod(int(b[0]), m2)
+        if max(abs(i - k), abs(j - l_)) <= NEAR:
+            return 0.0
+        return float(max(bound[v] for v in a) + max(bound[v] for v in b))
 
     def clear(self, x, t):
         return not self.ipc.has_intersections(self.mesh, np.asfortranarray(x), self.broad)
@@ -128,6 +185,8 @@ class SelfContact:
         if col.compute_minimum_distance(self.mesh, X) <= 0.0:
             return math.inf, math.inf, None, None
         B = float(self.potential(col, self.mesh, X))
+        if not math.isfinite(B):  # a pair inside its minimum distance (the lagged chord bound)
+            return math.inf, math.inf, None, None
         g = self.proxy.WT @ self.potential.gradient(col, self.mesh, X)
         H = None
         if tangent:
@@ -144,10 +203,36 @@ class SelfContact:
         return float(self.ipc.compute_collision_free_stepsize(self.mesh, X0, X1, 0.0, self.broad, self.ccd))
 
     def commit(self, x, t):
-        pass
+        """Measure this accepted state's clearance min (d - b_A - b_B) over the pairs within
+        dhat + 2 max b (a fresh broad phase), and, with ``self_margin``, lag the pairs' minimum
+        distances from the chord bounds here."""
+        c = self.c
+        b = c.bounds if c.bounds is not None else np.zeros(len(x))
+        if c.guarantee and c.self_margin:
+            from .model import ratchet
+
+            self.vertex_bound = ratchet(self.vertex_bound if self._started else None, c.safety * b, 0.5 * c.growth)
+            self._started = True
+        self.reach = 2.0 * float(self.vertex_bound.max(initial=0.0))
+        self._caps = {}
+        X = np.asfortranarray(x)
+        col = self.ipc.NormalCollisions()
+        col.build(self.mesh, X, c.dhat, 2.0 * float(b.max(initial=0.0)), self.broad)
+        self.clearance = math.inf
+        for key, pair, need in self._pairs(col, b):
+            d = math.sqrt(pair.compute_distance(pair.dof(X, self.E, self.F)))
+            self.clearance = min(self.clearance, d - need)
+            if self.reach > 0 and c.safety * need >= 0.9 * d:
+                self._caps[key] = 0.9 * d
 
     def report(self, x, t):
         X = np.asfortranarray(x)
         col = self._build(X)
         d2 = col.compute_minimum_distance(self.mesh, X) if len(col) else math.inf
-        return {"self": True, "min_distance": math.sqrt(d2) if math.isfinite(d2) else math.inf, "active": len(col)}
+        active = len(col)
+        if self.reach > 0:  # collected within dhat + reach: count the pairs within dhat + their own dmin
+            active = sum(
+                math.sqrt(p.compute_distance(p.dof(X, self.E, self.F))) < p.dmin + self.c.dhat
+                for _, p, _ in self._pairs(col, self.vertex_bound)
+            )
+        return {"self": True, "min_distance": math.sqrt(d2) if math.isfinite(d2) else math.inf, "active": active}

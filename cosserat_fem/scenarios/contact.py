@@ -103,7 +103,8 @@ def contact_entry(top, dynamic):
     if not top.has("contact"):
         return None
     f = top.table(
-        "contact", {"dhat", "distance", "friction", "self", "stiffness", "eps_v", "offset", "per_element", "support"}
+        "contact",
+        {"dhat", "distance", "friction", "self", "stiffness", "eps_v", "offset", "per_element", "support", "guarantee"},
     )
     if f.has("dhat") and f.has("distance"):
         raise ScenarioError("contact: give dhat or distance (the same thing), not both")
@@ -115,6 +116,7 @@ def contact_entry(top, dynamic):
         "stiffness": f.number("stiffness", default=None, low=0.0, low_open=True),
         "eps_v": f.number("eps_v", default=None, low=0.0, low_open=True),
         "offset": f.number("offset", default=0.0, low=0.0),
-        "per_element": f.number("per_element", default=2, low=1, high=16, integer=True),
+        "per_element": f.number("per_element", default=None, low=1, high=16, integer=True),  # None: automatic
+        "guarantee": bool(f.choice("guarantee", (True, False), default=True)),
         "support": f.choice("support", ("contact", "held"), default="contact"),
     }

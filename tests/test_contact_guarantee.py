@@ -1,0 +1,130 @@
+"""The true surface, not only the collision proxy, stays clear (docs/contact.md, "The
+guarantee"): the chord bound against measured chord errors, a sheet whose proxy stays clear of a
+small sphere while the surface between the proxy points goes into it (guarantee off) and does
+not (on), and the barrier with margins against finite differences."""
+
+import math
+
+import numpy as np
+from test_contact import G, _near_sphere
+
+from cosserat_fem import Gravity, Material, Pin, Problem, Shell, rectangle
+from cosserat_fem.contact import Contact, Sphere
+from cosserat_fem.contact.chordbound import cell_bounds, chord_bound, obstacle_dip
+from cosserat_fem.contact.intersections import chord_error
+from cosserat_fem.contact.proxy import Proxy
+
+
+def _normal_deviation(shell, dofs, per_element, fine=8):
+    """The largest |nu . (r(a) - proxy(a))| over a grid ``fine`` x finer than the proxy: the
+    part of the chord error along the surface normal nu (what separates the surface from the
+    proxy's triangles)."""
+    from cosserat_fem.sampling import sample_grid
+
+    A1, A2 = sample_grid(shell, per_element * fine)
+    D = shell.derivatives(dofs, A1, A2, order=1)
+    X = D[(0, 0)]
+    nu = np.cross(D[(1, 0)], D[(0, 1)])
+    nu /= np.linalg.norm(nu, axis=-1, keepdims=True)
+    P = X[::fine, ::fine]
+    k1, k2 = np.arange(X.shape[0]), np.arange(X.shape[1])
+    i, j = np.minimum(k1 // fine, P.shape[0] - 2), np.minimum(k2 // fine, P.shape[1] - 2)
+    U, V = np.meshgrid((k1 - i * fine) / fine, (k2 - j * fine) / fine, indexing="ij")
+    I, J = np.meshgrid(i, j, indexing="ij")
+    a, b, c, d = P[I, J], P[I + 1, J], P[I + 1, J + 1], P[I, J + 1]
+    Uc, Vc = U[..., None], V[..., None]
+    flat = np.where((V <= U)[..., None], a + Uc * (b - a) + Vc * (c - b), a + Vc * (d - a) + Uc * (c - d))
+    return float(np.abs(np.einsum("...i,...i->...", nu, X - flat)).max())
+
+
+def test_the_chord_bound_is_above_the_measured_chord_error_and_sharp_on_a_cylinder():
+    """On a sheet rolled on a cylinder of radius 1 the bound (h^T |B| h / 8 from the exact second
+    fundamental form, corrected by the third derivatives) is the sagitta h^2 / 8 to first order:
+    it lies between the measured chord error and 1.1 x it, on 9 and 17 nodes. On a general smooth
+    deformation (stretched, sheared and bent) it lies above the measured normal deviation of
+    the surface from the proxy, on every proxy density tried, and within 2.5 x it."""
+    for n in (9, 17):
+        shell = Shell(rectangle((0, 2), (0, 1), nodes=(n, 3)), Material(1.0, 0.1), mass=1.0)
+        q = shell.interpolate(lambda a1, a2: (np.sin(a1), a2, np.cos(a1)))
+        measured, bound = chord_error(shell, q, 2, fine=8), chord_bound(shell, q, Proxy(shell, 2))
+        print(f"cylinder {n} nodes: measured {measured:.4e}, bound {bound:.4e}")
+        assert measured <= bound <= 1.1 * measured
+    shell = Shell(rectangle((0, 2), (0, 2), nodes=(9, 9)), Material(1.0, 0.1), mass=1.0)
+    q = shell.interpolate(
+        lambda a1, a2: (
+            a1 + 0.3 * np.sin(3 * a2),
+            a2 + 0.2 * np.cos(2 * a1 * a2),
+            0.5 * np.sin(2 * a1) * np.cos(3 * a2),
+        )
+    )
+    for p in (1, 2, 3):
+        measured, bound = _normal_deviation(shell, q, p), chord_bound(shell, q, Proxy(shell, p))
+        print(f"general, per_element {p}: normal deviation {measured:.4e}, bound {bound:.4e}")
+        assert measured <= bound <= 2.5 * measured
+    flat = Shell(rectangle((0, 1), (0, 1), nodes=(5, 5)), Material(1.0, 0.1), mass=1.0)
+    assert cell_bounds(flat, flat.rest_dofs, Proxy(flat, 2)).max() <= 1e-12
+
+
+def _on_a_small_sphere(guarantee):
+    """A stiff 1 x 1 sheet (4 x 4 elements) resting on a sphere of radius 0.1 under gravity,
+    statically, held in-plane at its centre: the sphere's top lies between proxy points.
+    Returns (the contact, the smallest gap of the proxy points, the smallest gap of the surface
+    sampled 32 x per element: its exact distance to the sphere)."""
+    shell = Shell(rectangle((0, 1), (0, 1), nodes=(5, 5)), Material(50.0, 1.0), mass=1.0)
+    # the sphere's top under the middle of a proxy cell (proxy spacing 0.125), not under a point
+    sphere = Sphere((0.5 + 0.0625, 0.5 + 0.0625, -0.1 - 0.03), 0.1)
+    centre = Pin(lambda a1, a2: np.isclose(a1, 0.5) & np.isclose(a2, 0.5), components="xy")
+    kw = {} if guarantee else {"per_element": 2}
+    contact = Contact([sphere], dhat=0.02, guarantee=guarantee, **kw)
+    problem = Problem(shell, constraints=[centre], loads=[Gravity((0, 0, -G))], contact=contact)
+    state = problem.solve_static(load_steps=2)
+    proxy_gap = float(sphere.distance(contact.proxy.points(state.dofs), 0.0, hessian=False)[0].min())
+    from cosserat_fem.sampling import sample_grid
+
+    A1, A2 = sample_grid(shell, 32)
+    x = shell.evaluate(state.dofs, A1, A2).reshape(-1, 3)
+    true_gap = float(sphere.distance(x, 0.0, hessian=False)[0].min())
+    return contact, state, proxy_gap, true_gap
+
+
+def test_the_surface_between_proxy_points_stays_off_a_small_sphere_only_with_the_guarantee():
+    """Without the guarantee (the proxy of 2 samples per element, no margins) the proxy's points
+    stay above the sphere but its top pokes between them: the surface sampled 32 x per element
+    goes into it (the dip h_p^2 / (8 rho) = 0.031 of the proxy spacing against rho = 0.1 exceeds
+    the resting gap). With it the proxy is refined until the dip is at most dhat / 2, the dip
+    and the chord bound are folded into the gaps, and the sampled surface stays outside, as the
+    in-run clearance (gap - chord bound - dip, every accepted state) says."""
+    c0, s0, proxy0, true0 = _on_a_small_sphere(False)
+    print(f"guarantee off: per_element {c0.proxy.per_element}, proxy gap {proxy0:.4g}, surface gap {true0:.4g}")
+    assert s0.record.converged and proxy0 > 0 and true0 < 0
+    c1, s1, proxy1, true1 = _on_a_small_sphere(True)
+    summary = c1.summary(s1.dofs)
+    print(
+        f"guarantee on: per_element {c1.proxy.per_element}, proxy gap {proxy1:.4g}, surface gap {true1:.4g}, "
+        f"in-run clearance {summary['clearance_obstacles']:.4g}, misses {summary['guarantee_misses']}"
+    )
+    assert s1.record.converged and c1.proxy.per_element > 2
+    assert obstacle_dip(c1.obstacles[0], c1.proxy.spacing) <= 0.5 * c1.dhat
+    assert true1 > 0 and summary["clearance_obstacles"] > 0 and summary["guarantee_misses"] == 0
+    assert true1 >= summary["clearance_obstacles"] - 1e-12  # the clearance is a lower bound of the true gap
+
+
+def test_the_barrier_with_margins_matches_finite_differences():
+    """After a commit on a curved sheet over a sphere the margins (safety x chord bound + dip)
+    are positive and fixed until the next commit: the barrier's gradient and Hessian of the
+    dofs match central differences to 1e-6 relative."""
+    shell, contact, problem, x0 = _near_sphere()
+    contact.start(x0, 0.0)
+    margins = contact.models[0].margins[0]
+    assert np.min(margins) > 0 and contact.bounds.max() > 0
+    x = x0.copy()
+    B, _, g, H = contact.terms(x, 0.0, None)
+    assert B > 0
+    v = np.random.default_rng(5).standard_normal(x.size) * shell.dof_scale * 1e-3
+    # a point at the activation distance (b'' is continuous there, b''' is not) makes the central
+    # difference of the gradient O(h): measured 1.4e-5 relative at h = 1e-3, 1.4e-6 at 1e-4
+    h = 1e-5
+    (Bp, _, gp, _), (Bm, _, gm, _) = (contact.terms(x + s * h * v, 0.0, None, tangent=False) for s in (1, -1))
+    assert abs((Bp - Bm) / (2 * h) - g @ v) <= 1e-6 * abs(g @ v)
+    assert np.linalg.norm((gp - gm) / (2 * h) - H @ v) <= 1e-6 * np.linalg.norm(H @ v)
+    assert math.isfinite(B)
