@@ -75,7 +75,7 @@ def _on_a_small_sphere(guarantee):
     sphere = Sphere((0.5 + 0.0625, 0.5 + 0.0625, -0.1 - 0.03), 0.1)
     centre = Pin(lambda a1, a2: np.isclose(a1, 0.5) & np.isclose(a2, 0.5), components="xy")
     kw = {} if guarantee else {"per_element": 2}
-    contact = Contact([sphere], dhat=0.02, guarantee=guarantee, **kw)
+    contact = Contact([sphere], dhat=0.02, guarantee=guarantee, chord_margins=guarantee, **kw)
     problem = Problem(shell, constraints=[centre], loads=[Gravity((0, 0, -G))], contact=contact)
     state = problem.solve_static(load_steps=2)
     proxy_gap = float(sphere.distance(contact.proxy.points(state.dofs), 0.0, hessian=False)[0].min())
@@ -113,7 +113,10 @@ def test_the_barrier_with_margins_matches_finite_differences():
     """After a commit on a curved sheet over a sphere the margins (safety x chord bound + dip)
     are positive and fixed until the next commit: the barrier's gradient and Hessian of the
     dofs match central differences to 1e-6 relative."""
-    shell, contact, problem, x0 = _near_sphere()
+    shell, _, _, x0 = _near_sphere()
+    sphere = Sphere((0.5, 0.5, -0.3), 0.3, mu=0.4)
+    contact = Contact([sphere], dhat=0.08, stiffness=50.0, projected=False, guarantee=True, chord_margins=True)
+    Problem(shell, loads=[Gravity((0, 0, -G))], contact=contact)
     contact.start(x0, 0.0)
     margins = contact.models[0].margins[0]
     assert np.min(margins) > 0 and contact.bounds.max() > 0

@@ -76,7 +76,11 @@ class Contact:
     term: the solution is the same, only Newton's path changes); guarantee: fold the proxy's
     chord bound (and the dip) into the distances, so that the true surface, not only the proxy,
     stays clear (docs/contact.md, "The guarantee"); safety: the factor on the chord bound,
-    which is lagged over a step (>= 1); self_margin: also give every self-contact pair the
+    which is lagged over a step (>= 1); chord_margins: add safety x the chord bound to the
+    obstacles' margins (off by default: the lagged margins change the potential at every
+    commit, and the 9 x 9 tablecloth's energy balance drifted by 7 of 281 over one time unit;
+    without it the margins are the dip alone, constant, and the chord clearance is measured at
+    every accepted state); self_margin: also give every self-contact pair the
     minimum distance safety x (b_A + b_B) (off by default: measured 8 x slower on a folded
     sheet, and it cannot hold through a fold sharper than the proxy resolves; without it the
     self clearance is measured at every accepted state, not enforced)."""
@@ -94,8 +98,9 @@ class Contact:
         self_contact=False,
         self_friction=0.0,
         projected=True,
-        guarantee=True,
+        guarantee=False,
         safety=1.5,
+        chord_margins=False,
         self_margin=False,
     ):
         if hasattr(obstacles, "local_distance") or hasattr(obstacles, "model"):
@@ -114,6 +119,7 @@ class Contact:
         self.per_element = None if per_element is None else int(per_element)
         self.guarantee = bool(guarantee)
         self.self_margin = bool(self_margin)
+        self.chord_margins = bool(chord_margins)
         self.safety = _positive("safety", safety)
         if self.safety < 1:
             raise ContactError(f"contact: safety must be >= 1 (a factor on the chord bound), got {safety!r}")
@@ -270,8 +276,10 @@ class Contact:
         for m in self.models:
             m.check(x, time)
         self.anchor = None  # a new solve: no step before this state
-        self._lag_work = 0.0
+        work = self.history["margin_work"]
         self.commit(dofs, time)
+        # the margins set here are part of the start's energy (returned below), not work of a step
+        self._lag_work, self.history["margin_work"] = 0.0, work
         B, _, g, _ = self.terms(dofs, time, None, tangent=False)
         self.history.setdefault("barrier_energy_start", float(B))
         self._friction_previous = np.zeros_like(g)
@@ -301,15 +309,19 @@ class Contact:
         if relag:  # the margins change here: the barrier's energy at this state jumps by the lag's work
             from .chordbound import point_bounds
 
+            saved = self._dt, self.last_eps  # the solve's, which terms() below would overwrite
             before = self.terms(self.anchor, t, None, tangent=False)[0]
+            self._dt, self.last_eps = saved
             self.bounds = point_bounds(self.shell, self.anchor, self.proxy)
         misses = 0
         for m in self.models:
             m.commit(x, self.time)
         if relag:
             after = self.terms(self.anchor, t, None, tangent=False)[0]
+            self._dt, self.last_eps = saved
             self._lag_work = float(after - before) if math.isfinite(after - before) else 0.0
             self.history["margin_work"] += self._lag_work
+        for m in self.models:
             c = getattr(m, "clearance", math.inf)
             key = "clearance_self" if getattr(m, "is_self", False) else "clearance_obstacles"
             self.history[key] = min(self.history[key], c)
@@ -590,8 +602,9 @@ class ObstacleContact:
             self.clearance = min(self.clearance, float((raw - b - self.dips[i]).min()))
             self.solved[i] = self.margins[i]
             if c.guarantee:
+                chord = c.safety * b if c.chord_margins else 0.0
                 self.margins[i] = np.minimum(
-                    ratchet(self.margins[i] if self.started else None, c.safety * b + self.dips[i], c.growth),
+                    ratchet(self.margins[i] if self.started else None, chord + self.dips[i], c.growth),
                     0.9 * np.maximum(raw, 0.0),
                 )
         self.started = True

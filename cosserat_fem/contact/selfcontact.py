@@ -207,8 +207,10 @@ class SelfContact:
         dhat + 2 max b (a fresh broad phase), and, with ``self_margin``, lag the pairs' minimum
         distances from the chord bounds here."""
         c = self.c
+        if not c.guarantee:
+            return
         b = c.bounds if c.bounds is not None else np.zeros(len(x))
-        if c.guarantee and c.self_margin:
+        if c.self_margin:
             from .model import ratchet
 
             self.vertex_bound = ratchet(self.vertex_bound if self._started else None, c.safety * b, 0.5 * c.growth)

@@ -116,7 +116,7 @@ def contact_entry(top, dynamic):
         "stiffness": f.number("stiffness", default=None, low=0.0, low_open=True),
         "eps_v": f.number("eps_v", default=None, low=0.0, low_open=True),
         "offset": f.number("offset", default=0.0, low=0.0),
-        "per_element": f.number("per_element", default=None, low=1, high=16, integer=True),  # None: automatic
-        "guarantee": bool(f.choice("guarantee", (True, False), default=True)),
+        "per_element": f.number("per_element", default=None, low=1, high=16, integer=True),  # None: 2, or automatic
+        "guarantee": bool(f.choice("guarantee", (True, False), default=False)),
         "support": f.choice("support", ("contact", "held"), default="contact"),
     }
