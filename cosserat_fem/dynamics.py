@@ -27,7 +27,7 @@ from .linalg import add_on_pattern, combine
 from .predictor import Predictor
 from .progress import as_progress
 from .state import SolveRecord, State, start_of_run
-from .static import _TANGENTS, FrozenTangent, body_size, newton
+from .static import _TANGENTS, FrozenTangent, LineMerit, body_size, newton
 
 __all__ = ["Newmark", "GeneralizedAlpha", "simulate", "INTEGRATORS", "IntegratorState"]
 
@@ -118,7 +118,9 @@ class DynamicEquations:
         am, af = s.alpha_m, s.alpha_f
         a, v = self.kinematics(dofs)
         E, g, K = self.p.shell.assemble(dofs, kind=self.tangent if with_tangent else None)
-        F, KL, V, CL = self.p.load_terms(dofs, self.t, velocity=v, with_damping=True, tangent=with_tangent)
+        F, KL, V, CL, F_free = self.p.load_terms(
+            dofs, self.t, velocity=v, with_damping=True, tangent=with_tangent, split=True
+        )
         friction = 0.0
         contact = self.p.contact_terms(dofs, self.t, dt, with_tangent)
         if contact is not None:  # the barrier is stored energy; the lagged friction only a potential of the step
@@ -131,13 +133,15 @@ class DynamicEquations:
         R = (1 - am) * Ma + self.const + (1 - af) * s.gamma / (s.beta * dt) * Cdx + (1 - af) * (g - F)
         R[self.p.fixed] = 0.0
         merit = None
-        if V is not None and CL is None:
+        if V is not None:  # the incremental potential of all but the non-conservative loads
             merit = (
                 0.5 * (1 - am) * float(dx @ Ma)
                 + float(self.const @ dofs)
                 + 0.5 * (1 - af) * s.gamma / (s.beta * dt) * float(dx @ Cdx)
                 + (1 - af) * (E + friction + V)
             )
+            if F_free is not None:  # those (a fluid stream) held at their force here along a line search
+                merit = LineMerit(merit, (1 - af) * F_free)
         scale = max(np.abs(Ma).max(), np.abs(F).max(), np.abs(g).max())
         if not with_tangent:
             return R, None, merit, scale
@@ -552,6 +556,6 @@ def _solve_mass(problem, M, rhs):
     so that the first tangent gets its own, as it did."""
     if problem.free.size == 0:
         return np.zeros(0)
-    a, _ = problem.reduced_solve(M, rhs)
+    a, _ = problem.reduced_solve(M, rhs, symmetric=True)
     problem.linear_solver.reset_analysis()
     return a[problem.free]

@@ -98,7 +98,8 @@ class _PardisoError(Exception):
 
 class _PardisoFactor:
     """One PARDISO instance: mtype 2 (Cholesky, positive definite) or -2 (Bunch-Kaufman LDL^T,
-    symmetric indefinite, reports the inertia); upper triangle; the analysis is reused while the
+    symmetric indefinite, reports the inertia), given the upper triangle; or 11 (LU with partial
+    pivoting, real non-symmetric), given the whole matrix. The analysis is reused while the
     pattern stays the same."""
 
     def __init__(self, mtype):
@@ -117,6 +118,10 @@ class _PardisoFactor:
             p[10] = 1  # symmetric scaling
             p[12] = 1  # symmetric weighted matching
             p[20] = 1  # Bunch-Kaufman 1x1 and 2x2 pivots
+        if mtype == 11:
+            p[9] = 13  # pivot perturbation 1e-13 (MKL's default for non-symmetric matrices)
+            p[10] = 1  # scaling and
+            p[12] = 1  # weighted matching (MKL's defaults for non-symmetric matrices)
         p[34] = 0  # one-based indices (pypardiso converts)
         self._pattern = None
         self._stale = False
@@ -156,7 +161,7 @@ class _PardisoFactor:
                 "free, or the state is degenerate (try a smaller load or time step)"
             ) from None
         self._U = U
-        self.negative = 0 if self.mtype == 2 else int(s.iparm[22])
+        self.negative = {2: 0, 11: None}.get(self.mtype, int(s.iparm[22]))
         self.perturbed = 0 if self.mtype == 2 else int(s.iparm[13])
 
     def solve(self, b):
@@ -217,6 +222,7 @@ class _Pardiso:
     def __init__(self):
         self._chol = _PardisoFactor(2)
         self._ldlt = None  # made on first need
+        self._lu = None  # non-symmetric matrices, made on first need
         self._active = None
         self._skip = 0
         self.negative = None
@@ -224,12 +230,19 @@ class _Pardiso:
 
     def reset_analysis(self):
         self._skip = 0  # the choice of factorisation restarts too: resumed runs repeat it
-        self._chol.reset_analysis()
-        if self._ldlt is not None:
-            self._ldlt.reset_analysis()
+        for factor in (self._chol, self._ldlt, self._lu):
+            if factor is not None:
+                factor.reset_analysis()
 
-    def factor(self, U):
+    def factor(self, U, symmetric=True):
         self._active = None
+        if not symmetric:
+            if self._lu is None:
+                self._lu = _PardisoFactor(11)
+            self._lu.factor(U)
+            self._active = self._lu
+            self.negative, self.perturbed = None, self._lu.perturbed
+            return
         if self._skip == 0:
             try:
                 self._chol.factor(U)
@@ -250,9 +263,9 @@ class _Pardiso:
         return self._active.solve(b)
 
     def release(self):
-        self._chol.release()
-        if self._ldlt is not None:
-            self._ldlt.release()
+        for factor in (self._chol, self._ldlt, self._lu):
+            if factor is not None:
+                factor.release()
 
 
 class _SuperLU:
@@ -263,8 +276,8 @@ class _SuperLU:
         self.negative = None
         self.perturbed = 0
 
-    def factor(self, U):
-        A = U + sp.triu(U, k=1, format="csr").T
+    def factor(self, U, symmetric=True):
+        A = U + sp.triu(U, k=1, format="csr").T if symmetric else U
         with warnings.catch_warnings():
             warnings.simplefilter("error", spla.MatrixRankWarning)
             try:
@@ -285,7 +298,8 @@ class _SuperLU:
 
 
 class LinearSolver:
-    """Solves A x = b for symmetric sparse A given by its upper triangle (CSR).
+    """Solves A x = b for symmetric sparse A given by its upper triangle (CSR), or for a
+    non-symmetric A given whole (``symmetric=False``: LU, no inertia).
 
     backend: "auto", "pardiso" or "superlu". tolerance: largest accepted backward error.
     After each solve, ``negative`` holds the number of negative eigenvalues when the backend
@@ -314,15 +328,17 @@ class LinearSolver:
     def reports_inertia(self):
         return self._impl.reports_inertia
 
-    def solve(self, U, b):
-        """Solve with the symmetric matrix whose upper triangle (diagonal included) is U."""
+    def solve(self, U, b, *, symmetric=True):
+        """Solve with the symmetric matrix whose upper triangle (diagonal included) is U, or
+        with U itself when not ``symmetric``."""
         if not np.all(np.isfinite(U.data)) or not np.all(np.isfinite(b)):
             raise SolverError("the tangent matrix or the residual contains NaN or infinity")
         self._U = None
         self.generation += 1
-        U = _with_diagonal(U)
-        self._impl.factor(U)
-        self._diag = U.data[U.indptr[:-1]]  # each row's first entry (see _with_diagonal)
+        U = _with_diagonal(U) if symmetric else U.tocsr()
+        self._impl.factor(U, symmetric)
+        self._symmetric = symmetric
+        self._diag = U.data[U.indptr[:-1]] if symmetric else None  # each row's first entry (see _with_diagonal)
         self._U, self._norm = U, None  # |A|_inf, computed when the backward error needs it
         self.negative = self._impl.negative
         return self._substitute(b)
@@ -340,7 +356,7 @@ class LinearSolver:
         U, diag = self._U, self._diag
 
         def matvec(v):
-            return U @ v + U.T @ v - diag * v
+            return U @ v + U.T @ v - diag * v if self._symmetric else U @ v
 
         x = self._impl.solve(b)
         b_norm = np.linalg.norm(b, np.inf)
@@ -353,7 +369,7 @@ class LinearSolver:
             eta = r_norm / (b_norm + 1e-300)
             if eta > self.tolerance and np.isfinite(eta):
                 if self._norm is None:
-                    self._norm = _sym_inf_norm(U)
+                    self._norm = _sym_inf_norm(U) if self._symmetric else float(abs(U).sum(axis=1).max())
                 eta = r_norm / (self._norm * np.linalg.norm(x, np.inf) + b_norm + 1e-300)
             if not np.isfinite(eta):
                 break

@@ -18,6 +18,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .errors import LoadError
+from .pointmatrix import PointTensorMatrix
 from .selection import select_nodes
 
 __all__ = [
@@ -332,17 +333,29 @@ class Fluid(_Cached):
     """A fluid stream (eq. 36): f = k [n . (u - dr/dt)] n per unit current area.
 
     k: coefficient [F T / L^3] (the paper uses 0.032); velocity: stream velocity u [L/T].
-    The force is evaluated at the current positions and velocity; its velocity derivative (an
-    aerodynamic damping, symmetric) goes into the tangent, its position derivative (not
-    symmetric) is left out, so Newton converges linearly in that part.
+    The force is evaluated at the current positions and velocity. Its velocity derivative (an
+    aerodynamic damping, symmetric) and its position derivative (the stiffness -dF/d(dofs), not
+    symmetric: the force turns with the normal and grows with the area) go into the tangent;
+    ``stiffness="symmetric"`` gives the symmetric part of the stiffness instead (for solvers of
+    symmetric systems), ``"none"`` leaves it out (Newton then converges linearly in that part).
     """
 
-    def __init__(self, k, velocity, *, factor=1.0):
+    STIFFNESS = ("exact", "symmetric", "none")
+
+    def __init__(self, k, velocity, *, factor=1.0, stiffness="exact"):
         if not isinstance(k, numbers.Real) or isinstance(k, bool) or not np.isfinite(k) or k < 0:
             raise LoadError(f"k must be a finite number >= 0, got {k!r}")
+        if stiffness not in self.STIFFNESS:
+            raise LoadError(f"Fluid: stiffness must be one of {list(self.STIFFNESS)}, got {stiffness!r}")
         self.k = float(k)
         self.velocity = _vector("velocity", velocity)
         self.factor = _factor(factor)
+        self.stiffness = stiffness
+
+    @property
+    def symmetric_tangent(self):
+        """Whether the stiffness :meth:`terms` returns is symmetric (False for "exact")."""
+        return self.stiffness != "exact"
 
     def _build(self, shell):
         a1, a2, w = shell.surface_quadrature()
@@ -352,29 +365,61 @@ class Fluid(_Cached):
         r1 = (P1 @ shell.rest_dofs).reshape(-1, 3)
         r2 = (P2 @ shell.rest_dofs).reshape(-1, 3)
         a0 = np.linalg.norm(np.cross(r1, r2), axis=1)
-        return {"P": P, "P1": P1, "P2": P2, "w": w / a0}  # w / |a0| = da1 da2 weights
+        # the stiffness on the tangent's pattern (that of the damping matrix) where it fits
+        pattern = shell.quadrature_tensor_matrix(np.zeros((a1.size, 3, 3)))
+        return {
+            "P": P,
+            "PT": P.T.tocsr(),
+            "P1": P1.tocsr(),
+            "P2": P2.tocsr(),
+            "w": w / a0,  # w / |a0|: da1 da2 weights
+            "stiffness": PointTensorMatrix(P, [P1, P2], pattern),
+        }
 
-    #: :meth:`terms` takes ``tangent=False`` (residual only: no damping matrix)
+    #: :meth:`terms` takes ``tangent=False`` (residual only: no damping or stiffness matrix)
     skips_tangent = True
 
     def terms(self, shell, dofs, time=0.0, velocity=None, *, tangent=True):
         d = self._setup(shell)
         k = self.scale(time) * self.k
-        a = np.cross((d["P1"] @ dofs).reshape(-1, 3), (d["P2"] @ dofs).reshape(-1, 3))
-        v = np.zeros_like(a) if velocity is None else (d["P"] @ velocity).reshape(-1, 3)
+        r1 = (d["P1"] @ dofs).reshape(-1, 3)
+        r2 = (d["P2"] @ dofs).reshape(-1, 3)
+        a = np.cross(r1, r2)
+        rel_v = self.velocity[None, :] - (0.0 if velocity is None else (d["P"] @ velocity).reshape(-1, 3))
         na = np.linalg.norm(a, axis=1)
-        rel = np.einsum("ni,ni->n", a, self.velocity[None, :] - v)
+        rel = np.einsum("ni,ni->n", a, rel_v)
         # per current area: k (n . (u - v)) n |a| da1 da2 = k (a . (u - v)) a / |a| da1 da2
         c = k * d["w"] / na
         f = (c * rel)[:, None] * a
-        force = d["P"].T @ f.ravel()
+        force = d["PT"] @ f.ravel()
         if not tangent:
             return LoadTerms(force, None, None, None)
         D = c[:, None, None] * np.einsum("ni,nj->nij", a, a)
-        return LoadTerms(force, None, None, shell.quadrature_tensor_matrix(D))
+        damping = shell.quadrature_tensor_matrix(D)
+        stiffness = None if self.stiffness == "none" else self._stiffness(d, r1, r2, a, na, rel_v, rel, c)
+        return LoadTerms(force, stiffness, None, damping)
+
+    def _stiffness(self, d, r1, r2, a, na, rel_v, rel, c):
+        """-dF/d(dofs) at fixed velocity, CSR (dof_count, dof_count). Per point, with the area
+        vector a = r_1 x r_2 and w = u - v: df/da = G = c [a w^T + (a . w) (I - n n^T)], c =
+        k / |a| (times the weight), and da = r_1 x dr_2 - r_2 x dr_1, so that
+        -dF/dq = P^T G [r_2]x P_1 - P^T G [r_1]x P_2 ([x]x the cross-product matrix)."""
+        n = a / na[:, None]
+        G = np.einsum("ni,nj->nij", a, rel_v) + rel[:, None, None] * (np.eye(3) - np.einsum("ni,nj->nij", n, n))
+        G *= c[:, None, None]
+        return d["stiffness"]([G @ _cross_matrices(r2), -G @ _cross_matrices(r1)], symmetric=self.stiffness == "symmetric")
 
     def __repr__(self):
-        return f"Fluid(k={self.k}, velocity={self.velocity.tolist()})"
+        extra = "" if self.stiffness == "exact" else f", stiffness={self.stiffness!r}"
+        return f"Fluid(k={self.k}, velocity={self.velocity.tolist()}{extra})"
+
+
+def _cross_matrices(r):
+    """[r]x for each row of r, (n, 3, 3): [r]x y = r x y."""
+    X = np.zeros(r.shape[:1] + (3, 3))
+    X[:, 0, 1], X[:, 0, 2], X[:, 1, 2] = -r[:, 2], r[:, 1], -r[:, 0]
+    X[:, 1, 0], X[:, 2, 0], X[:, 2, 1] = r[:, 2], -r[:, 1], r[:, 0]
+    return X
 
 
 class NormalLoad(_Cached):

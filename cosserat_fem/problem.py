@@ -54,6 +54,9 @@ class Problem:
             if hasattr(load, "prepare"):  # selections and operators now, so that errors come early
                 _named(f"loads[{i}]", load.prepare, shell)
         self._check_loads_on_fixed_nodes()
+        #: whether the tangent is symmetric: False when a load's stiffness is not (a fluid
+        #: stream's, exact); its systems are then solved by LU, without the inertia
+        self.symmetric = all(getattr(load, "symmetric_tangent", True) for load in self.loads)
         self.linear_solver = LinearSolver(solver)
         self._reduction = None
         self.contact = None
@@ -102,14 +105,18 @@ class Problem:
         """The rest state, at t = 0."""
         return State.of(self.shell, self.shell.rest_dofs)
 
-    def load_terms(self, dofs, time=0.0, scale=1.0, velocity=None, with_damping=False, tangent=True):
+    def load_terms(self, dofs, time=0.0, scale=1.0, velocity=None, with_damping=False, tangent=True, split=False):
         """Sum of the loads: (force (dof_count,), stiffness or None, potential or None), and the
         load damping -dF/dv (or None) when ``with_damping``. ``tangent=False``: only the force
-        and potential are needed (loads with ``skips_tangent`` then skip their matrices)."""
+        and potential are needed (loads with ``skips_tangent`` then skip their matrices).
+        ``split``: also the force of the non-conservative loads (those without a potential, or
+        with a damping), (dof_count,) or None when there are none, last; the potential is then
+        that of the other loads."""
         F = np.zeros(self.shell.dof_count)
         K = None
         C = None
         V = 0.0
+        free = None
         for load in self.loads:
             if not tangent and getattr(load, "skips_tangent", False):
                 terms = load.terms(self.shell, dofs, time, velocity, tangent=False)
@@ -120,10 +127,12 @@ class Problem:
                 K = scale * terms.stiffness if K is None else K + scale * terms.stiffness
             if terms.damping is not None:
                 C = scale * terms.damping if C is None else C + scale * terms.damping
+            if split and (terms.potential is None or terms.damping is not None):
+                free = scale * terms.force if free is None else free + scale * terms.force
+                continue
             V = None if (V is None or terms.potential is None) else V + scale * terms.potential
-        if with_damping:
-            return F, K, V, C
-        return F, K, V
+        out = (F, K, V, C) if with_damping else (F, K, V)
+        return out + (free,) if split else out
 
     def commit(self, dofs, time=None):
         for load in self.loads:
@@ -173,11 +182,14 @@ class Problem:
                 load.restore_state(self.shell, states[str(i)])
 
     # ----------------------------------------------------------------------------------------
-    def reduced_solve(self, K, rhs):
+    def reduced_solve(self, K, rhs, *, symmetric=None):
         """Solve K dx = rhs on the free dofs (dx = 0 on fixed ones), scaled; returns (dx,
-        negative eigenvalue count or None)."""
-        U = self._reduce(K)
-        return self._on_free(lambda b: self.linear_solver.solve(U, b), rhs), self.linear_solver.negative
+        negative eigenvalue count or None). symmetric: whether K is (default
+        :attr:`symmetric`, the tangent's); a symmetric K is given by its upper triangle."""
+        symmetric = self.symmetric if symmetric is None else bool(symmetric)
+        U = self._reduce(K, symmetric)
+        solve = self.linear_solver.solve
+        return self._on_free(lambda b: solve(U, b, symmetric=symmetric), rhs), self.linear_solver.negative
 
     def reduced_resolve(self, rhs):
         """Solve with the matrix of the last :meth:`reduced_solve` again, its factorisation
@@ -191,22 +203,25 @@ class Problem:
         dx[self.free] = s * solve(s * rhs[self.free])
         return dx
 
-    def _reduce(self, K):
-        """Upper triangle of S K_II S, with the gather map of the pattern built once."""
+    def _reduce(self, K, symmetric=True):
+        """Upper triangle of S K_II S (all of it when not ``symmetric``), with the gather map of
+        the pattern built once."""
         K = K.tocsr()
         K.sort_indices()
-        if self._reduction is None or not same_pattern(self._reduction[0], K):
+        cache = self._reduction if self._reduction is not None and self._reduction[-1] == symmetric else None
+        if cache is None or not same_pattern(cache[0], K):
             key = pattern_of(K)
             probe = sp.csr_matrix((np.arange(K.nnz, dtype=float) + 1.0, K.indices, K.indptr), shape=K.shape)
             reduced = condense(probe, D=self.fixed, expand=False) if self.fixed.size else probe
-            reduced = sp.triu(reduced if not isinstance(reduced, tuple) else reduced[0], format="csr")
+            reduced = reduced if not isinstance(reduced, tuple) else reduced[0]
+            reduced = sp.triu(reduced, format="csr") if symmetric else reduced.tocsr()
             reduced.sort_indices()
             gather = reduced.data.astype(np.int64) - 1
             s = self.shell.dof_scale[self.free]
             rows = np.repeat(np.arange(reduced.shape[0]), np.diff(reduced.indptr))
             weights = s[rows] * s[reduced.indices]
-            self._reduction = (key, gather, reduced.indptr, reduced.indices, weights, reduced.shape)
-        _, gather, indptr, indices, weights, shape = self._reduction
+            self._reduction = (key, gather, reduced.indptr, reduced.indices, weights, reduced.shape, symmetric)
+        _, gather, indptr, indices, weights, shape, _ = self._reduction
         U = sp.csr_matrix((K.data[gather] * weights, indices, indptr), shape=shape)
         U.has_sorted_indices = True
         return U

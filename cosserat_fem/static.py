@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numbers
+from dataclasses import dataclass
 from time import perf_counter
 
 import numpy as np
@@ -12,7 +13,7 @@ from .linalg import add_on_pattern, combine, shift_diagonal
 from .secant import SecantPairs
 from .state import SolveRecord, State
 
-__all__ = ["solve_static", "newton", "FrozenTangent", "StaticEquations"]
+__all__ = ["solve_static", "newton", "FrozenTangent", "StaticEquations", "LineMerit"]
 
 _TANGENTS = ("exact", "gauss-newton", "projected")
 
@@ -93,6 +94,26 @@ class FrozenTangent:
 
     def keep(self, problem, key, floor):
         self._generation, self.key, self.floor = problem.linear_solver.generation, key, floor
+
+
+@dataclass(frozen=True)
+class LineMerit:
+    """The merit of equations with non-conservative forces (a fluid stream): ``value``, the
+    potential of the conservative part at a point x, and ``force``, the non-conservative force
+    there (dof_count,). Along a line search from x the merit is value(x') - force . (x' - x),
+    whose slope at x is the residual's R . dx: a descent measure that, unlike |R|^2, lets a stiff
+    membrane take full Newton steps."""
+
+    value: float
+    force: np.ndarray
+
+
+def _along(merit, start, x):
+    """The merit at ``x`` along a line from the point of ``start`` (a number, or a LineMerit
+    whose force is held from there)."""
+    if isinstance(merit, LineMerit):
+        return merit.value - float(start.force @ x) if isinstance(start, LineMerit) else None
+    return merit
 
 
 def _kept(frozen, problem, key):
@@ -249,16 +270,17 @@ def _descent_step(problem, K, R, shift, plain=None):
 def _line_search(eq, x, dx, R, merit):
     slope = float(dx @ R)
     r0 = float(R @ R)
+    start = _along(merit, merit, x)  # a LineMerit is measured from x along the line
+    size = abs(merit.value) + abs(float(merit.force @ x)) if isinstance(merit, LineMerit) else abs(start or 0.0)
     alpha = eq.max_step(x, dx) if hasattr(eq, "max_step") else 1.0  # contact: no step crosses an obstacle
     for _ in range(12):
         x_new = x + alpha * dx
         R_new, merit_new = eq.merit(x_new)
+        line = _along(merit_new, merit, x_new)
         if np.all(np.isfinite(R_new)):
-            if merit is not None and merit_new is not None and np.isfinite(merit_new):
-                tiny = 1e-13 * (abs(merit) + 1e-300)
-                if merit_new <= merit + 1e-4 * alpha * slope or (
-                    abs(merit_new - merit) <= tiny and float(R_new @ R_new) < r0
-                ):
+            if start is not None and line is not None and np.isfinite(line):
+                tiny = 1e-13 * (size + 1e-300)
+                if line <= start + 1e-4 * alpha * slope or (abs(line - start) <= tiny and float(R_new @ R_new) < r0):
                     return alpha, x_new, R_new, merit_new
             elif float(R_new @ R_new) < (1.0 - 1e-4 * alpha) * r0:
                 return alpha, x_new, R_new, merit_new
