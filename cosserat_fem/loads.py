@@ -374,6 +374,7 @@ class Fluid(_Cached):
             "P2": P2.tocsr(),
             "w": w / a0,  # w / |a0|: da1 da2 weights
             "stiffness": PointTensorMatrix(P, [P1, P2], pattern),
+            "damping": PointTensorMatrix(P, [P], pattern),
         }
 
     #: :meth:`terms` takes ``tangent=False`` (residual only: no damping or stiffness matrix)
@@ -394,8 +395,7 @@ class Fluid(_Cached):
         force = d["PT"] @ f.ravel()
         if not tangent:
             return LoadTerms(force, None, None, None)
-        D = c[:, None, None] * np.einsum("ni,nj->nij", a, a)
-        damping = shell.quadrature_tensor_matrix(D)
+        damping = d["damping"]([c[:, None, None] * np.einsum("ni,nj->nij", a, a)])  # P^T (c a a^T) P
         stiffness = None if self.stiffness == "none" else self._stiffness(d, r1, r2, a, na, rel_v, rel, c)
         return LoadTerms(force, stiffness, None, damping)
 
