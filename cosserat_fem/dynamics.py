@@ -9,7 +9,10 @@ x^ = x_n + dt v_n + dt^2 (1/2 - beta) a_n and v^ = v_n + dt (1 - gamma) a_n, gen
     (1 - am) M a(x) + am M a_n + C [(1 - af) v(x) + af v_n] + (1 - af) [g(x) - F(x)] + af [g_n - F_n] = 0,
 
 which is the gradient of an incremental potential when the loads are conservative, so the same
-Newton solver as the statics (line search, Levenberg shifts) applies. Newmark is am = af = 0.
+Newton solver as the statics (line search, Levenberg shifts) applies. Non-conservative loads (a
+fluid stream) are held at their force along each line search
+(:class:`~cosserat_fem.static.LineMerit`), so that the search still measures the potential of the
+rest rather than |R|^2, on which the stiff membrane crawled (issue 15's curtain). Newmark is am = af = 0.
 The damping matrix is taken at the start of each step (the paper's area rule makes it depend on
 the state).
 """

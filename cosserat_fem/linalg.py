@@ -1,7 +1,7 @@
 """Sparse direct solves of tangent systems, with a reused analysis and a backward-error check.
 
 Backends, fastest first: PARDISO (MKL, through pypardiso's library loader; symmetric indefinite,
-reports the inertia), then SciPy's SuperLU. ``LinearSolver(backend="auto")`` takes the first that
+reports the inertia; LU for non-symmetric matrices), then SciPy's SuperLU. ``LinearSolver(backend="auto")`` takes the first that
 loads. A solve whose normwise backward error ||A x - b|| / (||A|| ||x|| + ||b||) stays above the
 tolerance after iterative refinement raises :class:`~cosserat_fem.errors.SolverError`.
 

@@ -2,7 +2,8 @@
 
 ``load.terms(shell, dofs, time, velocity) -> LoadTerms`` gives the generalised external force on
 the dofs, its stiffness -dF/d(dofs) (None for loads that do not depend on the configuration, or
-whose configuration derivative is not symmetric and is left out), its damping -dF/d(velocity)
+whose configuration derivative is left out; a load whose stiffness is not symmetric says so by
+``symmetric_tangent = False``, and the problem then solves by LU), its damping -dF/d(velocity)
 (None if it does not depend on the velocity), and the load's potential V with F = -dV/d(dofs)
 (None for non-conservative loads). Loads multiply by ``factor`` (a number or a callable of time),
 and the static solver scales them by the load factor. Units as the shell's: force [F], length
@@ -407,7 +408,9 @@ class Fluid(_Cached):
         n = a / na[:, None]
         G = np.einsum("ni,nj->nij", a, rel_v) + rel[:, None, None] * (np.eye(3) - np.einsum("ni,nj->nij", n, n))
         G *= c[:, None, None]
-        return d["stiffness"]([G @ _cross_matrices(r2), -G @ _cross_matrices(r1)], symmetric=self.stiffness == "symmetric")
+        return d["stiffness"](
+            [G @ _cross_matrices(r2), -G @ _cross_matrices(r1)], symmetric=self.stiffness == "symmetric"
+        )
 
     def __repr__(self):
         extra = "" if self.stiffness == "exact" else f", stiffness={self.stiffness!r}"

@@ -27,7 +27,11 @@ class Problem:
 
     Constraints hold their dofs at the values of the state a solve starts from (the rest state
     by default; ``solve_static(initial=...)`` or ``simulate(initial=...)`` with held dofs moved
-    prescribes that displacement)."""
+    prescribes that displacement).
+
+    Where a load's stiffness is not symmetric (a fluid stream's, ``symmetric_tangent`` False),
+    the tangent systems are solved by LU (:attr:`symmetric` False): Newton's Levenberg shift then
+    has no inertia to go by and is raised until the step descends, as with SciPy's SuperLU."""
 
     def __init__(self, shell, *, constraints=(), loads=(), solver="auto", contact=None):
         self.shell = shell

@@ -76,7 +76,7 @@ class Timers:
         return inner
 
 
-def run_case(name, quick, tolerance=1e-8, folder=None):
+def run_case(name, quick, tolerance=1e-8, folder=None, fluid_stiffness=None):
     source, nodes, t_end, t_quick, *extra = CASES[name]
     if folder is not None and source.endswith(".toml"):
         source = str(folder / Path(source).name)
@@ -88,6 +88,11 @@ def run_case(name, quick, tolerance=1e-8, folder=None):
         shell, problem, x0 = scenario.build(nodes=nodes, **({"support": support} if support else {}))
     except TypeError:  # a checkout from before contact: its scenarios hold the table's nodes
         shell, problem, x0 = scenario.build(nodes=nodes)
+    if fluid_stiffness is not None:  # the fluid's position derivative: exact (LU), its symmetric part, or none
+        for load in problem.loads:
+            if hasattr(load, "STIFFNESS"):
+                load.stiffness = fluid_stiffness
+        problem.symmetric = all(getattr(load, "symmetric_tangent", True) for load in problem.loads)
     timers = Timers()
     timers.wrap(shell, "assemble", "assembly")
     timers.wrap(shell, "damping_matrix", "damping matrix")
@@ -174,6 +179,12 @@ def main(argv=None):
         "the same states where the motion is sensitive (buckling, flutter)",
     )
     parser.add_argument(
+        "--fluid-stiffness",
+        choices=("exact", "symmetric", "none"),
+        default=None,
+        help="the fluid loads' position derivative in the tangent (default the scenario's: exact)",
+    )
+    parser.add_argument(
         "--scenario-dir", type=Path, default=None, help="read hang.toml and curtain-breeze.toml from here instead"
     )
     args = parser.parse_args(argv)
@@ -195,7 +206,7 @@ def main(argv=None):
         f"{'target':>7s} {'VBD':>6s} {'d/size':>8s}"
     )
     for name in names:
-        r = run_case(name, args.quick, args.tolerance, args.scenario_dir)
+        r = run_case(name, args.quick, args.tolerance, args.scenario_dir, args.fluid_stiffness)
         s = r["seconds"]
         solve = s.get("factorise + solve", 0.0) + s.get("substitution", 0.0)
         other = r["wall"] - s.get("assembly", 0.0) - solve - s.get("damping matrix", 0.0)

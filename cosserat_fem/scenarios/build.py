@@ -632,7 +632,7 @@ def _load(path, spec):
         common
         | {
             "gravity": {"g"},
-            "fluid": {"k", "velocity"},
+            "fluid": {"k", "velocity", "stiffness"},
             "point": {"where", "force"},
             "patch": {"centers", "radius", "force"},
             "normal": {"where", "magnitude"},
@@ -647,7 +647,8 @@ def _load(path, spec):
         return lambda grid: Gravity(g, factor=factor)
     if kind == "fluid":
         k, u = f.number("k", required=True, low=0.0), f.vector("velocity", 3, required=True)
-        return lambda grid: Fluid(k, u, factor=factor)
+        stiffness = f.choice("stiffness", Fluid.STIFFNESS, "exact")
+        return lambda grid: Fluid(k, u, factor=factor, stiffness=stiffness)
     if kind == "surface":
         tr = f.vector("traction", 3, required=True)
         return lambda grid: SurfaceLoad(tr, factor=factor)
