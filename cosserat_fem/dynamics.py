@@ -96,8 +96,9 @@ class IntegratorState:
 class DynamicEquations:
     """One implicit step's residual, merit and tangent (the :func:`newton` interface)."""
 
-    def __init__(self, problem, scheme, M, C, start, dt, t_new, tangent):
+    def __init__(self, problem, scheme, M, C, start, dt, t_new, tangent, *, hold_free=False):
         self.p = problem
+        self.hold_free = hold_free  # the merit of non-conservative steps: a LineMerit, else none (|R|^2)
         self.s = scheme
         self.M, self.C = M, C
         self.dt, self.t = dt, t_new
@@ -136,7 +137,7 @@ class DynamicEquations:
         R = (1 - am) * Ma + self.const + (1 - af) * s.gamma / (s.beta * dt) * Cdx + (1 - af) * (g - F)
         R[self.p.fixed] = 0.0
         merit = None
-        if V is not None:  # the incremental potential of all but the non-conservative loads
+        if V is not None and (F_free is None or self.hold_free):  # the potential of all but the non-conservative loads
             merit = (
                 0.5 * (1 - am) * float(dx @ Ma)
                 + float(self.const @ dofs)
@@ -201,6 +202,7 @@ def simulate(
     resume=None,
     on_step=None,
     progress=None,
+    line_search="residual",
 ):
     """Integrate the motion from t = 0 (or the initial state's t) to t_end, yielding States.
 
@@ -238,7 +240,9 @@ def simulate(
     uninterrupted run gives (PARDISO's analysis depends on the first matrix it sees).
     progress: a callable receiving a dict per attempted step (``time``, ``dt``, ``iterations``,
     ``converged``, ...), or True for a :class:`~cosserat_fem.progress.Progress` display on
-    stderr; silent by default.
+    stderr; silent by default. line_search: what Newton's line search measures where loads are
+    not conservative (a fluid stream): "residual" (|R|^2) or "held" (the incremental potential
+    with those loads held at their force along each line, :class:`~cosserat_fem.static.LineMerit`).
     """
     settings = dict(locals())  # as given: checked here, when the run is asked for, then run by _simulate
     t_end = _positive("t_end", t_end)
@@ -261,6 +265,8 @@ def simulate(
         raise SolverError(f"energy_tolerance must be a number > 0, got {energy_tolerance!r}")
     if min_dt is not None:
         _positive("min_dt", min_dt)
+    if line_search not in ("residual", "held"):
+        raise SolverError(f"line_search must be 'residual' or 'held', got {line_search!r}")
     bar, owned = as_progress(progress, t_end)
     settings.update(t_end=t_end, dt=dt_max, every=every, native=native, progress=bar)
     return _closing(_simulate(**settings), bar) if owned else _simulate(**settings)
@@ -297,6 +303,7 @@ def _simulate(
     resume,
     on_step,
     progress,
+    line_search,
 ):
     """The generator of :func:`simulate`, its arguments checked."""
     dt_max = dt
@@ -365,13 +372,13 @@ def _simulate(
         C = shell.damping_matrix(x, rule=damping_rule)
         generation = problem.linear_solver.generation
         guess = predictor.guess(x, v, a, t, h)
-        step = _attempt(problem, scheme, M, C, (x, v, a, g, F), t, h, tangent, tolerance, max_iterations, frozen, guess)
+        attempt = dict(tangent=tangent, tolerance=tolerance, max_iterations=max_iterations, frozen=frozen)
+        attempt["hold_free"] = line_search == "held"
+        step = _attempt(problem, scheme, M, C, (x, v, a, g, F), t, h, guess=guess, **attempt)
         fallback = None if step["ok"] else predictor.fallback()
         if fallback is not None:  # Newton failed from the extrapolation: Newmark's guess before a cut-back
             spent = step["iterations"]
-            step = _attempt(
-                problem, scheme, M, C, (x, v, a, g, F), t, h, tangent, tolerance, max_iterations, frozen, fallback
-            )
+            step = _attempt(problem, scheme, M, C, (x, v, a, g, F), t, h, guess=fallback, **attempt)
             step["iterations"] += spent
         entry = {
             "time": t + h,
@@ -482,7 +489,9 @@ def _resumed(problem, checkpoint):
     return checkpoint
 
 
-def _attempt(problem, scheme, M, C, start, t, h, tangent, tolerance, max_iterations, frozen=None, guess=None):
+def _attempt(
+    problem, scheme, M, C, start, t, h, tangent, tolerance, max_iterations, frozen=None, guess=None, hold_free=False
+):
     """One implicit step from ``start`` = (x, v, a, g, F) at t with step h, Newton starting from
     ``guess`` (default Newmark's predictor, the acceleration held): a dict with ``ok``,
     ``reason``, ``iterations``, ``residuals`` and, on success, the new x, v, a, g, F and energies.
@@ -491,7 +500,7 @@ def _attempt(problem, scheme, M, C, start, t, h, tangent, tolerance, max_iterati
     out = {"ok": False, "reason": "", "iterations": 0, "residuals": []}
     try:
         with np.errstate(all="ignore"):
-            eq = DynamicEquations(problem, scheme, M, C, start, h, t + h, tangent)
+            eq = DynamicEquations(problem, scheme, M, C, start, h, t + h, tangent, hold_free=hold_free)
             guess = (x + h * v + 0.5 * h * h * a) if guess is None else np.array(guess, dtype=float)
             guess[problem.fixed] = x[problem.fixed]
             y, ok, residuals = newton(

@@ -335,15 +335,19 @@ class Fluid(_Cached):
 
     k: coefficient [F T / L^3] (the paper uses 0.032); velocity: stream velocity u [L/T].
     The force is evaluated at the current positions and velocity. Its velocity derivative (an
-    aerodynamic damping, symmetric) and its position derivative (the stiffness -dF/d(dofs), not
-    symmetric: the force turns with the normal and grows with the area) go into the tangent;
-    ``stiffness="symmetric"`` gives the symmetric part of the stiffness instead (for solvers of
-    symmetric systems), ``"none"`` leaves it out (Newton then converges linearly in that part).
+    aerodynamic damping, symmetric) goes into the tangent. Its position derivative (the stiffness
+    -dF/d(dofs), not symmetric: the force turns with the normal and grows with the area) does with
+    ``stiffness="exact"`` (the problem then solves by LU), its symmetric part with
+    ``"symmetric"``; with ``"none"`` (the default) it is left out, and Newton converges linearly in
+    that part. Measured in docs/performance.md: in a static solve of a sheet blown by a stream
+    "exact" took 136 Newton iterations where "none" took 3,277; in the time steps of a curtain or a
+    flag, where the mass term dominates the tangent, it saves 3 to 7 % of the iterations and
+    costs about as much in LU factorisations and assembly.
     """
 
     STIFFNESS = ("exact", "symmetric", "none")
 
-    def __init__(self, k, velocity, *, factor=1.0, stiffness="exact"):
+    def __init__(self, k, velocity, *, factor=1.0, stiffness="none"):
         if not isinstance(k, numbers.Real) or isinstance(k, bool) or not np.isfinite(k) or k < 0:
             raise LoadError(f"k must be a finite number >= 0, got {k!r}")
         if stiffness not in self.STIFFNESS:
@@ -413,7 +417,7 @@ class Fluid(_Cached):
         )
 
     def __repr__(self):
-        extra = "" if self.stiffness == "exact" else f", stiffness={self.stiffness!r}"
+        extra = "" if self.stiffness == "none" else f", stiffness={self.stiffness!r}"
         return f"Fluid(k={self.k}, velocity={self.velocity.tolist()}{extra})"
 
 

@@ -30,7 +30,7 @@ def _shells():
 @pytest.mark.parametrize("kind", ["fem", "fd", "triangles"])
 def test_fluid_stiffness_is_minus_the_position_derivative_of_its_force(kind, rng):
     shell = _shells()[kind]()
-    fluid = Fluid(0.7, (0.3, -1.0, 2.0))
+    fluid = Fluid(0.7, (0.3, -1.0, 2.0), stiffness="exact")
     x = shell.rest_dofs + 0.1 * rng.normal(size=shell.dof_count) * shell.dof_scale
     v = rng.normal(size=shell.dof_count)
     exact = fluid.terms(shell, x, velocity=v).stiffness.toarray()
@@ -103,17 +103,18 @@ def _flag(stiffness="exact"):
     return shell, problem, x0
 
 
-def _step_equations(problem, shell, x0, h=0.5):
+def _step_equations(problem, shell, x0, h=0.5, hold_free=False):
     M, C = shell.mass_matrix(), shell.damping_matrix(x0)
     zero = np.zeros(shell.dof_count)
     g = shell.assemble(x0, kind=None)[1]
     F = problem.load_terms(x0)[0]
-    return DynamicEquations(problem, Newmark(), M, C, (x0, zero, zero, g, F), h, h, "exact")
+    return DynamicEquations(problem, Newmark(), M, C, (x0, zero, zero, g, F), h, h, "exact", hold_free=hold_free)
 
 
 def test_a_non_conservative_step_has_a_line_merit_whose_slope_is_the_residual(rng):
     shell, problem, x0 = _flag()
-    eq = _step_equations(problem, shell, x0)
+    assert _step_equations(problem, shell, x0).merit(x0)[1] is None  # the default: |R|^2
+    eq = _step_equations(problem, shell, x0, hold_free=True)
     x = x0 + 0.01 * rng.normal(size=shell.dof_count) * shell.dof_scale
     x[problem.fixed] = x0[problem.fixed]
     R, merit = eq.merit(x)

@@ -76,7 +76,7 @@ class Timers:
         return inner
 
 
-def run_case(name, quick, tolerance=1e-8, folder=None, fluid_stiffness=None):
+def run_case(name, quick, tolerance=1e-8, folder=None, fluid_stiffness=None, line_search="residual"):
     source, nodes, t_end, t_quick, *extra = CASES[name]
     if folder is not None and source.endswith(".toml"):
         source = str(folder / Path(source).name)
@@ -111,6 +111,7 @@ def run_case(name, quick, tolerance=1e-8, folder=None, fluid_stiffness=None):
             integrator=tc["integrator"],
             rho_inf=tc["rho_inf"],
             tolerance=tolerance,
+            **({} if line_search == "residual" else {"line_search": line_search}),
         )
         state = list(frames)[-1]
     finally:
@@ -182,7 +183,13 @@ def main(argv=None):
         "--fluid-stiffness",
         choices=("exact", "symmetric", "none"),
         default=None,
-        help="the fluid loads' position derivative in the tangent (default the scenario's: exact)",
+        help="the fluid loads' position derivative in the tangent (default the scenario's: none)",
+    )
+    parser.add_argument(
+        "--line-search",
+        choices=("residual", "held"),
+        default="residual",
+        help="the merit of steps with a fluid stream: |R|^2, or the potential with the stream held (LineMerit)",
     )
     parser.add_argument(
         "--scenario-dir", type=Path, default=None, help="read hang.toml and curtain-breeze.toml from here instead"
@@ -206,7 +213,7 @@ def main(argv=None):
         f"{'target':>7s} {'VBD':>6s} {'d/size':>8s}"
     )
     for name in names:
-        r = run_case(name, args.quick, args.tolerance, args.scenario_dir, args.fluid_stiffness)
+        r = run_case(name, args.quick, args.tolerance, args.scenario_dir, args.fluid_stiffness, args.line_search)
         s = r["seconds"]
         solve = s.get("factorise + solve", 0.0) + s.get("substitution", 0.0)
         other = r["wall"] - s.get("assembly", 0.0) - solve - s.get("damping matrix", 0.0)

@@ -647,7 +647,7 @@ def _load(path, spec):
         return lambda grid: Gravity(g, factor=factor)
     if kind == "fluid":
         k, u = f.number("k", required=True, low=0.0), f.vector("velocity", 3, required=True)
-        stiffness = f.choice("stiffness", Fluid.STIFFNESS, "exact")
+        stiffness = f.choice("stiffness", Fluid.STIFFNESS, "none")
         return lambda grid: Fluid(k, u, factor=factor, stiffness=stiffness)
     if kind == "surface":
         tr = f.vector("traction", 3, required=True)
