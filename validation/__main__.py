@@ -110,6 +110,9 @@ CONFIG = {
                 ("creases", None, None),
             ],
             "refinement": ((11, 16, 21, 31), 1.0),
+            # the chord bound and the dip folded into the obstacles' gaps, the proxy refined
+            # (docs/contact.md, "The guarantee"; the scenario files leave it off)
+            "guarantee": True,
         },
         "renders": [
             ("flag", 15, 2.0, None),

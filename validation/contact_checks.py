@@ -30,12 +30,13 @@ __all__ = ["contact_section", "TITLE"]
 TITLE = "Contact: no interpenetration on any frame, and the refinement of the contact drape"
 
 
-def crossings(sec, runs):
-    """runs: [(scenario, nodes or None, t_end or None)]."""
+def crossings(sec, runs, guarantee=None):
+    """runs: [(scenario, nodes or None, t_end or None)]; guarantee: None (the files'), True or
+    False (docs/contact.md, "The guarantee")."""
     rows = []
     for name, n, t_end in runs:
         with Timer() as clock:
-            r = crossing_run(name, None if n is None else (n, n), t_end)
+            r = crossing_run(name, None if n is None else (n, n), t_end, guarantee=guarantee)
         s = r["summary"] or {}
         grid = "file's" if n is None else f"{n} x {n}"
         until = "file's" if t_end is None else f"{t_end:g}"
@@ -57,6 +58,16 @@ def crossings(sec, runs):
                     source="docs/contact.md, the guarantee: the surface is within the chord error of the proxy",
                 )
             )
+        for key, what in (("clearance_obstacles", "obstacles"), ("clearance_self", "self")):
+            if s.get("guarantee") and s.get(key) is not None:  # the run's own, at every accepted state
+                sec.checks.append(
+                    bound(
+                        f"in-run clearance {name} {grid if n is None else f'{n}x{n}'} t={until}: {what}",
+                        s[key],
+                        above=0.0,
+                        source="docs/contact.md, the guarantee: proxy distance - chord bound (- dip), every accepted state",
+                    )
+                )
         if gself is not None:
             sec.checks.append(
                 bound(
@@ -76,6 +87,8 @@ def crossings(sec, runs):
                 f"{chord:.3g}",
                 _fmt(r["dip"]),
                 "on" if (s.get("min_distance_self") is not None or _self_on(name)) else "off",
+                s.get("per_element", "-"),
+                _fmt(s.get("clearance_obstacles")) + " / " + _fmt(s.get("clearance_self")),
                 _fmt(s.get("min_distance_obstacles")),
                 _fmt(s.get("min_distance_self")),
                 s.get("max_active_pairs", "-"),
@@ -101,6 +114,8 @@ def crossings(sec, runs):
             "chord error (max over frames)",
             "dip h^2/(8 rho)",
             "self-contact",
+            "proxy per element",
+            "in-run clearance (obstacles / self)",
             "min gap to obstacles",
             "min self distance",
             "max active pairs",
@@ -183,7 +198,7 @@ def refinement(sec, grids, t_end, dt=0.05):
 def contact_section(cfg):
     """cfg: {"crossings": [(name, n or None, t_end or None)], "refinement": (grids, t_end)}."""
     sec = Section(TITLE)
-    crossings(sec, cfg["crossings"])
+    crossings(sec, cfg["crossings"], cfg.get("guarantee"))
     if cfg.get("refinement"):
         grids, t_end = cfg["refinement"]
         refinement(sec, grids, t_end)

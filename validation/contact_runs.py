@@ -35,17 +35,22 @@ CONTACT_SCENARIOS = (
 )
 
 
-def crossing_run(name, nodes=None, t_end=None, *, self_contact=None, per_element=4, every=None, scenario=None):
+def crossing_run(
+    name, nodes=None, t_end=None, *, self_contact=None, per_element=4, every=None, scenario=None, guarantee=None
+):
     """Run ``name`` (or a loaded ``scenario``) and count crossings on every frame.
 
     nodes: (n1, n2) or None (the file's); t_end: None (the file's); self_contact: None (the
     file's), True or False; per_element: sampling of the crossing check (> the proxy's);
-    every: frame interval (None: the file's). Returns a dict: ``times``, ``crossings`` (per frame),
+    every: frame interval (None: the file's); guarantee: None (the file's) or True / False (the
+    chord bound and the dip folded into the obstacles' gaps, the proxy refined). Returns a dict: ``times``, ``crossings`` (per frame),
     ``seconds`` (the integration alone, without the counting), ``summary`` (the contact entry),
     ``steps``, ``iterations``, ``error`` (None or the message of a run that stopped)."""
     sc = scenario if scenario is not None else load_scenario(name)
     if self_contact is not None and sc.contact is not None:
         sc.contact = dict(sc.contact, self_contact=bool(self_contact))
+    if guarantee is not None and sc.contact is not None:  # docs/contact.md, "The guarantee"
+        sc.contact = dict(sc.contact, guarantee=bool(guarantee), chord_margins=bool(guarantee))
     shell, problem, x0 = sc.build(nodes=nodes)
     tc = sc.time
     t_end = tc["t_end"] if t_end is None else t_end
@@ -106,12 +111,14 @@ def main(argv=None):
     p.add_argument("--nodes", type=int, default=None)
     p.add_argument("--t-end", type=float, default=None)
     p.add_argument("--self", choices=("on", "off", "file"), default="file")
+    p.add_argument("--guarantee", choices=("on", "off", "file"), default="file")
     a = p.parse_args(argv)
     r = crossing_run(
         a.name,
         None if a.nodes is None else (a.nodes, a.nodes),
         a.t_end,
         self_contact={"on": True, "off": False, "file": None}[a.self],
+        guarantee={"on": True, "off": False, "file": None}[a.guarantee],
     )
     s = r["summary"] or {}
     print(
@@ -119,7 +126,9 @@ def main(argv=None):
         f"iterations, frames {len(r['times'])}, crossings max {max(r['crossings'], default=-1)} "
         f"last {r['crossings'][-1] if r['crossings'] else -1}, min self {s.get('min_distance_self')}, "
         f"min obstacle {s.get('min_distance_obstacles')}, max active {s.get('max_active_pairs')}, "
-        f"chord error max {max(r['chord'], default=float('nan')):.3g}, dip {r['dip']}, error {r['error']}"
+        f"chord error max {max(r['chord'], default=float('nan')):.3g}, dip {r['dip']}, per_element "
+        f"{s.get('per_element')}, in-run clearance obstacles {s.get('clearance_obstacles')} self "
+        f"{s.get('clearance_self')}, misses {s.get('guarantee_misses')}, error {r['error']}"
     )
     return 0
 
