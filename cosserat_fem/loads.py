@@ -339,10 +339,10 @@ class Fluid(_Cached):
     -dF/d(dofs), not symmetric: the force turns with the normal and grows with the area) does with
     ``stiffness="exact"`` (the problem then solves by LU), its symmetric part with
     ``"symmetric"``; with ``"none"`` (the default) it is left out, and Newton converges linearly in
-    that part. Measured in docs/performance.md: in a static solve of a sheet blown by a stream
-    "exact" took 136 Newton iterations where "none" took 3,277; in the time steps of a curtain or a
-    flag, where the mass term dominates the tangent, it saves 3 to 7 % of the iterations and
-    costs about as much in LU factorisations and assembly.
+    that part. Measured (docs/performance.md): in a static solve of a sheet blown by a stream
+    "exact" took 136 Newton iterations where "none" took 3,277 (8.5x faster); in time steps,
+    where the mass term dominates the tangent, it saved 3 % of a flag's iterations and was 1.15x
+    slower (LU, assembly).
     """
 
     STIFFNESS = ("exact", "symmetric", "none")
