@@ -145,3 +145,26 @@ def test_newton_converges_quadratically_with_the_fluid_stiffness_and_linearly_wi
     assert exact[2] / exact[1] < 0.05 * (none[2] / none[1]), residuals  # quadratic against linear
     assert exact[2] < 10 * exact[1] ** 2 / exact[0], residuals
     assert len(exact) < len(none) and len(exact) < len(residuals["symmetric"]), residuals
+
+
+def test_a_scenario_fluid_load_takes_its_stiffness_and_simulate_its_line_search(tmp_path):
+    from cosserat_fem.errors import ScenarioError, SolverError
+    from cosserat_fem.scenarios import builtin_text, load_scenario
+
+    text = builtin_text("flag").replace("nodes = [15, 15]", "nodes = [5, 5]")
+    assert 'type = "fluid"' in text
+    path = tmp_path / "flag.toml"
+    path.write_text(text.replace('type = "fluid"', 'type = "fluid"\nstiffness = "exact"'))
+    shell, problem, x0 = load_scenario(str(path)).build()
+    assert [load.stiffness for load in problem.loads if isinstance(load, Fluid)] == ["exact"]
+    assert not problem.symmetric
+    path.write_text(text.replace('type = "fluid"', 'type = "fluid"\nstiffness = "exakt"'))
+    with pytest.raises(ScenarioError, match=r"stiffness = 'exakt' is not allowed.*did you mean 'exact'"):
+        load_scenario(str(path)).build()
+    with pytest.raises(SolverError, match="line_search must be 'residual' or 'held'"):
+        problem.simulate(1.0, 0.1, line_search="energy")
+    held = list(problem.simulate(0.2, 0.1, initial=x0, line_search="held"))
+    residual = list(problem.simulate(0.2, 0.1, initial=x0))
+    size = np.ptp(held[0].x, axis=0).max()
+    assert np.abs(held[-1].x - residual[-1].x).max() < 1e-6 * size  # the same equations, another path
+    assert np.abs(held[-1].x - held[0].x).max() > 1e-4 * size  # the flag moved (3.8e-4 of its size by t = 0.2)
