@@ -286,14 +286,11 @@ def _closing_line(verdict):
 
 
 def _save(path, sections, **meta):
-    import dataclasses
     import json
 
     data = {
         "meta": meta,
-        "sections": [
-            {"title": s.title, "text": s.text, "checks": [dataclasses.asdict(c) for c in s.checks]} for s in sections
-        ],
+        "sections": [s.to_json() for s in sections],
     }
     path.write_text(json.dumps(data, indent=1, default=float))
 
@@ -303,10 +300,10 @@ def _merge(path, fresh, seconds):
     run's seconds, and its list of reruns with this one added (titles, date, seconds)."""
     import json
 
-    from .common import Check, Section
+    from .common import Section
 
     data = json.loads(path.read_text())
-    old = [Section(s["title"], s["text"], [Check(**c) for c in s["checks"]]) for s in data["sections"]]
+    old = [Section.from_json(s) for s in data["sections"]]
     by_title = {s.title: s for s in fresh}
     merged = [by_title.pop(s.title, s) for s in old] + list(by_title.values())
     rerun = {"sections": [s.title for s in fresh], "date": time.strftime("%Y-%m-%d"), "seconds": round(seconds)}
@@ -316,10 +313,10 @@ def _merge(path, fresh, seconds):
 def _rewrite(out):
     import json
 
-    from .common import Check, Section
+    from .common import Section
 
     data = json.loads((out / "results.json").read_text())
-    sections = [Section(s["title"], s["text"], [Check(**c) for c in s["checks"]]) for s in data["sections"]]
+    sections = [Section.from_json(s) for s in data["sections"]]
     write_report(out / "README.md", sections, **data["meta"])
     verdict = classify([c for s in sections for c in s.checks])
     print(_closing_line(verdict) + f"; report: {out / 'README.md'} (from {out / 'results.json'})")
@@ -505,7 +502,8 @@ def _anchor(title):
     return "#" + re.sub(r"[^a-z0-9 -]", "", title.lower()).replace(" ", "-")
 
 
-def write_report(path, sections, *, mode, seconds, cfg, reruns=(), jobs=1):
+def write_report(path, sections, *, mode, seconds, cfg, reruns=(), jobs=1, note=""):
+    """note: how a report assembled from several runs was made (results.json's meta keeps it)."""
     rank = {t: i for i, t in enumerate(SECTION_ORDER)}
     sections = sorted(sections, key=lambda s: rank.get(s.title, len(rank)))
     checks = [c for s in sections for c in s.checks]
@@ -525,6 +523,7 @@ def write_report(path, sections, *, mode, seconds, cfg, reruns=(), jobs=1):
         f"{cfg['dt_semi']}. FEM and FD conservative use Newmark; FD paper and one-sided use the paper's "
         "semi-implicit step (eq. 34).",
         "",
+        *([note, ""] if note else []),
         *[_rerun_line(r) for r in reruns],
         *([""] if reruns else []),
         (

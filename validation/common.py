@@ -193,6 +193,17 @@ class Section:
     def add(self, *lines):
         self.text.extend(lines)
 
+    def to_json(self):
+        """The section as results.json stores it."""
+        import dataclasses
+
+        return {"title": self.title, "text": self.text, "checks": [dataclasses.asdict(c) for c in self.checks]}
+
+    @classmethod
+    def from_json(cls, data):
+        """A section of results.json (:meth:`to_json`) back."""
+        return cls(data["title"], data["text"], [Check(**c) for c in data["checks"]])
+
     def table(self, header, rows):
         self.text.append("| " + " | ".join(header) + " |")
         self.text.append("|" + "---|" * len(header))

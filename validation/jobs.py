@@ -84,7 +84,7 @@ def shares(labels, jobs, mode):
 def run(labels, jobs, *, quick, out, quiet, log):
     """Run ``labels`` in ``jobs`` processes; returns the sections (:class:`Section`) in the order
     of ``labels``. A job that dies leaves a failed check naming its sections and its log."""
-    from .common import Check, Section, failed
+    from .common import Section, failed
 
     groups = shares(labels, jobs, "quick" if quick else "full")
     threads = max(1, (os.cpu_count() or 1) // len(groups))
@@ -121,7 +121,7 @@ def run(labels, jobs, *, quick, out, quiet, log):
         if part.exists():
             data = json.loads(part.read_text())
             for label, s in zip(data["labels"], data["sections"]):
-                by_label[label] = Section(s["title"], s["text"], [Check(**c) for c in s["checks"]])
+                by_label[label] = Section.from_json(s)
             part.unlink()
         for label in group:
             if label not in by_label:
@@ -137,12 +137,5 @@ def run(labels, jobs, *, quick, out, quiet, log):
 
 def save_part(path, labels, sections):
     """A job's sections, for :func:`run` to read back."""
-    import dataclasses
-
-    data = {
-        "labels": list(labels),
-        "sections": [
-            {"title": s.title, "text": s.text, "checks": [dataclasses.asdict(c) for c in s.checks]} for s in sections
-        ],
-    }
+    data = {"labels": list(labels), "sections": [s.to_json() for s in sections]}
     Path(path).write_text(json.dumps(data, default=float))
