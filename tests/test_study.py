@@ -251,16 +251,14 @@ def test_zip_lengths_and_cli_values(strip, tmp_path, capsys):
 
 @pytest.mark.parametrize("missing", ["distributed", "pandas"])
 def test_a_missing_study_extra_is_named_before_any_folder_is_made(strip, tmp_path, monkeypatch, missing):
-    import builtins
+    import importlib.util
 
-    real = builtins.__import__
+    real = importlib.util.find_spec
 
-    def blocked(name, *args, **kwargs):
-        if name == missing or name.startswith(missing + "."):
-            raise ImportError(f"No module named {name!r}")
-        return real(name, *args, **kwargs)
+    def absent(name, *args, **kwargs):  # what find_spec says of a package that is not installed
+        return None if name == missing else real(name, *args, **kwargs)
 
-    monkeypatch.setattr(builtins, "__import__", blocked)
+    monkeypatch.setattr(importlib.util, "find_spec", absent)
     with pytest.raises(StudyError, match=rf"{missing!r} is not installed: install the 'study' extra"):
         sweep(strip, {"material.xi": [1, 2]}, out=tmp_path / "s", progress=False)
     assert not (tmp_path / "s").exists()

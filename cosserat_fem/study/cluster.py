@@ -35,14 +35,18 @@ def _import_distributed():
 def require_study():
     """Raise StudyError (naming the extra to install) unless the study extra's packages import:
     Dask's distributed runs the points, pandas writes the table."""
+    import importlib.util
+
     for module in ("distributed", "pandas"):
-        try:
-            __import__(module)
-        except ImportError:
+        try:  # found, not imported: pandas is imported when the first table is written (0.5 s)
+            found = importlib.util.find_spec(module) is not None
+        except (ImportError, ValueError):
+            found = False
+        if not found:
             raise StudyError(
                 f"sweeps run on Dask and write a pandas table, and {module!r} is not installed: install the "
                 "'study' extra (pip install 'cosserat-fem[study]', or bash scripts/install.sh test)"
-            ) from None
+            )
 
 
 def local_cluster(workers=None, threads=None, *, points=None):
@@ -72,6 +76,12 @@ def local_cluster(workers=None, threads=None, *, points=None):
         "distributed.worker.profile.enabled": False,
         "distributed.admin.system-monitor.interval": "2s",
         "distributed.worker.memory.monitor-interval": "1s",
+        # every process's event-loop health check (20 ms by default), the active memory manager
+        # (every 2 s; a point's result is released as it arrives, nothing is replicated) and work
+        # stealing (the points are queued on the scheduler and handed to a worker as it frees)
+        "distributed.admin.tick.interval": "500ms",
+        "distributed.scheduler.active-memory-manager.start": False,
+        "distributed.scheduler.work-stealing": False,
     }
     with dask.config.set(quieter):
         cluster = distributed.LocalCluster(
@@ -82,6 +92,7 @@ def local_cluster(workers=None, threads=None, *, points=None):
             dashboard_address="127.0.0.1:0",
             silence_logs=logging.CRITICAL,  # the sweep reports failures itself; Dask's shutdown chatter is noise
             env=worker_environment(threads),
+            preload=["cosserat_fem.study.preload"],  # the run's imports beside the worker's start
         )
     return cluster, threads
 
