@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from cosserat_fem.contact.model import ObstacleContact
+from cosserat_fem.contact.analytic import ObstacleContact
 from cosserat_fem.scenarios import load_scenario
 
 TIMERS = {"broad phase + CCD": 0.0}

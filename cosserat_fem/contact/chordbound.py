@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 
-__all__ = ["cell_bounds", "point_bounds", "chord_bound", "obstacle_dip"]
+__all__ = ["cell_bounds", "point_bounds", "chord_bound", "obstacle_dip", "ratchet"]
 
 _OFFSETS = np.array([1e-9, 0.25, 0.5, 0.75, 1.0 - 1e-9])  # the 5 x 5 samples of a cell, in cell coordinates
 _K = _OFFSETS.size
@@ -99,3 +99,15 @@ def obstacle_dip(obstacle, spacing):
     if rho is None:
         return math.inf
     return math.inf if rho <= 0 else spacing * spacing / (8.0 * rho)
+
+
+def ratchet(previous, target, growth):
+    """The margins of the next solve: towards ``target`` (safety x the chord bound (+ the dip)),
+    growing by at most ``growth`` [length] and never shrinking. A margin is an offset of the
+    obstacle: one that jumped to the bound, or followed its step-to-step variation, would be an
+    obstacle kicking or vibrating against the cloth (measured: a sheet on an incline, 5 x 5
+    elements, dhat 0.01, whose bound rose from 0 to 3e-3 in its first step and then varied by
+    2 x from step to step, was thrown off the plane). ``previous`` None: ``target`` at once."""
+    if previous is None:
+        return target
+    return np.maximum(previous, np.minimum(target, previous + growth))

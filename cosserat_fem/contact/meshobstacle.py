@@ -5,7 +5,7 @@
 
 - its ``local_distance`` is the exact distance to the triangles (``trisurface.surface_distance``),
   so the proxy points' barrier kappa / dhat * sum_k w_k b(d_k - offset) and their lagged friction
-  are those of the analytic obstacles (:class:`~cosserat_fem.contact.model.ObstacleContact`): a
+  are those of the analytic obstacles (:class:`~cosserat_fem.contact.analytic.ObstacleContact`): a
   sheet on a meshed plane or box top has the energy it has on the analytic one;
 - its ``model()``, a :class:`MeshContact`, bounds every Newton step: ipctk's collision mesh holds
   the proxy's points (indices < n) and the obstacle's vertices at their prescribed positions
@@ -157,7 +157,7 @@ def _log_barrier_class(ipctk):
 class MeshContact:
     """The obstacle's edges and corners against the cloth, and the CCD step bound of the cloth
     against all of its triangles (the contact-model protocol of model.py); the proxy points'
-    barrier and friction are :class:`~cosserat_fem.contact.model.ObstacleContact`'s, on the
+    barrier and friction are :class:`~cosserat_fem.contact.analytic.ObstacleContact`'s, on the
     obstacle's exact distance (:meth:`MeshObstacle.local_distance`)."""
 
     space = "dofs"

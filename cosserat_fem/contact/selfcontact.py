@@ -211,7 +211,7 @@ class SelfContact:
             return
         b = c.bounds if c.bounds is not None else np.zeros(len(x))
         if c.self_margin:
-            from .model import ratchet
+            from .chordbound import ratchet
 
             self.vertex_bound = ratchet(self.vertex_bound if self._started else None, c.safety * b, 0.5 * c.growth)
             self._started = True
