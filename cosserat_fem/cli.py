@@ -136,6 +136,15 @@ def _run(args):
             f"  t = {q(summary['t'], 'time')}: kinetic {q(e['kinetic'], 'energy')}, {stored}, "
             f"external work {q(e['external_work'], 'energy')}, dissipated {q(e['dissipated'], 'energy')}"
         )
+        drift = summary.get("energy_check")
+        if drift and not drift["ok"]:
+            print(
+                f"  warning: the energy balance grew by {q(drift['drift'], 'energy')} since the start, "
+                f"{drift['ratio']:.3g} x the energy put in ({q(drift['supplied'], 'energy')}; more than "
+                f"{drift['tolerance']:g} x from t = {q(drift['first_t'], 'time')} on): unless supports or obstacles "
+                "move, the time integration created it and the motion is not to be trusted; try [time] integrator = "
+                '"generalized-alpha" with rho_inf = 0.8, or a smaller dt (cosserat_fem/energycheck.py)'
+            )
     along = "height along -g" if m.get("height_along") == "-gravity" else "z"
     print(
         f"  lowest point ({along}) {q(m['lowest_point'], 'length')}, sag along gravity {q(m['sag'], 'length')}; "

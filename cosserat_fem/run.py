@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from .dynamics import _positive  # the check simulate makes of t_end and dt
+from .energycheck import energy_drift, energy_floor
 from .errors import CosseratError, ScenarioError
 from .output import FrameWriter, atomic_write_text, clear_run, load_checkpoint, save_checkpoint, write_summary
 from .progress import Progress
@@ -225,6 +226,7 @@ def run_scenario(
                     frames=len(writer.entries),
                     t=state.t,
                     energies=state.energies,
+                    energy_check=energy_drift(history["frames"], floor=energy_floor(shell, tcfg["t_end"])),
                     metrics=_metrics(shell, state, gravity, getattr(scenario, "drape_disc", None)),
                     steps=state.checkpoint.steps,
                     newton_iterations=state.checkpoint.iterations,
