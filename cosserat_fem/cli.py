@@ -201,11 +201,11 @@ def _render(args):
         mesh = read_frame(folder, index)
     cfg = {"camera": None, "table": None}
     summary = folder / "summary.json"
-    gravity = None
+    gravity = units = None
     if summary.exists():
         saved = json.loads(summary.read_text())
         cfg.update(saved.get("render", {}))
-        gravity = saved.get("gravity")
+        gravity, units = saved.get("gravity"), saved.get("units")
     scalars = args.scalars or cfg.get("scalars") or "mean_curvature"
     obstacles = read_obstacles(folder)  # a contact run's obstacles at its end, drawn instead of render.table
     out = render_mesh(
@@ -217,6 +217,7 @@ def _render(args):
         scalars=scalars,
         gravity=gravity,
         window_size=args.size,
+        units=units,
     )
     print(f"picture: {out}")
     return 0

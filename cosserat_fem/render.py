@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numbers
 import os
+import re
 
 import numpy as np
 
@@ -52,6 +53,19 @@ FIELD_TITLES = {
     "energy_density": "energy density [E/L^2]",
     "codazzi": "Codazzi residual [1/L^2]",
 }
+
+
+def field_title(name, units=None):
+    """The colour bar's title of field ``name``; ``units``: a run's units entry (``{"length":
+    "m", "time": "s", "energy": "J", ...}``, summary.json) names L, T and E, else they stay."""
+    title = FIELD_TITLES.get(name, name.replace("_", " "))
+    if not units or not units.get("length"):
+        return title
+    names = {"L": units["length"], "T": units.get("time", "T"), "E": units.get("energy", "E")}
+    return re.sub(
+        r"\[([^\]]*)\]", lambda m: "[" + re.sub(r"\b[LTE]\b", lambda u: names[u.group(0)], m.group(1)) + "]", title
+    )
+
 
 SURFACE_STYLE = {"cmap": "coolwarm", "specular": 0.35, "specular_power": 30, "ambient": 0.18, "diffuse": 0.85}
 SOLID_STYLE = {"color": "#9c6b3f", "specular": 0.25, "ambient": 0.2, "smooth_shading": True}
@@ -218,7 +232,7 @@ class Scene:
     """One picture being composed: call :meth:`surface`, optionally :meth:`solid` and
     :meth:`ghost`, then :meth:`save`. Keeps what the camera, the ground and the shadow need."""
 
-    def __init__(self, *, size=DEFAULT_SIZE, gravity=None, ground=True, title=None):
+    def __init__(self, *, size=DEFAULT_SIZE, gravity=None, ground=True, title=None, units=None):
         pv = import_pyvista()
         self.pv = pv
         self.size = window_size(size)
@@ -228,6 +242,7 @@ class Scene:
         self.up = up_direction(gravity)
         self.ground = ground
         self.title = title
+        self.units = units  # a run's units entry: names the colour bar's L, T, E
         self.bodies = []  # meshes the camera frames
         self.casters = []  # meshes that cast a shadow on the ground (the surfaces)
         self.font = max(8, int(round(15 * self.size[0] / 1600)))
@@ -248,7 +263,7 @@ class Scene:
             surf.point_data.active_normals_name = "Normals"
         clim = shading_range(values) if clim is None else clim
         bar = {
-            "title": FIELD_TITLES.get(name, name.replace("_", " ")) + "\n",
+            "title": field_title(name, self.units) + "\n",
             "color": "black",
             "vertical": True,
             "position_x": 0.86,
@@ -367,6 +382,7 @@ def render_mesh(
     solids=(),
     extra=(),
     obstacles=(),
+    units=None,
 ):
     """Write a PNG of a pyvista surface mesh (e.g. a VTU frame) shaded by a point array.
 
@@ -374,8 +390,9 @@ def render_mesh(
     :func:`default_camera`; table: a scenario's render.table; gravity: the acceleration 3-vector
     (sets up, the ground and the default camera); solids: pyvista meshes drawn as solids;
     obstacles: triangulations [(V, F), ...] drawn as solids (``Contact.meshes``); extra:
-    callables ``extra(plotter)`` drawing anything else."""
-    scene = Scene(size=window_size, gravity=gravity, ground=ground, title=title)
+    callables ``extra(plotter)`` drawing anything else; units: a run's units entry
+    (summary.json), which names the colour bar's units (m, s, J) instead of L, T, E."""
+    scene = Scene(size=window_size, gravity=gravity, ground=ground, title=title, units=units)
     scene.surface(mesh, scalars=scalars, clim=clim, scalar_bar=scalar_bar)
     for solid in (table_solids(table) if table else []) + list(solids) + obstacle_solids(obstacles):
         scene.solid(solid)

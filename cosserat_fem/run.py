@@ -276,6 +276,7 @@ def run_scenario(
             title=f"{title}, " + ("at rest" if static else f"t = {last.t:g}"),
             gravity=gravity,
             window_size=size or DEFAULT_SIZE,
+            units=summary.get("units"),
         )
         summary["picture"] = str(out / "final.png")
         if animate:

@@ -4,6 +4,8 @@ with the renderer's lights, ground, shadow and each run's camera (or the default
 for n in tablecloth square-tablecloth flag folds creases handkerchief; do
     cosserat-fem run $n --out results/$n --no-render; done
 python docs/make_images.py results
+# flag-si: its file with [time] integrator = "generalized-alpha", rho_inf = 0.8 (docs/fabrics.md)
+cosserat-fem run flag-si-alpha.toml --nodes 11x16 --t-end 1 --out results/flag-si --no-render
 cosserat-fem demo --out results/demo && cp results/demo/rollup.png docs/images/
 """
 
@@ -26,7 +28,9 @@ def main(root):
             continue
         s = json.loads(summary.read_text())
         cfg = s.get("render", {})
-        title = f"{s['scenario']}, {s['nodes'][0]} x {s['nodes'][1]}, t = {s.get('t', 0):g}"
+        units = s.get("units") or {}
+        time_unit = f" {units['time']}" if units.get("time") else ""
+        title = f"{s['scenario']}, {s['nodes'][0]} x {s['nodes'][1]}, t = {s.get('t', 0):g}{time_unit}"
         table, obstacles = cfg.get("table"), ()
         if s.get("contact"):  # the obstacles the run met (the scenario's table is then one of them)
             shell, problem, _ = load_scenario(s["source"]).build(nodes=tuple(s["nodes"]))
@@ -42,6 +46,7 @@ def main(root):
             gravity=s.get("gravity"),
             window_size=(1200, 900),
             title=title,
+            units=units,
         )
         print(out / f"{s['scenario']}.png")
 

@@ -211,3 +211,16 @@ def test_a_contact_run_draws_its_obstacles_where_the_body_is_also_when_rendered_
     assert main(["render", str(out), "--out", str(tmp_path / "again.png"), "--size", "400x300"]) == 0
     assert _png_size(tmp_path / "again.png") == (400, 300)
     assert read_obstacles(tmp_path) == []  # a folder without obstacles has none
+
+
+def test_colour_bar_names_the_run_units():
+    from cosserat_fem.render import field_title
+    from cosserat_fem.units import units_of
+
+    si = units_of("SI")
+    assert field_title("mean_curvature", si) == "mean curvature H [1/m]"
+    assert field_title("velocity_norm", si) == "speed |v| [m/s]"
+    assert field_title("energy_density", si) == "energy density [J/m^2]"
+    # the paper's constants have no units: the dimensions stay
+    assert field_title("gaussian_curvature", units_of("paper")) == "Gaussian curvature K [1/L^2]"
+    assert field_title("a_field_without_units", si) == "a field without units"

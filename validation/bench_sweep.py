@@ -157,7 +157,11 @@ def main(argv=None):
             t_control, _ = fresh_processes(str(path), values, work, args.workers)
             t0 = time.perf_counter()
             result = sweep(
-                str(path), {"material.xi": values}, out=work / f"sweep-{r}", workers=args.workers, threads=1,
+                str(path),
+                {"material.xi": values},
+                out=work / f"sweep-{r}",
+                workers=args.workers,
+                threads=1,
                 progress=False,
             )
             t_sweep = time.perf_counter() - t0
