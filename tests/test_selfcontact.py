@@ -108,6 +108,42 @@ def test_kept_candidates_give_the_energy_gradient_and_step_bound_of_a_fresh_broa
             model.mesh, np.asfortranarray(x0), np.asfortranarray(x), 0.0, model.broad, model.ccd
         )
         assert step == pytest.approx(full, rel=1e-12)
-    assert model.stats["builds"] == 1 and model.stats["reuses"] == 2 and model.stats["ccd_reuses"] == 2
+    assert model.stats["builds"] == 1 and model.stats["ccd_reuses"] + model.stats["ccd_skipped"] == 2
     model.terms(x0 + 0.6 * model.margin, 0.0, None, False)  # every point moved 0.6 margin * sqrt 3: rebuilt
     assert model.stats["builds"] == 2
+
+
+def test_a_step_too_short_to_close_any_gap_skips_the_ccd_and_a_crossing_step_does_not():
+    """The folded sheet's layers 0.02 apart (dhat 0.035): a step whose largest point displacement
+    is below half the smallest distance cannot bring two primitives together, and the CCD, run
+    anyway, gives the full step 1 there; a step that pushes the upper layer through the lower is
+    not skipped, and the CCD cuts it."""
+    shell = Shell(rectangle((0, 1), (0, 1), nodes=(9, 9)), Material(10.0, 1e-4), mass=1.0, rest=folded)
+    contact = Contact([], dhat=0.035, stiffness=1.0, self_contact=True)
+    Problem(shell, contact=contact)
+    model = contact.models[0]
+
+    def squeezed(a1, a2):
+        x, y, z = folded(a1, a2)
+        return x, y, z * 0.02 / (2 * R)
+
+    x0 = contact.proxy.points(shell.interpolate(squeezed))
+    X0 = np.asfortranarray(x0)
+    ipc = model.ipc
+    model.terms(x0, 0.0, None, False)
+    d = math.sqrt(model._build(X0).compute_minimum_distance(model.mesh, X0))
+    assert 0.0 < d < 0.021  # the layers 0.02 apart, closer inside the fold
+    rng = np.random.default_rng(4)
+    u = rng.uniform(-1, 1, x0.shape)
+    u /= np.linalg.norm(u, axis=1).max()
+    for size, skipped in ((0.45 * d, True), (0.55 * d, False)):
+        x1 = x0 + size * u
+        full = ipc.compute_collision_free_stepsize(model.mesh, X0, np.asfortranarray(x1), 0.0, model.broad, model.ccd)
+        assert model._clear_along(x0, x1) is skipped
+        if skipped:
+            assert full == 1.0 and model.max_step(x0, x1, 0.0) == 1.0
+    upper = x0[:, 2] > 0.01
+    through = x0.copy()
+    through[upper, 2] -= 0.05  # the upper layer 0.03 below the lower
+    assert not model._clear_along(x0, through)
+    assert model.max_step(x0, through, 0.0) < 1.0

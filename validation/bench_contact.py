@@ -84,7 +84,7 @@ def run(mode, t_end=3.0, nodes=None):
                 st = m.stats
                 notes += (
                     f", broad phase built {st['builds']} x, kept {st['reuses']} x; CCD on kept candidates "
-                    f"{st['ccd_reuses']} x, full {st['ccd_full']} x"
+                    f"{st['ccd_reuses']} x, full {st['ccd_full']} x, skipped {st.get('ccd_skipped', 0)} x (no gap can close)"
                 )
     return seconds, TIMERS["broad phase + CCD"], notes + f"; CPU {cpu:.1f} s"
 

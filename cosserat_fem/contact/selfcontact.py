@@ -101,7 +101,7 @@ class SelfContact:
         self.margin = max(0.05 * contact.dhat, min(contact.dhat, 0.5 * (spacing / math.sqrt(2) - contact.dhat)))
         self._base = None  # positions the candidates were built at
         self._candidates = None
-        self.stats = {"builds": 0, "reuses": 0, "ccd_reuses": 0, "ccd_full": 0}
+        self.stats = {"builds": 0, "reuses": 0, "ccd_reuses": 0, "ccd_full": 0, "ccd_skipped": 0}
         self.F, self.E = F, E
         self.vertex_bound = np.zeros(self.proxy.count)  # safety x the chord bound per proxy point
         self.reach = 0.0  # the largest pair dmin: pairs are collected within dhat + reach
@@ -180,6 +180,7 @@ class SelfContact:
         X = np.asfortranarray(x)
         col = self._build(X)
         self._collisions = col
+        self._collisions_at = (np.array(x, dtype=float), col)
         if len(col) == 0:
             return 0.0, 0.0, np.zeros(self.proxy.W.shape[1]), None
         if col.compute_minimum_distance(self.mesh, X) <= 0.0:
@@ -194,8 +195,30 @@ class SelfContact:
             H = (self.proxy.WT @ (Hp.tocsr() @ self.proxy.W)).tocsr()
         return B, 0.0, g, H
 
+    def _clear_along(self, x0, x1):
+        """Whether no two primitives can meet along x0 -> x1, without a CCD: every pair of the
+        collision set at x0 (within dhat + reach) is farther apart than the step's largest
+        point displacement twice over, and every other pair is at least dhat apart (the kept
+        candidates hold every pair within dhat + reach + margin of where they were built, and no
+        point has moved margin / 2 since). A distance between two primitives changes by at most
+        the sum of their points' displacements, and along a straight step no point moves farther
+        than its displacement over the whole step."""
+        step = float(np.sqrt(np.einsum("ij,ij->i", x1 - x0, x1 - x0).max(initial=0.0)))
+        if not 2.0 * step < self.c.dhat:
+            return False
+        last = getattr(self, "_collisions_at", None)
+        if last is not None and last[0].shape == x0.shape and np.array_equal(last[0], x0):
+            col = last[1]  # the collision set of the last evaluation, made at this very state
+        else:
+            col = self._build(np.asfortranarray(x0))
+        d2 = col.compute_minimum_distance(self.mesh, np.asfortranarray(x0)) if len(col) else math.inf
+        return 2.0 * step < min(math.sqrt(d2), self.c.dhat)
+
     def max_step(self, x0, x1, t):
         X0, X1 = np.asfortranarray(x0), np.asfortranarray(x1)
+        if self._clear_along(x0, x1):
+            self.stats["ccd_skipped"] += 1
+            return 1.0
         if max(self._moved(x0), self._moved(x1)) <= 0.5 * self.margin:
             self.stats["ccd_reuses"] += 1
             return float(self._candidates.compute_collision_free_stepsize(self.mesh, X0, X1, 0.0, self.ccd))
