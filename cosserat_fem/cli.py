@@ -138,13 +138,7 @@ def _run(args):
         )
         drift = summary.get("energy_check")
         if drift and not drift["ok"]:
-            print(
-                f"  warning: the energy balance grew by {q(drift['drift'], 'energy')} since the start, "
-                f"{drift['ratio']:.3g} x the energy put in ({q(drift['supplied'], 'energy')}; more than "
-                f"{drift['tolerance']:g} x from t = {q(drift['first_t'], 'time')} on): unless supports or obstacles "
-                "move, the time integration created it and the motion is not to be trusted; try [time] integrator = "
-                '"generalized-alpha" with rho_inf = 0.8, or a smaller dt (cosserat_fem/energycheck.py)'
-            )
+            print(_energy_warning(drift, q, summary.get("scenario")))
     along = "height along -g" if m.get("height_along") == "-gravity" else "z"
     print(
         f"  lowest point ({along}) {q(m['lowest_point'], 'length')}, sag along gravity {q(m['sag'], 'length')}; "
@@ -340,3 +334,26 @@ def _on_sigterm_interrupt():
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def _energy_warning(drift, q, name):
+    """The CLI's line for a run whose energy balance (kinetic + stored - external work +
+    dissipated, constant for an exact motion) grew past its tolerance (cosserat_fem/energycheck.py)."""
+    if not drift.get("finite", True):
+        return f"  warning: an energy became NaN or infinite at t = {q(drift['first_t'], 'time')}"
+    put_in = q(drift["supplied"], "energy")
+    ratio = (
+        f"{drift['ratio']:.3g} x the energy put in ({put_in})" if drift.get("ratio") is not None else "nothing put in"
+    )
+    head = (
+        f"  warning: the energy balance (kinetic + stored - external work + dissipated) grew by "
+        f"{q(drift['drift'], 'energy')} by t = {q(drift['at'], 'time')}, {ratio}; first past "
+        f"{drift['tolerance']:g} x at t = {q(drift['first_t'], 'time')}: "
+    )
+    if drift.get("driven"):
+        return head + "the moving obstacles' work is not counted, so part of it may be theirs (docs/scenarios.md)"
+    copy = f"`cosserat-fem show {name} > mine.toml`, " if name else ""
+    return head + (
+        "the time integration created it and the motion is not to be trusted; set [time] integrator = "
+        f'"generalized-alpha" and rho_inf = 0.8 ({copy}then run mine.toml), or a smaller dt (docs/scenarios.md)'
+    )

@@ -12,8 +12,9 @@ then. Measured (2026-12-17): ``flag-si`` on 11 x 16 nodes with the average-accel
 balance of 54 J against at most 0.14 J put in by the wind, while every step passed its own test;
 with generalized-alpha (rho_inf 0.8) the balance stayed at -0.03 J (its dissipation).
 
-Not counted as put in: the work of supports or obstacles that move (their reactions are not
-external forces here), so a driven run can drift without a fault of the integrator.
+Not counted as put in: the work of obstacles that move (their contact forces are not external
+forces here), so a driven run can drift without a fault of the integrator; such a run is marked
+``driven``.
 """
 
 from __future__ import annotations
@@ -31,39 +32,53 @@ def energy_floor(shell, t_end):
     return 1e-12 * float(shell.mass) * (body_size(shell) / float(t_end)) ** 2
 
 
-def energy_drift(frames, tolerance=0.1, floor=0.0):
+def energy_drift(frames, tolerance=0.1, floor=0.0, driven=False):
     """The energy balance's drift over ``frames`` (dicts with ``t`` and ``energies``: kinetic,
     elastic, external_work, dissipated, balance [energy], in time order).
 
-    Returns a dict: ``drift`` (the balance now minus at the first frame), ``supplied`` (the
-    first frame's |balance| plus the largest external work reached), ``ratio`` (drift /
-    supplied), ``ok`` (drift <= tolerance x supplied + floor), ``first_t`` (the first frame time
-    at which it failed, or None); or None when there are fewer than two frames. floor: an
-    absolute energy below which a drift is round-off (:func:`energy_floor`)."""
+    Returns a dict, or None when there are fewer than two frames:
+    - ``drift``: the largest growth of the balance since the first frame, and ``at``: its time;
+    - ``supplied``: the energy put in by then, the first frame's |balance| plus the largest
+      external work reached;
+    - ``ratio``: drift / supplied (None when nothing was put in);
+    - ``ok``: whether the drift stayed within tolerance x supplied + floor at every frame (False
+      when an energy is NaN or infinite); ``first_t``: the first frame time it did not;
+    - ``driven``: as given, True when obstacles move (their work is not counted as put in, so the
+      verdict is not the integrator's alone).
+    floor: an absolute energy below which a drift is round-off (:func:`energy_floor`); a drift
+    below 1e-9 of the largest energy seen so far is round-off too."""
+    keys = ("kinetic", "elastic", "external_work", "dissipated", "balance")
     frames = [f for f in frames if isinstance(f, dict) and isinstance(f.get("energies"), dict)]
     if len(frames) < 2:
         return None
-    start = float(frames[0]["energies"]["balance"])
-    # round-off: a run at rest under no load has supplied 0 and a drift of 1e-16
-    size = max(
-        sum(abs(float(f["energies"][k])) for k in ("kinetic", "elastic", "external_work", "dissipated")) for f in frames
-    )
-    floor = max(float(floor), 1e-9 * size)
-    work = -math.inf
-    first_t = None
+    start = None
+    work, size = -math.inf, 0.0
+    first_t, worst, at, supplied_then, finite = None, -math.inf, None, 0.0, True
     for f in frames:
         e = f["energies"]
-        work = max(work, float(e["external_work"]))
+        values = [float(e.get(k, math.nan)) for k in keys]
+        if not all(math.isfinite(v) for v in values):
+            finite = False
+            first_t = float(f["t"]) if first_t is None else first_t
+            break
+        kinetic, elastic, external, dissipated, balance = values
+        start = balance if start is None else start
+        work = max(work, external)
+        size = max(size, abs(kinetic) + abs(elastic) + abs(external) + abs(dissipated))
         supplied = abs(start) + max(work, 0.0)
-        drift = float(e["balance"]) - start
-        if first_t is None and drift > tolerance * supplied + floor:
+        drift = balance - start
+        if drift > worst:
+            worst, at, supplied_then = drift, float(f["t"]), supplied
+        if first_t is None and drift > tolerance * supplied + max(float(floor), 1e-9 * size):
             first_t = float(f["t"])
-    ratio = drift / supplied if supplied > 0 else (math.inf if drift > 0 else 0.0)
     return {
-        "drift": drift,
-        "supplied": supplied,
-        "ratio": ratio,
+        "drift": worst if finite else None,
+        "at": at if finite else None,
+        "supplied": supplied_then,
+        "ratio": (worst / supplied_then) if finite and supplied_then > 0 else None,
         "ok": first_t is None,
         "first_t": first_t,
+        "finite": finite,
         "tolerance": float(tolerance),
+        "driven": bool(driven),
     }

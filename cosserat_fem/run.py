@@ -168,6 +168,8 @@ def run_scenario(
     else:
         bar = progress or None
     history = _history_of(out, previous[0].t if previous else None)
+    # moving obstacles put energy in that the balance does not count as work (energycheck.py)
+    driven = bool(contact is not None and any(getattr(o, "motion", None) is not None for o in contact.obstacles))
 
     def on_progress(step):  # every attempted step: its time, dt, Newton iterations, acceptance
         if not static:
@@ -226,7 +228,9 @@ def run_scenario(
                     frames=len(writer.entries),
                     t=state.t,
                     energies=state.energies,
-                    energy_check=energy_drift(history["frames"], floor=energy_floor(shell, tcfg["t_end"])),
+                    energy_check=energy_drift(
+                        history["frames"], floor=energy_floor(shell, tcfg["t_end"]), driven=driven
+                    ),
                     metrics=_metrics(shell, state, gravity, getattr(scenario, "drape_disc", None)),
                     steps=state.checkpoint.steps,
                     newton_iterations=state.checkpoint.iterations,
@@ -343,7 +347,7 @@ def _progress_of(out):
         saved = load_summary(out)
     except (OSError, ValueError):
         return {}
-    keys = ("t", "energies", "metrics", "steps", "newton_iterations")
+    keys = ("t", "energies", "metrics", "steps", "newton_iterations", "energy_check")
     return {k: saved[k] for k in keys if k in saved}
 
 

@@ -3,9 +3,9 @@ with the renderer's lights, ground, shadow and each run's camera (or the default
 
 for n in tablecloth square-tablecloth flag folds creases handkerchief; do
     cosserat-fem run $n --out results/$n --no-render; done
-python docs/make_images.py results
 # flag-si: its file with [time] integrator = "generalized-alpha", rho_inf = 0.8 (docs/fabrics.md)
-cosserat-fem run flag-si-alpha.toml --nodes 11x16 --t-end 1 --out results/flag-si --no-render
+cosserat-fem run docs/flag-si-alpha.toml --nodes 11x16 --t-end 1 --out results/flag-si --no-render
+python docs/make_images.py results
 cosserat-fem demo --out results/demo && cp results/demo/rollup.png docs/images/
 """
 

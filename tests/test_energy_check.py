@@ -1,6 +1,8 @@
 """The whole-run energy check (cosserat_fem/energycheck.py): a slow creep of the balance that
-every step's own test lets through is found; a conserving, a dissipating and a resting run are not
-flagged; and the CLI says so."""
+every step's own test lets through is found; conserving (undamped), damped, dissipating
+(generalized-alpha) and resting runs are not flagged; garbage is not passed; and the CLI says so."""
+
+import json
 
 import numpy as np
 
@@ -29,11 +31,28 @@ def test_a_creep_below_each_steps_tolerance_is_found():
     gains = np.diff(kinetic - work)
     assert np.all(gains <= 0.1 * np.maximum(kinetic[1:], work[1:]))
     r = energy_drift(frames)
-    assert not r["ok"]
+    assert not r["ok"] and r["finite"] and not r["driven"]
     assert r["supplied"] == 1.0
-    assert np.isclose(r["drift"], kinetic[-1] - work[-1])
+    assert np.isclose(r["drift"], kinetic[-1] - work[-1]) and np.isclose(r["at"], 0.1 * (n - 1))
+    assert np.isclose(r["ratio"], r["drift"])
     # the first frame past 10 % of what was put in: 1.05^k - 1 > 0.1
     assert np.isclose(r["first_t"], 0.1 * int(np.ceil(np.log(1.1) / np.log(1.05) + 1e-12)))
+
+
+def test_the_largest_drift_is_reported_and_garbage_is_not_passed():
+    # a drift that rose past the tolerance and fell back: the verdict and the largest drift stay
+    kinetic = np.array([0.0, 1.0, 1.5, 1.0, 1.0])
+    work = np.array([0.0, 1.0, 1.0, 1.0, 1.0])
+    r = energy_drift(_frames(kinetic, np.zeros(5), work, np.zeros(5)))
+    assert not r["ok"] and np.isclose(r["first_t"], 0.2) and r["drift"] == 0.5 and np.isclose(r["at"], 0.2)
+    # nothing put in and nothing created: no ratio (JSON has no infinity), passed
+    r = energy_drift(_frames(np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)))
+    assert r["ok"] and r["ratio"] is None
+    # an energy that is NaN or infinite is not passed
+    for bad in (np.nan, np.inf):
+        r = energy_drift(_frames(np.array([0.0, 1.0, bad]), np.zeros(3), np.array([0.0, 1.0, 1.0]), np.zeros(3)))
+        assert not r["ok"] and not r["finite"] and np.isclose(r["first_t"], 0.2) and r["drift"] is None
+    assert energy_drift(_frames([0.0], [0.0], [0.0], [0.0])) is None  # one frame: nothing to compare
 
 
 def _simulate(problem, x0, t_end, **kw):
@@ -50,6 +69,11 @@ def test_real_runs_are_not_flagged():
         r = energy_drift(_simulate(problem, x0, 1.0, **kw))
         assert r["ok"] and abs(r["ratio"]) < 0.01, (kw, r)
         assert r["supplied"] > 0
+    # no damping: the average-acceleration rule conserves the balance to its tolerance
+    free = Shell(mesh, Material(10.0, 0.1), mass=1.0, damping=0.0)
+    swinging = Problem(free, constraints=[Pin(corner)], loads=[Gravity((0, 0, -1.0))])
+    r = energy_drift(_simulate(swinging, free.rest_dofs, 1.0))
+    assert r["ok"] and r["drift"] < 1e-3 * r["supplied"], r
     # at rest under no load: nothing put in, a drift of round-off only
     resting = Problem(shell, constraints=[Pin(corner)])
     r = energy_drift(_simulate(resting, x0, 0.3), floor=energy_floor(shell, 0.3))
@@ -57,11 +81,22 @@ def test_real_runs_are_not_flagged():
 
 
 def test_the_cli_warns_of_a_run_that_created_energy(tmp_path, capsys, monkeypatch):
-    def creeping(frames, tolerance=0.1, floor=0.0):
-        return {"drift": 54.3, "supplied": 0.136, "ratio": 399.0, "ok": False, "first_t": 0.45, "tolerance": 0.1}
+    # a real run's summary carries the check, and it passes
+    assert main(["run", "flag", "--nodes", "4x4", "--t-end", "0.2", "--out", str(tmp_path / "a"), "--no-render"]) == 0
+    saved = json.loads((tmp_path / "a" / "summary.json").read_text())["energy_check"]
+    assert saved["ok"] and saved["finite"] and not saved["driven"] and saved["supplied"] > 0
+    assert "warning" not in capsys.readouterr().out
+    real = run_module.energy_drift
+
+    def creeping(frames, tolerance=0.1, floor=0.0, driven=False):  # the check's verdict on a creeping run
+        r = real(frames, tolerance, floor, driven)
+        if r is None:  # the first frame: nothing to compare yet
+            return None
+        return dict(r, drift=54.3, at=0.2, supplied=0.136, ratio=399.0, ok=False, first_t=0.15)
 
     monkeypatch.setattr(run_module, "energy_drift", creeping)
     assert main(["run", "flag", "--nodes", "4x4", "--t-end", "0.2", "--out", str(tmp_path / "r"), "--no-render"]) == 0
     out = capsys.readouterr().out
-    assert "warning: the energy balance grew by 54.3" in out and "399 x the energy put in" in out
-    assert 'integrator = "generalized-alpha"' in out
+    assert "warning: the energy balance (kinetic + stored - external work + dissipated) grew by 54.3" in out
+    assert "399 x the energy put in" in out and "first past 0.1 x at t = 0.15" in out
+    assert 'integrator = "generalized-alpha"' in out and "cosserat-fem show flag > mine.toml" in out

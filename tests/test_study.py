@@ -251,14 +251,21 @@ def test_zip_lengths_and_cli_values(strip, tmp_path, capsys):
 
 @pytest.mark.parametrize("missing", ["distributed", "pandas"])
 def test_a_missing_study_extra_is_named_before_any_folder_is_made(strip, tmp_path, monkeypatch, missing):
+    import builtins
     import importlib.util
 
-    real = importlib.util.find_spec
+    real_find, real_import = importlib.util.find_spec, builtins.__import__
 
     def absent(name, *args, **kwargs):  # what find_spec says of a package that is not installed
-        return None if name == missing else real(name, *args, **kwargs)
+        return None if name == missing else real_find(name, *args, **kwargs)
+
+    def blocked(name, *args, **kwargs):  # and what importing it does
+        if name == missing or name.startswith(missing + "."):
+            raise ImportError(f"No module named {name!r}")
+        return real_import(name, *args, **kwargs)
 
     monkeypatch.setattr(importlib.util, "find_spec", absent)
+    monkeypatch.setattr(builtins, "__import__", blocked)
     with pytest.raises(StudyError, match=rf"{missing!r} is not installed: install the 'study' extra"):
         sweep(strip, {"material.xi": [1, 2]}, out=tmp_path / "s", progress=False)
     assert not (tmp_path / "s").exists()
@@ -570,3 +577,14 @@ def test_a_tls_scheduler_with_distributed_security(strip, tmp_path):
             sweep(strip, {"material.xi": [0.2]}, out=tmp_path / "t", scheduler=address, progress=False)
     finally:
         cluster.close()
+
+
+def test_the_workers_preload_names_modules_that_exist():
+    """cosserat_fem.study.preload warms a fresh worker by importing MODULES: a renamed module
+    would make it stop silently, so every name must import."""
+    import importlib
+
+    from cosserat_fem.study.preload import MODULES
+
+    for name in MODULES:
+        assert importlib.import_module(name) is not None

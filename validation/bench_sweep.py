@@ -25,7 +25,7 @@ the machine's speed falls on all):
   here is then meaningless: check the load average printed).
 
     python validation/bench_sweep.py               # 8 points, 1 round
-    python validation/bench_sweep.py --rounds 3
+    python validation/bench_sweep.py --rounds 4
 """
 
 from __future__ import annotations

@@ -33,15 +33,17 @@ def _import_distributed():
 
 
 def require_study():
-    """Raise StudyError (naming the extra to install) unless the study extra's packages import:
-    Dask's distributed runs the points, pandas writes the table."""
+    """Raise StudyError (naming the extra to install) unless the study extra's packages are there:
+    Dask's distributed (imported) runs the points, pandas (found) writes the table."""
     import importlib.util
 
     for module in ("distributed", "pandas"):
-        try:  # found, not imported: pandas is imported when the first table is written (0.5 s)
-            found = importlib.util.find_spec(module) is not None
-        except (ImportError, ValueError):
+        try:  # distributed imported (the cluster needs it next); pandas found, imported with the first table (0.5 s)
+            found = (__import__(module) is not None) if module == "distributed" else importlib.util.find_spec(module)
+        except ImportError:
             found = False
+        except ValueError:  # already imported, without a spec
+            found = True
         if not found:
             raise StudyError(
                 f"sweeps run on Dask and write a pandas table, and {module!r} is not installed: install the "
@@ -82,6 +84,9 @@ def local_cluster(workers=None, threads=None, *, points=None):
         "distributed.admin.tick.interval": "500ms",
         "distributed.scheduler.active-memory-manager.start": False,
         "distributed.scheduler.work-stealing": False,
+        # one task per worker thread, none queued behind a running one (with stealing off a queued
+        # point could not move to a worker that frees first)
+        "distributed.scheduler.worker-saturation": 1.0,
     }
     with dask.config.set(quieter):
         cluster = distributed.LocalCluster(

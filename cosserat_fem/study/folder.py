@@ -32,6 +32,7 @@ METRICS = (
     "steps",
     "newton_iterations",
     "wall_seconds",
+    "energy_drift_ratio",
 )
 _COMPARED = ("scenario", "parameters", "mode", "run")
 
@@ -64,6 +65,8 @@ def row_of(summary):
         "steps": summary.get("steps"),
         "newton_iterations": summary.get("newton_iterations"),
         "wall_seconds": summary.get("wall_seconds"),
+        # the energy balance's growth over the energy put in (cosserat_fem/energycheck.py)
+        "energy_drift_ratio": (summary.get("energy_check") or {}).get("ratio"),
     }
     row = {"status": str(summary.get("status", "missing")), "error": str(summary.get("error", ""))}
     for key in METRICS:
