@@ -332,10 +332,6 @@ def _on_sigterm_interrupt():
     return signal.signal(signal.SIGTERM, handler)
 
 
-if __name__ == "__main__":
-    sys.exit(main())
-
-
 def _energy_warning(drift, q, name):
     """The CLI's line for a run whose energy balance (kinetic + stored - external work +
     dissipated, constant for an exact motion) grew past its tolerance (cosserat_fem/energycheck.py)."""
@@ -357,3 +353,7 @@ def _energy_warning(drift, q, name):
         "the time integration created it and the motion is not to be trusted; set [time] integrator = "
         f'"generalized-alpha" and rho_inf = 0.8 ({copy}then run mine.toml), or a smaller dt (docs/scenarios.md)'
     )
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -25,12 +25,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .energycheck import energy_floor
 from .errors import CosseratError, SolverError
 from .linalg import add_on_pattern, combine
 from .predictor import Predictor
 from .progress import as_progress
 from .state import SolveRecord, State, start_of_run
-from .static import _TANGENTS, FrozenTangent, LineMerit, body_size, newton
+from .static import _TANGENTS, FrozenTangent, LineMerit, newton
 
 __all__ = ["Newmark", "GeneralizedAlpha", "simulate", "INTEGRATORS", "IntegratorState"]
 
@@ -336,9 +337,7 @@ def _simulate(
     start = _time.perf_counter()
     h = min(start_state.h, dt_max) if resume is not None else min(dt_max, every)  # dt may be changed on resume
     next_out = start_state.next_out if resume is not None else t + every
-    # energy below this is round-off: 1e-12 of the kinetic energy of crossing the body's size in t_end
-    size = body_size(shell)
-    floor = 1e-12 * shell.mass * (size / t_end) ** 2
+    floor = energy_floor(shell, t_end)  # energy below this is round-off
 
     predictor = Predictor(start_state.history, start_state.predictor)
 

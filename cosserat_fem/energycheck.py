@@ -25,8 +25,9 @@ __all__ = ["energy_drift", "energy_floor"]
 
 
 def energy_floor(shell, t_end):
-    """The energy below which a drift is round-off [energy]: the one of simulate's per-step test,
-    1e-12 x mass x (body size / t_end)^2."""
+    """The energy below which a drift is round-off [energy], in simulate's per-step test and in
+    this one: 1e-12 of the kinetic energy of crossing the body's size in t_end, 1e-12 x mass x
+    (body size / t_end)^2."""
     from .static import body_size
 
     return 1e-12 * float(shell.mass) * (body_size(shell) / float(t_end)) ** 2

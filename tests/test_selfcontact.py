@@ -70,21 +70,26 @@ def test_self_contact_refuses_a_dhat_too_large_for_the_proxy():
         Problem(shell, loads=[Gravity((0, 0, -9.81))], contact=Contact([], dhat=0.1, self_contact=True))
 
 
-def test_kept_candidates_give_the_energy_gradient_and_step_bound_of_a_fresh_broad_phase():
-    """The folded sheet's proxy, its upper layer 0.02 above the lower (pairs within dhat): the
-    barrier, its gradient and the CCD step bound from candidates kept since a state up to
-    margin / 2 away equal those of ipctk's own broad phase at each state; a state farther away
-    rebuilds them."""
+def _squeezed_fold():
+    """The folded sheet (dhat 0.035) with self-contact, and its proxy points with the upper layer
+    squeezed to 0.02 above the lower: (contact, its self-contact model, points)."""
     shell = Shell(rectangle((0, 1), (0, 1), nodes=(9, 9)), Material(10.0, 1e-4), mass=1.0, rest=folded)
     contact = Contact([], dhat=0.035, stiffness=1.0, self_contact=True)
     Problem(shell, contact=contact)
-    model = contact.models[0]
 
     def squeezed(a1, a2):
         x, y, z = folded(a1, a2)
         return x, y, z * 0.02 / (2 * R)
 
-    x0 = contact.proxy.points(shell.interpolate(squeezed))
+    return contact, contact.models[0], contact.proxy.points(shell.interpolate(squeezed))
+
+
+def test_kept_candidates_give_the_energy_gradient_and_step_bound_of_a_fresh_broad_phase():
+    """The folded sheet's proxy, its upper layer 0.02 above the lower (pairs within dhat): the
+    barrier, its gradient and the CCD step bound from candidates kept since a state up to
+    margin / 2 away equal those of ipctk's own broad phase at each state; a state farther away
+    rebuilds them."""
+    contact, model, x0 = _squeezed_fold()
     ipc = model.ipc
     rng = np.random.default_rng(2)
 
@@ -118,16 +123,7 @@ def test_a_step_too_short_to_close_any_gap_skips_the_ccd_and_a_crossing_step_doe
     is below half the smallest distance cannot bring two primitives together, and the CCD, run
     anyway, gives the full step 1 there; a step that pushes the upper layer through the lower is
     not skipped, and the CCD cuts it."""
-    shell = Shell(rectangle((0, 1), (0, 1), nodes=(9, 9)), Material(10.0, 1e-4), mass=1.0, rest=folded)
-    contact = Contact([], dhat=0.035, stiffness=1.0, self_contact=True)
-    Problem(shell, contact=contact)
-    model = contact.models[0]
-
-    def squeezed(a1, a2):
-        x, y, z = folded(a1, a2)
-        return x, y, z * 0.02 / (2 * R)
-
-    x0 = contact.proxy.points(shell.interpolate(squeezed))
+    contact, model, x0 = _squeezed_fold()
     X0 = np.asfortranarray(x0)
     ipc = model.ipc
     model.terms(x0, 0.0, None, False)

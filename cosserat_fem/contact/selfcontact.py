@@ -93,7 +93,7 @@ class SelfContact:
         self.potential = ipctk.BarrierPotential(contact.dhat, contact.stiffness, True)
         self.broad = ipctk.LBVH()
         self.ccd = ipctk.AdditiveCCD()
-        self._collisions = None
+        self._collisions = None  # (state, its collision set) of the last terms()
         # the margin: half the room between dhat and the spacing at which a grid's non-neighbouring
         # triangles start (spacing / sqrt 2), so that a flat sheet's candidates stay few (a margin
         # of dhat made them every second ring of triangles: the tablecloth's CCD and narrow phase
@@ -179,8 +179,7 @@ class SelfContact:
     def terms(self, x, t, eps_u, tangent):
         X = np.asfortranarray(x)
         col = self._build(X)
-        self._collisions = col
-        self._collisions_at = (np.array(x, dtype=float), col)
+        self._collisions = (np.array(x, dtype=float), col)
         if len(col) == 0:
             return 0.0, 0.0, np.zeros(self.proxy.W.shape[1]), None
         if col.compute_minimum_distance(self.mesh, X) <= 0.0:
@@ -206,7 +205,7 @@ class SelfContact:
         step = float(np.sqrt(np.einsum("ij,ij->i", x1 - x0, x1 - x0).max(initial=0.0)))
         if not 2.0 * step < self.c.dhat:
             return False
-        last = getattr(self, "_collisions_at", None)
+        last = self._collisions
         if last is not None and last[0].shape == x0.shape and np.array_equal(last[0], x0):
             col = last[1]  # the collision set of the last evaluation, made at this very state
         else:

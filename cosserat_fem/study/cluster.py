@@ -34,17 +34,25 @@ def _import_distributed():
 
 def require_study():
     """Raise StudyError (naming the extra to install) unless the study extra's packages are there:
-    Dask's distributed (imported) runs the points, pandas (found) writes the table."""
+    Dask's distributed (imported: the cluster needs it next) runs the points, and pandas (found,
+    not imported: the first table imports it, 0.5 s) writes the table."""
     import importlib.util
 
+    def found(module):
+        if module == "distributed":
+            __import__(module)
+            return True
+        try:
+            return importlib.util.find_spec(module) is not None
+        except ValueError:  # imported already, without a spec
+            return True
+
     for module in ("distributed", "pandas"):
-        try:  # distributed imported (the cluster needs it next); pandas found, imported with the first table (0.5 s)
-            found = (__import__(module) is not None) if module == "distributed" else importlib.util.find_spec(module)
+        try:
+            ok = found(module)
         except ImportError:
-            found = False
-        except ValueError:  # already imported, without a spec
-            found = True
-        if not found:
+            ok = False
+        if not ok:
             raise StudyError(
                 f"sweeps run on Dask and write a pandas table, and {module!r} is not installed: install the "
                 "'study' extra (pip install 'cosserat-fem[study]', or bash scripts/install.sh test)"
