@@ -131,3 +131,25 @@ def test_the_barrier_with_margins_matches_finite_differences():
     assert abs((Bp - Bm) / (2 * h) - g @ v) <= 1e-6 * abs(g @ v)
     assert np.linalg.norm((gp - gm) / (2 * h) - H @ v) <= 1e-6 * np.linalg.norm(H @ v)
     assert math.isfinite(B)
+
+
+def test_a_resting_sheet_keeps_its_dip_margin_over_many_commits():
+    """The dip margin of a point resting on the barrier does not wear away from commit to commit.
+    The stiff sheet of the test above, dropped from rest onto the small sphere and simulated for
+    100 steps with the guarantee (the dip margin only, the default): at every accepted state the
+    proxy's gap to the sphere stays above the dip h_p^2 / (8 rho). (With each commit capping
+    the margin at 0.9 x the gap itself the margin fell towards 9 x the barrier's resting gap:
+    measured 0.0048 at the smallest against the dip 0.0098.)"""
+    shell = Shell(rectangle((0, 1), (0, 1), nodes=(5, 5)), Material(50.0, 1.0), mass=1.0, damping=2.0)
+    sphere = Sphere((0.5 + 0.0625, 0.5 + 0.0625, -0.1 - 0.04), 0.1)
+    centre = Pin(lambda a1, a2: np.isclose(a1, 0.5) & np.isclose(a2, 0.5), components="xy")
+    contact = Contact([sphere], dhat=0.02, guarantee=True)
+    problem = Problem(shell, constraints=[centre], loads=[Gravity((0, 0, -G))], contact=contact)
+    dip = obstacle_dip(sphere, contact.proxy.spacing)
+    gaps = []
+    for state in problem.simulate(1.0, 0.01, every=0.01):
+        gaps.append(float(sphere.distance(contact.proxy.points(state.dofs), 0.0, hessian=False)[0].min()))
+    print(f"dip {dip:.4g}, proxy gaps: first {gaps[0]:.4g}, smallest {min(gaps):.4g}, last {gaps[-1]:.4g}")
+    assert len(gaps) == 101 and dip > 0
+    assert gaps[0] > 0.04 - 1e-12 and gaps[-1] < 0.5 * gaps[0]  # it came down onto the sphere
+    assert min(gaps) > dip

@@ -435,8 +435,12 @@ def test_the_commands_join_existing_plot_and_calibrate_commands(grid, tmp_path, 
 
 
 def test_the_default_is_a_local_cluster_on_the_loopback(strip, tmp_path, monkeypatch):
-    """No scheduler given, none in the environment: a LocalCluster of its own, its scheduler and
-    dashboard on 127.0.0.1, closed at the end."""
+    """No scheduler given, none in the environment: a LocalCluster of its own, its scheduler on
+    127.0.0.1, closed at the end; no dashboard unless asked for, and then on 127.0.0.1 and its
+    address printed."""
+    from urllib.error import HTTPError
+    from urllib.request import urlopen
+
     monkeypatch.delenv("DASK_SCHEDULER_ADDRESS", raising=False)
     seen = {}
 
@@ -447,14 +451,42 @@ def test_the_default_is_a_local_cluster_on_the_loopback(strip, tmp_path, monkeyp
         seen["scheduler"] = client.scheduler.address
         seen["workers"] = list(client.scheduler_info()["workers"])
         seen["dashboard"] = client.dashboard_link
+        try:  # the scheduler's HTTP server is on the loopback in any case; its status page is bokeh's
+            with urlopen(client.dashboard_link, timeout=10) as page:
+                seen["status"] = page.status
+        except HTTPError as exc:
+            seen["status"] = exc.code
 
+    log = io.StringIO()
     result = sweep(
-        strip, {"material.xi": [0.1]}, out=tmp_path / "s", workers=1, static=True, progress=False, on_point=on_point
+        strip,
+        {"material.xi": [0.1]},
+        out=tmp_path / "s",
+        workers=1,
+        static=True,
+        progress=True,
+        stream=log,
+        on_point=on_point,
     )
     assert list(result.table["status"]) == ["finished"]
     assert seen["scheduler"].startswith("tcp://127.0.0.1:")
     assert [w.rsplit(":", 1)[0] for w in seen["workers"]] == ["tcp://127.0.0.1"]
+    assert "dashboard" not in log.getvalue() and "point 0" in log.getvalue()
+    assert seen["status"] == 404  # no dashboard unless asked for (the scheduler's start is 0.7 s faster)
+    log = io.StringIO()
+    sweep(
+        strip,
+        {"material.xi": [0.2]},
+        out=tmp_path / "d",
+        workers=1,
+        static=True,
+        progress=True,
+        stream=log,
+        on_point=on_point,
+        dashboard=True,
+    )
     assert seen["dashboard"].startswith("http://127.0.0.1:")
+    assert f"Dask dashboard: {seen['dashboard']}" in log.getvalue() and seen["status"] == 200
 
 
 def test_sweep_and_calibrate_from_the_command_line(strip, client, tmp_path, capsys):

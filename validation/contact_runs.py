@@ -36,14 +36,24 @@ CONTACT_SCENARIOS = (
 
 
 def crossing_run(
-    name, nodes=None, t_end=None, *, self_contact=None, per_element=4, every=None, scenario=None, guarantee=None
+    name,
+    nodes=None,
+    t_end=None,
+    *,
+    self_contact=None,
+    per_element=4,
+    every=None,
+    scenario=None,
+    guarantee=None,
+    self_margin=None,
 ):
     """Run ``name`` (or a loaded ``scenario``) and count crossings on every frame.
 
     nodes: (n1, n2) or None (the file's); t_end: None (the file's); self_contact: None (the
     file's), True or False; per_element: sampling of the crossing check (> the proxy's);
     every: frame interval (None: the file's); guarantee: None (the file's) or True / False (the
-    chord bound and the dip folded into the obstacles' gaps, the proxy refined). Returns a dict: ``times``, ``crossings`` (per frame),
+    chord bound and the dip folded into the obstacles' gaps, the proxy refined); self_margin:
+    None (off) or True (self-contact's pairs get the chord bounds as minimum distances). Returns a dict: ``times``, ``crossings`` (per frame),
     ``seconds`` (the integration alone, without the counting), ``summary`` (the contact entry),
     ``steps``, ``iterations``, ``error`` (None or the message of a run that stopped)."""
     sc = scenario if scenario is not None else load_scenario(name)
@@ -51,6 +61,8 @@ def crossing_run(
         sc.contact = dict(sc.contact, self_contact=bool(self_contact))
     if guarantee is not None and sc.contact is not None:  # docs/contact.md, "The guarantee"
         sc.contact = dict(sc.contact, guarantee=bool(guarantee), chord_margins=bool(guarantee))
+    if self_margin and sc.contact is not None:
+        sc.contact = dict(sc.contact, self_margin=True)
     shell, problem, x0 = sc.build(nodes=nodes)
     tc = sc.time
     t_end = tc["t_end"] if t_end is None else t_end
@@ -112,6 +124,7 @@ def main(argv=None):
     p.add_argument("--t-end", type=float, default=None)
     p.add_argument("--self", choices=("on", "off", "file"), default="file")
     p.add_argument("--guarantee", choices=("on", "off", "file"), default="file")
+    p.add_argument("--self-margin", action="store_true", help="self-contact's chord bounds as minimum distances")
     a = p.parse_args(argv)
     r = crossing_run(
         a.name,
@@ -119,6 +132,7 @@ def main(argv=None):
         a.t_end,
         self_contact={"on": True, "off": False, "file": None}[a.self],
         guarantee={"on": True, "off": False, "file": None}[a.guarantee],
+        self_margin=a.self_margin or None,
     )
     s = r["summary"] or {}
     print(

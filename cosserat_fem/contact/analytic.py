@@ -173,8 +173,13 @@ class ObstacleContact:
         """At an accepted state: the true surface's clearance min_k (gap_k - b_k - dip) (b_k the
         chord bound of point k's cells: the surface over them is within b_k of the proxy, and a
         flat triangle dips at most dip into the obstacle), and the margins of the next solve,
-        safety x b_k + dip, each capped at 0.9 x the point's gap so that the state stays
-        admissible (a capped point is a miss of the guarantee only if its clearance is <= 0)."""
+        safety x b_k + dip. So that the state stays admissible a margin may take at most 0.9 of
+        the barrier's room at this state, raw - m (m the margin it was solved with, raw > m), and
+        it never shrinks: capped at m + 0.9 (raw - m), not at 0.9 raw. (Capped at 0.9 raw, a point
+        resting on the barrier at d << dip lost a tenth of its margin at every commit: the margin
+        fell towards 9 d, and tablecloth-si's proxy rested 0.69 mm from its table against a dip
+        of 1.91 mm.) At the first commit m = 0. A capped point is a miss of the guarantee only if
+        its clearance is <= 0."""
         c = self.c
         b = c.bounds if c.bounds is not None else np.zeros(len(x))
         self.clearance = math.inf
@@ -184,9 +189,10 @@ class ObstacleContact:
             self.solved[i] = self.margins[i]
             if c.guarantee:
                 chord = c.safety * b if c.chord_margins else 0.0
+                held = self.margins[i] if self.started else 0.0
+                room = 0.9 * np.maximum(raw - held, 0.0)
                 self.margins[i] = np.minimum(
-                    ratchet(self.margins[i] if self.started else None, chord + self.dips[i], c.growth),
-                    0.9 * np.maximum(raw, 0.0),
+                    ratchet(self.margins[i] if self.started else None, chord + self.dips[i], c.growth), held + room
                 )
         self.started = True
 

@@ -32,8 +32,9 @@ vertices' bounds, lagged from the last accepted state (fixed during a Newton sol
 barrier, its gradient and Hessian stay exact); the barrier is +inf below it, so the line search
 backs off any step that would bring a pair closer, and the CCD (minimum distance 0) keeps
 pairs from jumping through each other. Pairs are collected within dhat + the largest dmin.
-A pair already closer than its dmin at the commit gets 0.9 x its distance (the state stays
-admissible); the commit measures the clearance min (d - b_A - b_B) over the pairs.
+A pair closer than its new dmin at the commit gets the dmin it was solved with plus 0.9 x the
+room above it (the state stays admissible, and a pair resting on its barrier keeps its dmin);
+the commit measures the clearance min (d - b_A - b_B) over the pairs.
 """
 
 from __future__ import annotations
@@ -106,7 +107,7 @@ class SelfContact:
         self.vertex_bound = np.zeros(self.proxy.count)  # safety x the chord bound per proxy point
         self.reach = 0.0  # the largest pair dmin: pairs are collected within dhat + reach
         self._built_reach = 0.0  # the reach the kept candidates were built for
-        self._caps = {}  # pair -> dmin cap (0.9 x its distance at the commit)
+        self._caps = {}  # pair -> dmin cap (0.9 of its room above its dmin at the commit)
         self.clearance = math.inf
         self._started = False
 
@@ -232,6 +233,7 @@ class SelfContact:
         if not c.guarantee:
             return
         b = c.bounds if c.bounds is not None else np.zeros(len(x))
+        solved, caps = self.vertex_bound, self._caps  # the dmins this state was solved with
         if c.self_margin:
             from .chordbound import ratchet
 
@@ -241,13 +243,19 @@ class SelfContact:
         self._caps = {}
         X = np.asfortranarray(x)
         col = self.ipc.NormalCollisions()
-        col.build(self.mesh, X, c.dhat, 2.0 * float(b.max(initial=0.0)), self.broad)
+        col.build(self.mesh, X, c.dhat, max(2.0 * float(b.max(initial=0.0)), self.reach), self.broad)
         self.clearance = math.inf
-        for key, pair, need in self._pairs(col, b):
+        for (key, pair, need), (_, _, held), (_, _, want) in zip(
+            self._pairs(col, b), self._pairs(col, solved), self._pairs(col, self.vertex_bound)
+        ):
             d = math.sqrt(pair.compute_distance(pair.dof(X, self.E, self.F)))
             self.clearance = min(self.clearance, d - need)
-            if self.reach > 0 and c.safety * need >= 0.9 * d:
-                self._caps[key] = 0.9 * d
+            # at most 0.9 of the room above the dmin it was solved with (d > that dmin): a pair
+            # resting on its barrier keeps its dmin (capped at 0.9 d it would shrink at every commit)
+            held = min(held, caps.get(key, math.inf))
+            room = held + 0.9 * max(d - held, 0.0)
+            if self.reach > 0 and want >= room:
+                self._caps[key] = room
 
     def report(self, x, t):
         X = np.asfortranarray(x)

@@ -60,6 +60,9 @@ def add_commands(sub):
     how.add_argument("--zip", dest="mode", action="store_const", const="zip", help="the i-th values together")
     sw.add_argument("--render", action="store_true", help="write each point's final.png")
     sw.add_argument("--retry-failed", action="store_true", help="run the points recorded as failed again")
+    sw.add_argument(
+        "--dashboard", action="store_true", help="local cluster: serve Dask's dashboard on 127.0.0.1 (needs bokeh)"
+    )
     _run_options(sw)
     sw.set_defaults(func=_sweep, mode="grid")
 
@@ -152,6 +155,7 @@ def _sweep(args):
         mode=args.mode,
         render=args.render,
         retry_failed=args.retry_failed,
+        dashboard=args.dashboard,
         stream=sys.stdout,
         **_run_kwargs(args),
     )

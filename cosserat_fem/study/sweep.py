@@ -66,6 +66,7 @@ def sweep(
     timeout=10.0,
     security=None,
     on_point=None,
+    dashboard=False,
 ):
     """Run ``scenario`` (a :class:`~cosserat_fem.scenarios.Scenario`, a built-in name or a
     TOML path) at every point of ``parameters`` into the sweep folder ``out``.
@@ -78,7 +79,8 @@ def sweep(
     the CPUs shared among the workers of a host). static, t_end, dt, discretization,
     checkpoint_every, render: as :func:`~cosserat_fem.run.run_scenario`. A folder made by
     another scenario or sweep definition is refused unless ``overwrite``. on_point(index, row):
-    called as each point finishes. Returns a :class:`SweepResult`.
+    called as each point finishes. dashboard: give a LocalCluster Dask's dashboard (its address
+    is printed; a scheduler of one's own prints the one it serves). Returns a :class:`SweepResult`.
     """
     require_study()  # before any folder is made
     base = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
@@ -130,7 +132,13 @@ def sweep(
                 for i in todo
             }
             with client_for(
-                scheduler, workers=workers, threads=threads, points=len(todo), timeout=timeout, security=security
+                scheduler,
+                workers=workers,
+                threads=threads,
+                points=len(todo),
+                timeout=timeout,
+                security=security,
+                dashboard=dashboard,
             ) as (client, per_run, dashboard):
                 if dashboard:
                     bar.message(f"Dask dashboard: {dashboard}")
