@@ -70,11 +70,12 @@ def test_self_contact_refuses_a_dhat_too_large_for_the_proxy():
         Problem(shell, loads=[Gravity((0, 0, -9.81))], contact=Contact([], dhat=0.1, self_contact=True))
 
 
-def _squeezed_fold():
-    """The folded sheet (dhat 0.035) with self-contact, and its proxy points with the upper layer
-    squeezed to 0.02 above the lower: (contact, its self-contact model, points)."""
+def _squeezed_fold(**kw):
+    """The folded sheet (dhat 0.035) with self-contact (``kw``: more Contact settings), and its
+    proxy points with the upper layer squeezed to 0.02 above the lower: (contact, its
+    self-contact model, points)."""
     shell = Shell(rectangle((0, 1), (0, 1), nodes=(9, 9)), Material(10.0, 1e-4), mass=1.0, rest=folded)
-    contact = Contact([], dhat=0.035, stiffness=1.0, self_contact=True)
+    contact = Contact([], dhat=0.035, stiffness=1.0, self_contact=True, **kw)
     Problem(shell, contact=contact)
 
     def squeezed(a1, a2):
@@ -143,3 +144,42 @@ def test_a_step_too_short_to_close_any_gap_skips_the_ccd_and_a_crossing_step_doe
     through[upper, 2] -= 0.05  # the upper layer 0.03 below the lower
     assert not model._clear_along(x0, through)
     assert model.max_step(x0, through, 0.0) < 1.0
+
+
+def test_a_self_margin_capped_at_a_commit_never_shrinks_and_stays_below_the_distance():
+    """With self_margin the pairs of the squeezed fold (layers 0.02 apart) want the minimum
+    distance safety x (b_A + b_B) = 0.06 (bounds of 0.02 put in by hand), more than their distance:
+    each is capped below its distance. Committed again with the upper layer lowered by 5 % of
+    that distance (a state solved with those dmins: still outside them), every pair's dmin grows
+    or stays and stays below its new distance. (Before 2026-12-17 a dmin was capped at 0.9 x the
+    distance, so it fell at every such commit, 0.9 x 0.019 < 0.9 x 0.02; and the pairs were capped
+    only within dhat + 2 max b of each other, not within dhat + the reach 2 max (safety b) that
+    the barrier collects them in, and a cap was keyed by its pair's ids in ipctk's order, which
+    changes from build to build: measured, that first commit left pairs with dmin above their
+    distance, an inadmissible state.)"""
+    contact, model, x0 = _squeezed_fold(guarantee=True, self_margin=True)
+    assert contact.proxy.per_element == 2
+    contact.growth = math.inf
+    contact.bounds = np.full(len(x0), 0.02)
+
+    def dmins(x):
+        X = np.asfortranarray(x)
+        col = model._build(X)
+        out = {}
+        for key, pair, want in model._pairs(col, model.vertex_bound):
+            if want > 0:
+                out[key] = (pair.dmin, math.sqrt(pair.compute_distance(pair.dof(X, model.E, model.F))), want)
+        return out
+
+    model.commit(x0, 0.0)
+    first = dmins(x0)
+    capped = {k for k, (m, d, want) in first.items() if m < want}
+    assert len(capped) > 10 and all(first[k][0] < first[k][1] for k in first)
+    x1 = x0.copy()
+    x1[x0[:, 2] > 0.01, 2] -= 0.05 * 0.02
+    model.commit(x1, 0.0)
+    second = dmins(x1)
+    both = capped & set(second)
+    assert len(both) > 10
+    for k in both:
+        assert second[k][0] >= first[k][0] and second[k][0] < second[k][1]

@@ -178,8 +178,9 @@ class ObstacleContact:
         it never shrinks: capped at m + 0.9 (raw - m), not at 0.9 raw. (Capped at 0.9 raw, a point
         resting on the barrier at d << dip lost a tenth of its margin at every commit: the margin
         fell towards 9 d, and tablecloth-si's proxy rested 0.69 mm from its table against a dip
-        of 1.91 mm.) At the first commit m = 0. A capped point is a miss of the guarantee only if
-        its clearance is <= 0."""
+        of 1.91 mm.) At the first commit m = 0; where raw <= m (a state a new solve starts from,
+        not solved with these margins) the cap is 0.9 raw. A capped point is a miss of the
+        guarantee only if its clearance is <= 0."""
         c = self.c
         b = c.bounds if c.bounds is not None else np.zeros(len(x))
         self.clearance = math.inf
@@ -190,9 +191,11 @@ class ObstacleContact:
             if c.guarantee:
                 chord = c.safety * b if c.chord_margins else 0.0
                 held = self.margins[i] if self.started else 0.0
-                room = 0.9 * np.maximum(raw - held, 0.0)
+                # a state not solved with these margins (a new solve on the same problem) may lie
+                # within them: there the cap is 0.9 x the gap, as at the first commit
+                cap = np.where(raw > held, held + 0.9 * (raw - held), 0.9 * np.maximum(raw, 0.0))
                 self.margins[i] = np.minimum(
-                    ratchet(self.margins[i] if self.started else None, chord + self.dips[i], c.growth), held + room
+                    ratchet(self.margins[i] if self.started else None, chord + self.dips[i], c.growth), cap
                 )
         self.started = True
 

@@ -144,20 +144,23 @@ class SelfContact:
     def _pairs(self, col, bound):
         """(key, collision, bound_A + bound_B) of every collision: bound per proxy point, a
         primitive's the largest of its vertices'; 0 for primitives within NEAR proxy cells of
-        each other on the parameter grid (one patch of the surface, not two layers)."""
+        each other on the parameter grid (one patch of the surface, not two layers). The key of
+        an edge-edge or vertex-vertex pair has its ids sorted: ipctk's parallel broad phase
+        gives them in either order from build to build (measured: a cap keyed (171, 103) missed
+        at (103, 171), leaving a dmin above its pair's distance)."""
         F, E = self.F, self.E
         for c in col.fv_collisions:
             a, b = (c.vertex_id,), F[c.face_id]
             yield ("fv", c.vertex_id, c.face_id), c, self._need(a, b, bound)
         for c in col.ee_collisions:
             a, b = E[c.edge0_id], E[c.edge1_id]
-            yield ("ee", c.edge0_id, c.edge1_id), c, self._need(a, b, bound)
+            yield ("ee", *sorted((c.edge0_id, c.edge1_id))), c, self._need(a, b, bound)
         for c in col.ev_collisions:
             a, b = E[c.edge_id], (c.vertex_id,)
             yield ("ev", c.edge_id, c.vertex_id), c, self._need(a, b, bound)
         for c in col.vv_collisions:
             a, b = (c.vertex0_id,), (c.vertex1_id,)
-            yield ("vv", c.vertex0_id, c.vertex1_id), c, self._need(a, b, bound)
+            yield ("vv", *sorted((c.vertex0_id, c.vertex1_id))), c, self._need(a, b, bound)
 
     def _need(self, a, b, bound):
         m2 = self.proxy.shape[1]
@@ -227,8 +230,8 @@ class SelfContact:
 
     def commit(self, x, t):
         """Measure this accepted state's clearance min (d - b_A - b_B) over the pairs within
-        dhat + 2 max b (a fresh broad phase), and, with ``self_margin``, lag the pairs' minimum
-        distances from the chord bounds here."""
+        dhat + the larger of 2 max b and the reach (a fresh broad phase), and, with
+        ``self_margin``, lag the pairs' minimum distances from the chord bounds here."""
         c = self.c
         if not c.guarantee:
             return
@@ -253,7 +256,7 @@ class SelfContact:
             # at most 0.9 of the room above the dmin it was solved with (d > that dmin): a pair
             # resting on its barrier keeps its dmin (capped at 0.9 d it would shrink at every commit)
             held = min(held, caps.get(key, math.inf))
-            room = held + 0.9 * max(d - held, 0.0)
+            room = held + 0.9 * (d - held) if d > held else 0.9 * d  # d <= held: a state not solved with them
             if self.reach > 0 and want >= room:
                 self._caps[key] = room
 

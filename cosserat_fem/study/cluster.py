@@ -162,7 +162,7 @@ def client_for(
         cluster, threads = local_cluster(workers, threads, points=points, dashboard=dashboard)
         try:
             with distributed.Client(cluster) as client:
-                yield client, threads, _dashboard(client) if dashboard else None
+                yield client, threads, _dashboard(client) if dashboard and _has_bokeh() else None
         finally:
             cluster.close()
         return
