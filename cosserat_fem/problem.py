@@ -175,7 +175,12 @@ class Problem:
     def load_states(self):
         """The state loads keep between steps (e.g. :class:`EdgeMoment`'s angle reference), as
         {load index (str): {name: array}}, for checkpoints."""
-        return {str(i): load.save_state(self.shell) for i, load in enumerate(self.loads) if hasattr(load, "save_state")}
+        states = {
+            str(i): load.save_state(self.shell) for i, load in enumerate(self.loads) if hasattr(load, "save_state")
+        }
+        if self.contact is not None:  # the contact's lagged margins and statistics ("contact")
+            states["contact"] = self.contact.save_state()
+        return states
 
     def restore_load_states(self, states):
         """Put back what :meth:`load_states` returned."""
@@ -184,6 +189,8 @@ class Problem:
                 if str(i) not in states:
                     raise LoadError(f"the checkpoint holds no state for load {i} ({load!r})")
                 load.restore_state(self.shell, states[str(i)])
+        if self.contact is not None and "contact" in states:  # older checkpoints: the contact starts afresh
+            self.contact.restore_state(states["contact"])
 
     # ----------------------------------------------------------------------------------------
     def reduced_solve(self, K, rhs, *, symmetric=None):

@@ -153,3 +153,37 @@ def test_a_resting_sheet_keeps_its_dip_margin_over_many_commits():
     assert len(gaps) == 101 and dip > 0
     assert gaps[0] > 0.04 - 1e-12 and gaps[-1] < 0.5 * gaps[0]  # it came down onto the sphere
     assert min(gaps) > dip
+
+
+def test_a_run_with_the_guarantee_resumes_from_its_checkpoint_file_as_if_uninterrupted(tmp_path):
+    """The sheet dropped on the small sphere with the guarantee (dip and chord margins, friction):
+    60 steps in one run, against 30 steps, a checkpoint file written and read back, and 30 more
+    in a fresh problem (as ``cosserat-fem run --resume`` does). The checkpoint carries the contact's
+    lagged margins, friction lag and statistics: the final dofs are the same bit for bit, and so
+    are the summary's clearance, misses and margin work. (Without them the resumed run reset
+    its margins and friction lag: measured 4.3e-4 in the dofs, of order 1.)"""
+    from cosserat_fem.output import load_checkpoint, save_checkpoint
+
+    def problem():
+        shell = Shell(rectangle((0, 1), (0, 1), nodes=(5, 5)), Material(50.0, 1.0), mass=1.0, damping=2.0)
+        sphere = Sphere((0.5 + 0.0625, 0.5 + 0.0625, -0.1 - 0.04), 0.1, mu=0.3)
+        centre = Pin(lambda a1, a2: np.isclose(a1, 0.5) & np.isclose(a2, 0.5), components="xy")
+        contact = Contact([sphere], dhat=0.02, guarantee=True, chord_margins=True)
+        return Problem(shell, constraints=[centre], loads=[Gravity((0, 0, -G))], contact=contact)
+
+    whole = problem()
+    end = list(whole.simulate(0.6, 0.01, every=0.3))[-1]
+    first = problem()
+    middle = list(first.simulate(0.3, 0.01, every=0.3))[-1]
+    save_checkpoint(tmp_path, middle.checkpoint, entries=[], settings={})
+    checkpoint, _, _ = load_checkpoint(tmp_path)
+    assert "contact" in checkpoint.loads
+    second = problem()
+    resumed = list(second.simulate(0.6, 0.01, every=0.3, resume=checkpoint))[-1]
+    difference = float(np.abs(resumed.dofs - end.dofs).max())
+    print(f"resumed against uninterrupted: dofs differ by {difference:.3g}")
+    assert resumed.t == end.t == 0.6 and difference == 0.0
+    a, b = whole.contact.summary(end.dofs, end.t), second.contact.summary(resumed.dofs, resumed.t)
+    for key in ("clearance_obstacles", "guarantee_misses", "margin_work", "min_distance_obstacles"):
+        assert a[key] == b[key], key
+    assert whole.contact.models[0].margins[0].max() > 0

@@ -200,9 +200,36 @@ class ObstacleContact:
         self.started = True
 
     def commit(self, x, t):
-        c, w = self.c, self.proxy.weights
         self.friction_force, _ = self._step_friction(x, t)
         self._margins(x, t)
+        self._lag(x, t)
+
+    def resume(self, x, t):
+        """At a checkpoint's state, with :meth:`restore_state`'s margins: the friction lag its
+        commit made (the margins are not moved again)."""
+        self._lag(x, t)
+
+    def save_state(self):
+        """{name: value} of what the commits carry from step to step (a checkpoint)."""
+        s = {"started": float(self.started), "clearance": self.clearance, "friction_force": self.friction_force}
+        for i in range(len(self.obstacles)):
+            s[f"margins:{i}"], s[f"solved:{i}"] = self.margins[i], self.solved[i]
+        return s
+
+    def restore_state(self, s):
+        def value(a):
+            a = np.asarray(a, dtype=float)
+            return float(a) if a.ndim == 0 else a.copy()
+
+        self.started, self.clearance = bool(s["started"]), float(s["clearance"])
+        self.friction_force = np.asarray(s["friction_force"], dtype=float).copy()
+        self.margins = [value(s[f"margins:{i}"]) for i in range(len(self.obstacles))]
+        self.solved = [value(s[f"solved:{i}"]) for i in range(len(self.obstacles))]
+
+    def _lag(self, x, t):
+        """Lag the friction at an accepted state: each active point's normal force (with the
+        margins the state was solved with) and tangent projector, and the obstacle's motion."""
+        c, w = self.c, self.proxy.weights
         for i, o in enumerate(self.obstacles):
             raw, n, _ = self._raw(o, x, t)
             d = raw - self.solved[i]  # the normal force this state was solved with (Coulomb's lambda)

@@ -130,6 +130,7 @@ class Contact:
         self._dt = None  # the time step of the last evaluation (None: statics)
         self.growth = math.inf  # how much the margins may grow at this commit [length]
         self._friction_previous = 0.0  # friction force (dofs gradient) at the end of the last step
+        self._restored = False  # restore_state() was called: the next start() resumes
 
     # ------------------------------------------------------------------------------------------
     def bind(self, problem):
@@ -264,6 +265,8 @@ class Contact:
         x = self.proxy.points(dofs)
         for m in self.models:
             m.check(x, time)
+        if self._restored:  # a checkpoint's state, committed before it was written
+            return self._resume(dofs, time, x)
         self.anchor = None  # a new solve: no step before this state
         work = self.history["margin_work"]
         self.commit(dofs, time)
@@ -277,6 +280,63 @@ class Contact:
             for m in self.models:
                 if hasattr(m, "sliding_force"):
                     self._friction_previous = self._friction_previous + m.sliding_force(x, v, time)
+        return B, g + self._friction_previous
+
+    def save_state(self):
+        """What a resumed run needs to continue as the uninterrupted one would (a checkpoint's
+        ``loads["contact"]``): {name: float array}, the margins and caps, the friction lag's
+        carried force, the statistics."""
+        s = {
+            "time": self.time,
+            "growth": self.growth,
+            "lag_work": self._lag_work,
+            "dt": math.nan if self._dt is None else self._dt,
+            "friction_previous": self._friction_previous,
+        }
+        if self.bounds is not None:
+            s["bounds"] = self.bounds
+        s.update({f"history:{k}": v for k, v in self.history.items()})
+        for i, m in enumerate(self.models):
+            if hasattr(m, "save_state"):
+                s.update({f"model{i}:{k}": v for k, v in m.save_state().items()})
+        return {k: np.asarray(v, dtype=float) for k, v in s.items()}
+
+    def restore_state(self, state):
+        """Put back what :meth:`save_state` returned; the next :meth:`start` (at the
+        checkpoint's state) then lags the friction there without moving the margins."""
+        try:
+            self.time, self.growth = float(state["time"]), float(state["growth"])
+            self._lag_work = float(state["lag_work"])
+            dt = float(state["dt"])
+            self._dt = None if math.isnan(dt) else dt
+            self._friction_previous = np.asarray(state["friction_previous"], dtype=float).copy()
+            self.bounds = np.asarray(state["bounds"], dtype=float).copy() if "bounds" in state else None
+            for key, value in state.items():
+                if key.startswith("history:"):
+                    name = key.split(":", 1)[1]
+                    self.history[name] = (int if isinstance(self.history.get(name), int) else float)(value)
+            for i, m in enumerate(self.models):
+                if hasattr(m, "restore_state"):
+                    prefix = f"model{i}:"
+                    m.restore_state({k[len(prefix) :]: v for k, v in state.items() if k.startswith(prefix)})
+        except (KeyError, ValueError, TypeError) as exc:
+            raise ContactError(
+                f"the checkpoint's contact state cannot be used ({type(exc).__name__}: {exc}); the run's contact "
+                "settings must be those it was written with (or start again with --overwrite)"
+            ) from None
+        self._restored = True
+
+    def _resume(self, dofs, time, x):
+        self._restored = False
+        self.anchor = np.array(dofs, dtype=float)
+        for m in self.models:
+            if hasattr(m, "resume"):
+                m.resume(x, float(time))
+            else:
+                m.commit(x, float(time))
+        saved = self._dt, self.last_eps
+        B, _, g, _ = self.terms(dofs, time, None, tangent=False)
+        self._dt, self.last_eps = saved
         return B, g + self._friction_previous
 
     def commit(self, dofs, time=None):

@@ -260,6 +260,30 @@ class SelfContact:
             if self.reach > 0 and want >= room:
                 self._caps[key] = room
 
+    _KINDS = ("fv", "ee", "ev", "vv")
+
+    def save_state(self):
+        """{name: value} of what the commits carry from step to step (a checkpoint): the lagged
+        vertex bounds and the pairs' dmin caps, as rows (kind, id, id, cap)."""
+        caps = [(self._KINDS.index(k[0]), k[1], k[2], v) for k, v in self._caps.items()]
+        return {
+            "vertex_bound": self.vertex_bound,
+            "reach": self.reach,
+            "clearance": self.clearance,
+            "started": float(self._started),
+            "caps": np.array(caps, dtype=float).reshape(-1, 4),
+        }
+
+    def restore_state(self, s):
+        self.vertex_bound = np.asarray(s["vertex_bound"], dtype=float).copy()
+        self.reach, self.clearance = float(s["reach"]), float(s["clearance"])
+        self._started = bool(s["started"])
+        rows = np.asarray(s["caps"], dtype=float).reshape(-1, 4)
+        self._caps = {(self._KINDS[int(k)], int(a), int(b)): float(v) for k, a, b, v in rows}
+
+    def resume(self, x, t):
+        """At a checkpoint's state: nothing is lagged but what :meth:`restore_state` put back."""
+
     def report(self, x, t):
         X = np.asfortranarray(x)
         col = self._build(X)
