@@ -1,7 +1,8 @@
 """Contact (issue 14): no interpenetration on any frame of the built-in contact scenarios, and
 the refinement of the contact-supported tablecloth drape.
 
-Both are predictions (validation/verdicts.py matches no diagnosis to them):
+Both are predictions (validation/verdicts.py matches no diagnosis to them, except the smallest
+shrink with the scenario's proxy, whose control is the same refinement with one proxy spacing):
 
 - **Crossings.** Every built-in scenario with contact runs (on the grids and end times of the
   mode's configuration: reduced where the file's would take too long, and the report says so),
@@ -15,7 +16,10 @@ Both are predictions (validation/verdicts.py matches no diagnosis to them):
   every border) to the finest grid's shape, / the side, and its fitted rate against h. The
   held-node drape had no power rate (its support, a staircase of nodes, changes with the grid:
   the "table edge layer" diagnosis); with contact the support is the same table on every grid.
-  The prediction: the distances shrink at a fitted rate > 1.
+  The prediction: the distances shrink at a fitted rate > 1, and by more than 1.1 x at every
+  refinement. Twice: with the scenario's proxy (2 samples per element, so the proxy's spacing
+  and where its points meet the table's rim change with the grid), and with one proxy spacing
+  on every grid (the finest grid's), which refines the shell with the contact's sampling fixed.
 """
 
 from __future__ import annotations
@@ -135,64 +139,101 @@ def _fmt(v):
     return "-" if v is None else f"{v:.3g}"
 
 
-def refinement(sec, grids, t_end, dt=0.05):
+def _refined_runs(sec, grids, t_end, dt, spacing=None):
+    """{n: (shell, last state, clock)} of the contact tablecloth on each grid to t_end, the
+    proxy's samples per element the scenario's (``spacing`` None) or h / spacing (one proxy
+    spacing on every grid); None if a run failed (a failed check is added)."""
     from cosserat_fem.scenarios import load_scenario
 
     runs = {}
     for n in grids:
         sc = load_scenario("tablecloth")
+        if spacing is not None:
+            sc.contact = dict(sc.contact, per_element=int(round(60.0 / (n - 1) / spacing)))
         shell, problem, x0 = sc.build(nodes=(n, n))
         with Timer() as clock:
             try:
                 last = None
                 for state in problem.simulate(t_end, dt, every=t_end, initial=x0):
                     last = state
-                runs[n] = (shell, last, clock)
+                runs[n] = (shell, last, clock, problem.contact.proxy.per_element)
             except Exception as exc:
+                label = "" if spacing is None else f" proxy spacing {spacing:g}"
                 sec.checks.append(
-                    failed(f"contact tablecloth {n}x{n} t={t_end:g}", "runs", f"{type(exc).__name__}: {exc}")
+                    failed(f"contact tablecloth {n}x{n}{label} t={t_end:g}", "runs", f"{type(exc).__name__}: {exc}")
                 )
-                return
+                return None
+    return runs
+
+
+def _distances(runs, grids):
     finest = max(grids)
-    fs, fstate, _ = runs[finest]
-    size = 60.0
+    fs, fstate, _, _ = runs[finest]
     A1, A2 = np.meshgrid(np.linspace(0, 60, 121), np.linspace(0, 60, 121), indexing="ij")
     h, dist, rows = [], [], []
     for n in sorted(grids)[:-1]:
-        shell, state, clock = runs[n]
-        d = shape_distance(shell, state.dofs, fs, fstate.dofs, points=(A1, A2), size=size)
+        shell, state, clock, per = runs[n]
+        d = shape_distance(shell, state.dofs, fs, fstate.dofs, points=(A1, A2), size=60.0)
         h.append(60.0 / (n - 1))
         dist.append(d["interior"])
         rows.append(
-            [f"{n} x {n}", f"{h[-1]:.3g}", f"{d['interior']:.3e}", f"{d['interior_rms']:.3e}", f"{clock.seconds:.0f}"]
+            [
+                f"{n} x {n}",
+                f"{h[-1]:.3g}",
+                per,
+                f"{d['interior']:.3e}",
+                f"{d['interior_rms']:.3e}",
+                f"{clock.seconds:.0f}",
+            ]
         )
-    rate = fitted_rate(h, dist)
-    sec.checks.append(
-        bound(
-            f"contact tablecloth t={t_end:g} grids {'/'.join(map(str, grids))}: interior rate to finest",
-            rate,
-            above=1.0,
-            source="issue 14: the contact drape converges under refinement (the held-node staircase did not)",
-        )
-    )
-    # a fitted rate can pass on one big first drop: every refinement must also shrink the distance
-    # (measured 2026-12-17: 11 -> 16 shrank it 2.4 x, 16 -> 21 not at all, 5.82e-4 both)
     shrink = min(dist[k] / dist[k + 1] for k in range(len(dist) - 1)) if len(dist) > 1 else float("nan")
-    sec.checks.append(
-        bound(
-            f"contact tablecloth t={t_end:g}: smallest shrink of the interior distance per refinement",
-            shrink,
-            above=1.1,
-            source="issue 14: the contact drape converges under refinement",
+    return fitted_rate(h, dist), shrink, rows
+
+
+def refinement(sec, grids, t_end, dt=0.05):
+    """The contact tablecloth's interior distance to the finest grid, twice: with the scenario's
+    proxy (2 samples per element: its spacing h / 2 changes with the grid) and with one proxy
+    spacing on every grid (the finest grid's h / 2; the proxy points then lie at the same
+    parameters on every grid), which refines the shell alone."""
+    finest = max(grids)
+    common = 60.0 / (finest - 1) / 2.0
+    series = []
+    for spacing in (None, common):
+        runs = _refined_runs(sec, grids, t_end, dt, spacing)
+        if runs is None:
+            return
+        series.append((spacing, *_distances(runs, grids)))
+    for spacing, rate, shrink, rows in series:
+        label = "" if spacing is None else f" proxy spacing {spacing:g}"
+        sec.checks.append(
+            bound(
+                f"contact tablecloth t={t_end:g}{label} grids {'/'.join(map(str, grids))}: interior rate to finest",
+                rate,
+                above=1.0,
+                source="issue 14: the contact drape converges under refinement (the held-node staircase did not)",
+            )
         )
-    )
-    sec.add(
-        "",
-        f"The tablecloth on its table by contact, Newmark dt = {dt:g} to t = {t_end:g}: interior distance to the "
-        f"{finest} x {finest} shape (/ the side 60), fitted rate {rate:.2f}.",
-        "",
-    )
-    sec.table(["grid", "h", "interior max", "interior rms", "s"], rows)
+        # a fitted rate can pass on one big first drop: every refinement must also shrink the distance
+        sec.checks.append(
+            bound(
+                f"contact tablecloth t={t_end:g}{label}: smallest shrink of the interior distance per refinement",
+                shrink,
+                above=1.1,
+                source="issue 14: the contact drape converges under refinement",
+            )
+        )
+        what = (
+            "the scenario's proxy (2 samples per element)"
+            if spacing is None
+            else f"one proxy spacing, {spacing:g}, on every grid"
+        )
+        sec.add(
+            "",
+            f"The tablecloth on its table by contact, Newmark dt = {dt:g} to t = {t_end:g}, {what}: interior distance "
+            f"to the {finest} x {finest} shape (/ the side 60), fitted rate {rate:.2f}, smallest shrink {shrink:.2f}.",
+            "",
+        )
+        sec.table(["grid", "h", "proxy per element", "interior max", "interior rms", "s"], rows)
 
 
 def contact_section(cfg):
