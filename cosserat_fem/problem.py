@@ -191,6 +191,8 @@ class Problem:
                 load.restore_state(self.shell, states[str(i)])
         if self.contact is not None and "contact" in states:  # older checkpoints: the contact starts afresh
             self.contact.restore_state(states["contact"])
+        elif self.contact is None and "contact" in states:
+            raise LoadError("the checkpoint was written by a run with contact, and this problem has none")
 
     # ----------------------------------------------------------------------------------------
     def reduced_solve(self, K, rhs, *, symmetric=None):

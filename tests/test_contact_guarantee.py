@@ -175,6 +175,8 @@ def test_a_run_with_the_guarantee_resumes_from_its_checkpoint_file_as_if_uninter
     end = list(whole.simulate(0.6, 0.01, every=0.3))[-1]
     first = problem()
     middle = list(first.simulate(0.3, 0.01, every=0.3))[-1]
+    model = first.contact.models[0]
+    assert model.lag[0] is not None and model.lag[0]["rows"].size > 0  # resting on the sphere, friction lagged
     save_checkpoint(tmp_path, middle.checkpoint, entries=[], settings={})
     checkpoint, _, _ = load_checkpoint(tmp_path)
     assert "contact" in checkpoint.loads
@@ -187,3 +189,32 @@ def test_a_run_with_the_guarantee_resumes_from_its_checkpoint_file_as_if_uninter
     for key in ("clearance_obstacles", "guarantee_misses", "margin_work", "min_distance_obstacles"):
         assert a[key] == b[key], key
     assert whole.contact.models[0].margins[0].max() > 0
+
+
+def test_a_checkpoint_of_another_contact_setup_is_refused_by_name(tmp_path):
+    """A checkpoint's contact state restored into a problem with another obstacle count, another
+    proxy, or no contact: one clear error, and nothing half restored."""
+    import pytest
+
+    from cosserat_fem.errors import ContactError, LoadError
+
+    def problem(spheres=1, per_element=None, contact=True):
+        shell = Shell(rectangle((0, 1), (0, 1), nodes=(5, 5)), Material(50.0, 1.0), mass=1.0)
+        obstacles = [Sphere((0.5, 0.5 + k, -0.2), 0.1) for k in range(spheres)]
+        kw = {} if per_element is None else {"per_element": per_element}
+        c = Contact(obstacles, dhat=0.02, guarantee=True, **kw) if contact else None
+        return Problem(shell, loads=[Gravity((0, 0, -G))], contact=c)
+
+    run = problem()
+    last = list(run.simulate(0.02, 0.01, every=0.02))[-1]
+    saved = last.checkpoint.loads
+    for other, match in (
+        (problem(spheres=2), "does not match|more obstacles|margins"),
+        (problem(per_element=3), "another shell or proxy|proxy points"),
+    ):
+        before = dict(other.contact.__dict__)
+        with pytest.raises(ContactError, match=match):
+            other.restore_load_states(saved)
+        assert other.contact._restored is False and other.contact.time == before["time"]
+    with pytest.raises(LoadError, match="written by a run with contact"):
+        problem(contact=False).restore_load_states(saved)

@@ -146,10 +146,16 @@ def _refined_runs(sec, grids, t_end, dt, spacing=None):
     from cosserat_fem.scenarios import load_scenario
 
     runs = {}
+    label = "" if spacing is None else f" proxy spacing {spacing:g}"
     for n in grids:
         sc = load_scenario("tablecloth")
         if spacing is not None:
-            sc.contact = dict(sc.contact, per_element=int(round(60.0 / (n - 1) / spacing)))
+            per = 60.0 / (n - 1) / spacing
+            if abs(per - round(per)) > 1e-9 or not 1 <= round(per) <= 16:
+                reason = f"h / spacing = {per:.4g} is not a whole number of proxy samples from 1 to 16"
+                sec.checks.append(failed(f"contact tablecloth {n}x{n}{label} t={t_end:g}", "runs", reason))
+                return None
+            sc.contact = dict(sc.contact, per_element=int(round(per)))
         shell, problem, x0 = sc.build(nodes=(n, n))
         with Timer() as clock:
             try:
@@ -158,7 +164,6 @@ def _refined_runs(sec, grids, t_end, dt, spacing=None):
                     last = state
                 runs[n] = (shell, last, clock, problem.contact.proxy.per_element)
             except Exception as exc:
-                label = "" if spacing is None else f" proxy spacing {spacing:g}"
                 sec.checks.append(
                     failed(f"contact tablecloth {n}x{n}{label} t={t_end:g}", "runs", f"{type(exc).__name__}: {exc}")
                 )
@@ -200,9 +205,8 @@ def refinement(sec, grids, t_end, dt=0.05):
     series = []
     for spacing in (None, common):
         runs = _refined_runs(sec, grids, t_end, dt, spacing)
-        if runs is None:
-            return
-        series.append((spacing, *_distances(runs, grids)))
+        if runs is not None:  # a failed series has its failed check; the other is still reported
+            series.append((spacing, *_distances(runs, grids)))
     for spacing, rate, shrink, rows in series:
         label = "" if spacing is None else f" proxy spacing {spacing:g}"
         sec.checks.append(

@@ -130,10 +130,13 @@ DIAGNOSES = (
         r"^contact tablecloth t=[^ ]+: smallest shrink of the interior distance per refinement$",
         "The collision proxy samples the surface at 2 points per element, so its spacing, h / 2, and where its "
         "points fall on the table's rounded rim (radius of curvature 1.5) change from grid to grid: a flat proxy "
-        "triangle dips into the rim by up to h_p^2 / (8 rho), 0.67 on 16 x 16 and 0.375 on 21 x 21 against dhat "
+        "triangle dips into the rim by up to h_p^2 / (8 rho) (h_p its longest edge, sqrt 2 h / 2), 0.67 on 16 x 16 "
+        "and 0.375 on 21 x 21 against dhat "
         "0.5, and the largest interior distance sits at the rim (measured 2026-12-17: to a 41 x 41 reference, "
         "1.40e-3, 4.68e-4, 5.52e-4, 1.49e-4 on 11, 16, 21, 31 nodes, the largest at 17.5 from the table's centre, "
-        "its edge). The fitted rate still exceeds 1.",
+        "its edge). It is the proxy's coarseness, not where its points fall: with 4 samples per element on every grid "
+        "(the dip 4 x smaller, the points still tied to each grid) the distances to 31 x 31 were 6.88e-4, 2.11e-4, "
+        "1.11e-4, shrinking at every refinement. The fitted rate still exceeds 1.",
         r"^contact tablecloth t=[^ ]+ proxy spacing [^ ]+: smallest shrink of the interior distance per refinement$",
         "the same refinement with one proxy spacing on every grid (the proxy points at the same parameters): the "
         "distance shrinks at every refinement",

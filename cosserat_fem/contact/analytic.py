@@ -216,11 +216,17 @@ class ObstacleContact:
             s[f"margins:{i}"], s[f"solved:{i}"] = self.margins[i], self.solved[i]
         return s
 
-    def restore_state(self, s):
+    def restore_state(self, s, points):
+        """Put back :meth:`save_state`'s values (``points``: the proxy's point count)."""
+
         def value(a):
             a = np.asarray(a, dtype=float)
+            if a.shape not in ((), (points,)):
+                raise ValueError(f"margins of shape {a.shape} for {points} proxy points")
             return float(a) if a.ndim == 0 else a.copy()
 
+        if any(k.startswith(f"margins:{len(self.obstacles)}") for k in s):
+            raise ValueError(f"it has more obstacles than this problem's {len(self.obstacles)}")
         self.started, self.clearance = bool(s["started"]), float(s["clearance"])
         self.friction_force = np.asarray(s["friction_force"], dtype=float).copy()
         self.margins = [value(s[f"margins:{i}"]) for i in range(len(self.obstacles))]

@@ -262,10 +262,11 @@ class Contact:
         gradient, plus, given the dof ``velocity``, the friction force of the sliding points
         (mu lambda f1(|v_t| / eps_v) along v_t, the velocity form of the smoothed law), so that
         the initial acceleration of a sliding start feels its friction."""
+        restored, self._restored = self._restored, False  # once, even if the check below refuses
         x = self.proxy.points(dofs)
         for m in self.models:
             m.check(x, time)
-        if self._restored:  # a checkpoint's state, committed before it was written
+        if restored:  # a checkpoint's state, committed before it was written
             return self._resume(dofs, time, x)
         self.anchor = None  # a new solve: no step before this state
         work = self.history["margin_work"]
@@ -304,22 +305,42 @@ class Contact:
     def restore_state(self, state):
         """Put back what :meth:`save_state` returned; the next :meth:`start` (at the
         checkpoint's state) then lags the friction there without moving the margins."""
+        n, points = self.shell.dof_count, self.proxy.count
         try:
-            self.time, self.growth = float(state["time"]), float(state["growth"])
-            self._lag_work = float(state["lag_work"])
-            dt = float(state["dt"])
-            self._dt = None if math.isnan(dt) else dt
-            self._friction_previous = np.asarray(state["friction_previous"], dtype=float).copy()
-            self.bounds = np.asarray(state["bounds"], dtype=float).copy() if "bounds" in state else None
-            for key, value in state.items():
-                if key.startswith("history:"):
-                    name = key.split(":", 1)[1]
-                    self.history[name] = (int if isinstance(self.history.get(name), int) else float)(value)
+            previous = np.asarray(state["friction_previous"], dtype=float)
+            bounds = np.asarray(state["bounds"], dtype=float) if "bounds" in state else None
+            if previous.shape not in ((), (n,)) or (bounds is not None and bounds.shape != (points,)):
+                raise ValueError(f"written for another shell or proxy (this one: {n} dofs, {points} proxy points)")
+            shaped = {}
             for i, m in enumerate(self.models):
-                if hasattr(m, "restore_state"):
-                    prefix = f"model{i}:"
-                    m.restore_state({k[len(prefix) :]: v for k, v in state.items() if k.startswith(prefix)})
-        except (KeyError, ValueError, TypeError) as exc:
+                prefix = f"model{i}:"
+                own = {k[len(prefix) :]: v for k, v in state.items() if k.startswith(prefix)}
+                if hasattr(m, "restore_state") != bool(own):
+                    raise ValueError(f"contact model {i} ({type(m).__name__}) does not match the checkpoint's")
+                shaped[i] = own
+            if any(k.startswith(f"model{len(self.models)}:") for k in state):
+                raise ValueError(f"it has more contact models than this problem's {len(self.models)}")
+            saved = self.__dict__.copy(), [m.__dict__.copy() for m in self.models]
+            try:
+                for i, m in enumerate(self.models):
+                    if shaped[i]:
+                        m.restore_state(shaped[i], points)
+                self.time, self.growth = float(state["time"]), float(state["growth"])
+                self._lag_work = float(state["lag_work"])
+                dt = float(state["dt"])
+                self._dt = None if math.isnan(dt) else dt
+                self._friction_previous, self.bounds = previous.copy(), None if bounds is None else bounds.copy()
+                for key, value in state.items():
+                    if key.startswith("history:"):
+                        name = key.split(":", 1)[1]
+                        self.history[name] = (int if isinstance(self.history.get(name), int) else float)(value)
+            except Exception:  # nothing half restored
+                self.__dict__.update(saved[0])
+                for m, d in zip(self.models, saved[1]):
+                    m.__dict__.clear()
+                    m.__dict__.update(d)
+                raise
+        except (KeyError, ValueError, TypeError, IndexError) as exc:
             raise ContactError(
                 f"the checkpoint's contact state cannot be used ({type(exc).__name__}: {exc}); the run's contact "
                 "settings must be those it was written with (or start again with --overwrite)"
@@ -327,7 +348,6 @@ class Contact:
         self._restored = True
 
     def _resume(self, dofs, time, x):
-        self._restored = False
         self.anchor = np.array(dofs, dtype=float)
         for m in self.models:
             if hasattr(m, "resume"):

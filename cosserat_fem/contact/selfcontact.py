@@ -274,7 +274,10 @@ class SelfContact:
             "caps": np.array(caps, dtype=float).reshape(-1, 4),
         }
 
-    def restore_state(self, s):
+    def restore_state(self, s, points):
+        """Put back :meth:`save_state`'s values (``points``: the proxy's point count)."""
+        if np.shape(s["vertex_bound"]) != (points,):
+            raise ValueError(f"vertex bounds of shape {np.shape(s['vertex_bound'])} for {points} proxy points")
         self.vertex_bound = np.asarray(s["vertex_bound"], dtype=float).copy()
         self.reach, self.clearance = float(s["reach"]), float(s["clearance"])
         self._started = bool(s["started"])
