@@ -139,6 +139,8 @@ def _run(args):
         drift = summary.get("energy_check")
         if drift and not drift["ok"]:
             print(_energy_warning(drift, q, summary.get("scenario")))
+    if (summary.get("contact") or {}).get("guarantee_misses"):
+        print(_guarantee_warning(summary["contact"], q))
     along = "height along -g" if m.get("height_along") == "-gravity" else "z"
     print(
         f"  lowest point ({along}) {q(m['lowest_point'], 'length')}, sag along gravity {q(m['sag'], 'length')}; "
@@ -330,6 +332,23 @@ def _on_sigterm_interrupt():
     if threading.current_thread() is not threading.main_thread():
         return None
     return signal.signal(signal.SIGTERM, handler)
+
+
+def _guarantee_warning(contact, q):
+    """The CLI's line for a run with ``[contact] guarantee = true`` whose true-surface clearance
+    (proxy distance - chord bound - dip, docs/contact.md "The guarantee") was <= 0 at some
+    accepted states."""
+    parts = [
+        f"{what} {q(contact[key], 'length')}"
+        for key, what in (("clearance_obstacles", "from the obstacles"), ("clearance_self", "from itself"))
+        if contact.get(key) is not None and contact[key] <= 0
+    ]
+    return (
+        f"  warning: the guarantee missed at {contact['guarantee_misses']} accepted states (smallest clearance of "
+        f"the true surface {', '.join(parts) or 'not positive'}): the surface may have come closer than the proxy "
+        "shows; refine the grid (or set [contact] per_element), start the cloth farther from the obstacles than "
+        "dhat plus the dip, or for self-contact set [contact] self_margin = true (docs/contact.md, 'The guarantee')"
+    )
 
 
 def _energy_warning(drift, q, name):

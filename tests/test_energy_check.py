@@ -100,3 +100,50 @@ def test_the_cli_warns_of_a_run_that_created_energy(tmp_path, capsys, monkeypatc
     assert "warning: the energy balance (kinetic + stored - external work + dissipated) grew by 54.3" in out
     assert "399 x the energy put in" in out and "first past 0.1 x at t = 0.15" in out
     assert 'integrator = "generalized-alpha"' in out and "cosserat-fem show flag > mine.toml" in out
+
+
+GUARANTEE = """
+[scenario]
+name = "near-sphere"
+[mesh]
+size = [1.0, 1.0]
+nodes = [5, 5]
+[material]
+eta = 50.0
+xi = 1.0
+[body]
+mass = 1.0
+damping = 2.0
+[[obstacles]]
+type = "sphere"
+center = [0.5625, 0.5625, TOP]
+radius = 0.1
+[contact]
+dhat = 0.02
+guarantee = true
+per_element = 2
+[[loads]]
+type = "gravity"
+g = [0.0, 0.0, -9.81]
+[time]
+t_end = 0.05
+dt = 0.01
+"""
+
+
+def test_the_cli_warns_of_a_run_whose_contact_guarantee_missed(tmp_path, capsys):
+    """A stiff sheet whose proxy (2 samples per element, fixed) starts 0.005 above a small sphere:
+    the dip of a flat proxy triangle into it, h_p^2 / (8 rho) = 0.039, exceeds the starting gap,
+    so the true surface's clearance is negative and the CLI says so, naming what to change; the
+    same sheet 0.1 above the sphere (clear of dhat and the dip) gets no warning."""
+    for top, warned in ((-0.1 - 0.005, True), (-0.1 - 0.1, False)):
+        path = tmp_path / f"s{warned}.toml"
+        path.write_text(GUARANTEE.replace("TOP", repr(top)))
+        out_dir = tmp_path / f"run{warned}"
+        assert main(["run", str(path), "--out", str(out_dir), "--no-render"]) == 0
+        out = capsys.readouterr().out
+        contact = json.loads((out_dir / "summary.json").read_text())["contact"]
+        assert contact["guarantee"] and (contact["guarantee_misses"] > 0) is warned
+        assert ("warning: the guarantee missed at" in out) is warned
+        if warned:
+            assert "from the obstacles -" in out and "per_element" in out and "self_margin = true" in out

@@ -104,7 +104,19 @@ def contact_entry(top, dynamic):
         return None
     f = top.table(
         "contact",
-        {"dhat", "distance", "friction", "self", "stiffness", "eps_v", "offset", "per_element", "support", "guarantee"},
+        {
+            "dhat",
+            "distance",
+            "friction",
+            "self",
+            "stiffness",
+            "eps_v",
+            "offset",
+            "per_element",
+            "support",
+            "guarantee",
+            "self_margin",
+        },
     )
     if f.has("dhat") and f.has("distance"):
         raise ScenarioError("contact: give dhat or distance (the same thing), not both")
@@ -118,5 +130,7 @@ def contact_entry(top, dynamic):
         "offset": f.number("offset", default=0.0, low=0.0),
         "per_element": f.number("per_element", default=None, low=1, high=16, integer=True),  # None: 2, or automatic
         "guarantee": bool(f.choice("guarantee", (True, False), default=False)),
+        # with the guarantee: self-contact's chord bounds as each pair's minimum distance (docs/contact.md)
+        "self_margin": bool(f.choice("self_margin", (True, False), default=False)),
         "support": f.choice("support", ("contact", "held"), default="contact"),
     }
