@@ -457,36 +457,29 @@ def test_the_default_is_a_local_cluster_on_the_loopback(strip, tmp_path, monkeyp
         except HTTPError as exc:
             seen["status"] = exc.code
 
-    log = io.StringIO()
-    result = sweep(
-        strip,
-        {"material.xi": [0.1]},
-        out=tmp_path / "s",
-        workers=1,
-        static=True,
-        progress=True,
-        stream=log,
-        on_point=on_point,
-    )
+    def one_point(xi, folder, **kw):
+        log = io.StringIO()
+        result = sweep(
+            strip,
+            {"material.xi": [xi]},
+            out=tmp_path / folder,
+            workers=1,
+            static=True,
+            stream=log,
+            on_point=on_point,
+            **kw,
+        )
+        return result, log.getvalue()
+
+    result, log = one_point(0.1, "s")
     assert list(result.table["status"]) == ["finished"]
     assert seen["scheduler"].startswith("tcp://127.0.0.1:")
     assert [w.rsplit(":", 1)[0] for w in seen["workers"]] == ["tcp://127.0.0.1"]
-    assert "dashboard" not in log.getvalue() and "point 0" in log.getvalue()
+    assert "dashboard" not in log and "point 0" in log
     assert seen["status"] == 404  # no dashboard unless asked for (the scheduler's start is 0.7 s faster)
-    log = io.StringIO()
-    sweep(
-        strip,
-        {"material.xi": [0.2]},
-        out=tmp_path / "d",
-        workers=1,
-        static=True,
-        progress=True,
-        stream=log,
-        on_point=on_point,
-        dashboard=True,
-    )
+    _, log = one_point(0.2, "d", dashboard=True)
     assert seen["dashboard"].startswith("http://127.0.0.1:")
-    assert f"Dask dashboard: {seen['dashboard']}" in log.getvalue() and seen["status"] == 200
+    assert f"Dask dashboard: {seen['dashboard']}" in log and seen["status"] == 200
 
 
 def test_sweep_and_calibrate_from_the_command_line(strip, client, tmp_path, capsys):

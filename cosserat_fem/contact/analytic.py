@@ -190,13 +190,12 @@ class ObstacleContact:
             self.solved[i] = self.margins[i]
             if c.guarantee:
                 chord = c.safety * b if c.chord_margins else 0.0
-                held = self.margins[i] if self.started else 0.0
+                previous = self.margins[i] if self.started else None
+                held = 0.0 if previous is None else previous
                 # a state not solved with these margins (a new solve on the same problem) may lie
                 # within them: there the cap is 0.9 x the gap, as at the first commit
                 cap = np.where(raw > held, held + 0.9 * (raw - held), 0.9 * np.maximum(raw, 0.0))
-                self.margins[i] = np.minimum(
-                    ratchet(self.margins[i] if self.started else None, chord + self.dips[i], c.growth), cap
-                )
+                self.margins[i] = np.minimum(ratchet(previous, chord + self.dips[i], c.growth), cap)
         self.started = True
 
     def commit(self, x, t):
@@ -205,7 +204,7 @@ class ObstacleContact:
         self._lag(x, t)
 
     def resume(self, x, t):
-        """At a checkpoint's state, with :meth:`restore_state`'s margins: the friction lag its
+        """At a checkpoint's state, with the margins :meth:`read_state` gave back: the friction lag its
         commit made (the margins are not moved again)."""
         self._lag(x, t)
 
@@ -216,8 +215,9 @@ class ObstacleContact:
             s[f"margins:{i}"], s[f"solved:{i}"] = self.margins[i], self.solved[i]
         return s
 
-    def restore_state(self, s, points):
-        """Put back :meth:`save_state`'s values (``points``: the proxy's point count)."""
+    def read_state(self, s, points):
+        """The attributes :meth:`save_state`'s values give back ({name: value}; ValueError or
+        KeyError if they do not fit: ``points`` is the proxy's point count)."""
 
         def value(a):
             a = np.asarray(a, dtype=float)
@@ -225,12 +225,16 @@ class ObstacleContact:
                 raise ValueError(f"margins of shape {a.shape} for {points} proxy points")
             return float(a) if a.ndim == 0 else a.copy()
 
-        if any(k.startswith(f"margins:{len(self.obstacles)}") for k in s):
-            raise ValueError(f"it has more obstacles than this problem's {len(self.obstacles)}")
-        self.started, self.clearance = bool(s["started"]), float(s["clearance"])
-        self.friction_force = np.asarray(s["friction_force"], dtype=float).copy()
-        self.margins = [value(s[f"margins:{i}"]) for i in range(len(self.obstacles))]
-        self.solved = [value(s[f"solved:{i}"]) for i in range(len(self.obstacles))]
+        k = len(self.obstacles)
+        if f"margins:{k}" in s:
+            raise ValueError(f"it has more obstacles than this problem's {k}")
+        return {
+            "started": bool(s["started"]),
+            "clearance": float(s["clearance"]),
+            "friction_force": np.asarray(s["friction_force"], dtype=float).copy(),
+            "margins": [value(s[f"margins:{i}"]) for i in range(k)],
+            "solved": [value(s[f"solved:{i}"]) for i in range(k)],
+        }
 
     def _lag(self, x, t):
         """Lag the friction at an accepted state: each active point's normal force (with the

@@ -304,47 +304,47 @@ class Contact:
 
     def restore_state(self, state):
         """Put back what :meth:`save_state` returned; the next :meth:`start` (at the
-        checkpoint's state) then lags the friction there without moving the margins."""
+        checkpoint's state) then lags the friction there without moving the margins. Everything
+        is read and checked before anything is set: a state that does not fit (another shell,
+        proxy or obstacle set) is one ContactError, and the contact is left as it was."""
         n, points = self.shell.dof_count, self.proxy.count
         try:
             previous = np.asarray(state["friction_previous"], dtype=float)
             bounds = np.asarray(state["bounds"], dtype=float) if "bounds" in state else None
             if previous.shape not in ((), (n,)) or (bounds is not None and bounds.shape != (points,)):
                 raise ValueError(f"written for another shell or proxy (this one: {n} dofs, {points} proxy points)")
-            shaped = {}
+            if any(k.startswith(f"model{len(self.models)}:") for k in state):
+                raise ValueError(f"it has more contact models than this problem's {len(self.models)}")
+            models = []
             for i, m in enumerate(self.models):
                 prefix = f"model{i}:"
                 own = {k[len(prefix) :]: v for k, v in state.items() if k.startswith(prefix)}
-                if hasattr(m, "restore_state") != bool(own):
+                if hasattr(m, "read_state") != bool(own):
                     raise ValueError(f"contact model {i} ({type(m).__name__}) does not match the checkpoint's")
-                shaped[i] = own
-            if any(k.startswith(f"model{len(self.models)}:") for k in state):
-                raise ValueError(f"it has more contact models than this problem's {len(self.models)}")
-            saved = self.__dict__.copy(), [m.__dict__.copy() for m in self.models]
-            try:
-                for i, m in enumerate(self.models):
-                    if shaped[i]:
-                        m.restore_state(shaped[i], points)
-                self.time, self.growth = float(state["time"]), float(state["growth"])
-                self._lag_work = float(state["lag_work"])
-                dt = float(state["dt"])
-                self._dt = None if math.isnan(dt) else dt
-                self._friction_previous, self.bounds = previous.copy(), None if bounds is None else bounds.copy()
-                for key, value in state.items():
-                    if key.startswith("history:"):
-                        name = key.split(":", 1)[1]
-                        self.history[name] = (int if isinstance(self.history.get(name), int) else float)(value)
-            except Exception:  # nothing half restored
-                self.__dict__.update(saved[0])
-                for m, d in zip(self.models, saved[1]):
-                    m.__dict__.clear()
-                    m.__dict__.update(d)
-                raise
+                models.append(m.read_state(own, points) if own else {})
+            dt = float(state["dt"])
+            mine = {
+                "time": float(state["time"]),
+                "growth": float(state["growth"]),
+                "_lag_work": float(state["lag_work"]),
+                "_dt": None if math.isnan(dt) else dt,
+                "_friction_previous": previous.copy(),
+                "bounds": None if bounds is None else bounds.copy(),
+            }
+            history = {}
+            for key, value in state.items():
+                if key.startswith("history:"):
+                    name = key.split(":", 1)[1]
+                    history[name] = (int if isinstance(self.history.get(name), int) else float)(value)
         except (KeyError, ValueError, TypeError, IndexError) as exc:
             raise ContactError(
                 f"the checkpoint's contact state cannot be used ({type(exc).__name__}: {exc}); the run's contact "
                 "settings must be those it was written with (or start again with --overwrite)"
             ) from None
+        for m, attributes in zip(self.models, models):
+            vars(m).update(attributes)
+        vars(self).update(mine)
+        self.history.update(history)
         self._restored = True
 
     def _resume(self, dofs, time, x):

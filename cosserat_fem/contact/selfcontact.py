@@ -144,23 +144,24 @@ class SelfContact:
     def _pairs(self, col, bound):
         """(key, collision, bound_A + bound_B) of every collision: bound per proxy point, a
         primitive's the largest of its vertices'; 0 for primitives within NEAR proxy cells of
-        each other on the parameter grid (one patch of the surface, not two layers). The key of
-        an edge-edge or vertex-vertex pair has its ids sorted: ipctk's parallel broad phase
-        gives them in either order from build to build (measured: a cap keyed (171, 103) missed
-        at (103, 171), leaving a dmin above its pair's distance)."""
+        each other on the parameter grid (one patch of the surface, not two layers)."""
+        for key, c, a, b in self._primitives(col):
+            yield key, c, self._need(a, b, bound)
+
+    def _primitives(self, col):
+        """(key, collision, vertices of A, vertices of B) of every collision. The key of an
+        edge-edge or vertex-vertex pair has its ids sorted: ipctk's parallel broad phase gives
+        them in either order from build to build (measured: a cap keyed (171, 103) missed at
+        (103, 171), leaving a dmin above its pair's distance)."""
         F, E = self.F, self.E
         for c in col.fv_collisions:
-            a, b = (c.vertex_id,), F[c.face_id]
-            yield ("fv", c.vertex_id, c.face_id), c, self._need(a, b, bound)
+            yield ("fv", c.vertex_id, c.face_id), c, (c.vertex_id,), F[c.face_id]
         for c in col.ee_collisions:
-            a, b = E[c.edge0_id], E[c.edge1_id]
-            yield ("ee", *sorted((c.edge0_id, c.edge1_id))), c, self._need(a, b, bound)
+            yield ("ee", *sorted((c.edge0_id, c.edge1_id))), c, E[c.edge0_id], E[c.edge1_id]
         for c in col.ev_collisions:
-            a, b = E[c.edge_id], (c.vertex_id,)
-            yield ("ev", c.edge_id, c.vertex_id), c, self._need(a, b, bound)
+            yield ("ev", c.edge_id, c.vertex_id), c, E[c.edge_id], (c.vertex_id,)
         for c in col.vv_collisions:
-            a, b = (c.vertex0_id,), (c.vertex1_id,)
-            yield ("vv", *sorted((c.vertex0_id, c.vertex1_id))), c, self._need(a, b, bound)
+            yield ("vv", *sorted((c.vertex0_id, c.vertex1_id))), c, (c.vertex0_id,), (c.vertex1_id,)
 
     def _need(self, a, b, bound):
         m2 = self.proxy.shape[1]
@@ -248,16 +249,16 @@ class SelfContact:
         col = self.ipc.NormalCollisions()
         col.build(self.mesh, X, c.dhat, max(2.0 * float(b.max(initial=0.0)), self.reach), self.broad)
         self.clearance = math.inf
-        for (key, pair, need), (_, _, held), (_, _, want) in zip(
-            self._pairs(col, b), self._pairs(col, solved), self._pairs(col, self.vertex_bound)
-        ):
+        for key, pair, pa, pb in self._primitives(col):
             d = math.sqrt(pair.compute_distance(pair.dof(X, self.E, self.F)))
-            self.clearance = min(self.clearance, d - need)
+            self.clearance = min(self.clearance, d - self._need(pa, pb, b))
+            if self.reach <= 0:
+                continue
             # at most 0.9 of the room above the dmin it was solved with (d > that dmin): a pair
             # resting on its barrier keeps its dmin (capped at 0.9 d it would shrink at every commit)
-            held = min(held, caps.get(key, math.inf))
+            held = min(self._need(pa, pb, solved), caps.get(key, math.inf))
             room = held + 0.9 * (d - held) if d > held else 0.9 * d  # d <= held: a state not solved with them
-            if self.reach > 0 and want >= room:
+            if self._need(pa, pb, self.vertex_bound) >= room:
                 self._caps[key] = room
 
     _KINDS = ("fv", "ee", "ev", "vv")
@@ -274,18 +275,22 @@ class SelfContact:
             "caps": np.array(caps, dtype=float).reshape(-1, 4),
         }
 
-    def restore_state(self, s, points):
-        """Put back :meth:`save_state`'s values (``points``: the proxy's point count)."""
+    def read_state(self, s, points):
+        """The attributes :meth:`save_state`'s values give back ({name: value}; ValueError,
+        KeyError or IndexError if they do not fit: ``points`` is the proxy's point count)."""
         if np.shape(s["vertex_bound"]) != (points,):
             raise ValueError(f"vertex bounds of shape {np.shape(s['vertex_bound'])} for {points} proxy points")
-        self.vertex_bound = np.asarray(s["vertex_bound"], dtype=float).copy()
-        self.reach, self.clearance = float(s["reach"]), float(s["clearance"])
-        self._started = bool(s["started"])
         rows = np.asarray(s["caps"], dtype=float).reshape(-1, 4)
-        self._caps = {(self._KINDS[int(k)], int(a), int(b)): float(v) for k, a, b, v in rows}
+        return {
+            "vertex_bound": np.asarray(s["vertex_bound"], dtype=float).copy(),
+            "reach": float(s["reach"]),
+            "clearance": float(s["clearance"]),
+            "_started": bool(s["started"]),
+            "_caps": {(self._KINDS[int(k)], int(a), int(b)): float(v) for k, a, b, v in rows},
+        }
 
     def resume(self, x, t):
-        """At a checkpoint's state: nothing is lagged but what :meth:`restore_state` put back."""
+        """At a checkpoint's state: nothing is lagged but what :meth:`read_state` gave back."""
 
     def report(self, x, t):
         X = np.asfortranarray(x)
