@@ -19,6 +19,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 from . import benchmarks, contact_checks, drape, energy_checks, geometry_checks, renders, resolved, shapes  # noqa: E402
 from .common import SECTION_ORDER  # noqa: E402
+from .memo import Memo  # noqa: E402
 from .runs import Runner  # noqa: E402
 from .verdicts import CLAIMS, DIAGNOSES, classify  # noqa: E402
 
@@ -181,6 +182,12 @@ def main(argv=None):
         help="share the sections out among this many processes (each with the machine's CPUs / jobs kernel "
         "threads); the checks are the same as in one process",
     )
+    parser.add_argument(
+        "--fresh",
+        action="store_true",
+        help="recompute the long runs whose results a stopped validation kept in OUT/.memo (by default they are "
+        "reused when the code is the same)",
+    )
     parser.add_argument("--part", default=None, help=argparse.SUPPRESS)  # a job of --jobs: its sections' file
     args = parser.parse_args(argv)
     if args.jobs < 1:
@@ -197,6 +204,7 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     log = lambda s: print(s, file=sys.stderr, flush=True)  # noqa: E731
+    memo = Memo(out, fresh=args.fresh, log=log)
     runner = Runner(dt_newmark=cfg["dt_newmark"], dt_semi=cfg["dt_semi"], log=log, progress=not args.quiet)
     steps = [
         ("benchmarks", lambda: benchmarks.run(args.quick)),
@@ -209,7 +217,7 @@ def main(argv=None):
         ("invariance", lambda: shapes.invariance(runner, cfg["invariance"])),
         ("codazzi", lambda: geometry_checks.codazzi(runner, *cfg["codazzi"], every=None, out_dir=out)),
         ("phi", lambda: geometry_checks.phi_effect(runner, cfg["phi"])),
-        ("contact", lambda: contact_checks.contact_section(cfg["contact"])),
+        ("contact", lambda: contact_checks.contact_section(cfg["contact"], memo)),
         ("renders", lambda: renders.renders(runner, cfg["renders"], out, cfg.get("render_panels", renders.PANELS))),
         ("drape", lambda: drape.drape(cfg["drape"], out)),
     ]
@@ -227,7 +235,13 @@ def main(argv=None):
         from . import jobs
 
         sections = jobs.run(
-            [label for label, _ in steps], args.jobs, quick=args.quick, out=out, quiet=args.quiet, log=log
+            [label for label, _ in steps],
+            args.jobs,
+            quick=args.quick,
+            out=out,
+            quiet=args.quiet,
+            log=log,
+            fresh=args.fresh,
         )
         for c in (c for sec in sections for c in sec.checks):
             print(c.line() + (f"   ({c.detail})" if c.detail and not c.passed else ""), flush=True)

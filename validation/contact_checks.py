@@ -24,23 +24,35 @@ shrink with the scenario's proxy, whose control is the same refinement with one 
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from .common import Section, Timer, bound, failed, fitted_rate, shape_distance
 from .contact_runs import crossing_run
+from .memo import Memo
 
 __all__ = ["contact_section", "TITLE"]
 
 TITLE = "Contact: no interpenetration on any frame, and the refinement of the contact drape"
 
 
-def crossings(sec, runs, guarantee=None):
+def _timed_crossing_run(name, n, t_end, guarantee):
+    with Timer() as clock:
+        r = crossing_run(name, None if n is None else (n, n), t_end, guarantee=guarantee)
+    return dict(r, wall=clock.seconds), {}
+
+
+def crossings(sec, runs, guarantee=None, memo=None):
     """runs: [(scenario, nodes or None, t_end or None)]; guarantee: None (the files'), True or
-    False (docs/contact.md, "The guarantee")."""
+    False (docs/contact.md, "The guarantee"); memo: a :class:`validation.memo.Memo` (None: every
+    run is computed)."""
+    memo = memo or Memo()
     rows = []
     for name, n, t_end in runs:
-        with Timer() as clock:
-            r = crossing_run(name, None if n is None else (n, n), t_end, guarantee=guarantee)
+        r, _ = memo.get(
+            "crossings", [name, n, t_end, guarantee], partial(_timed_crossing_run, name, n, t_end, guarantee)
+        )
         s = r["summary"] or {}
         grid = "file's" if n is None else f"{n} x {n}"
         until = "file's" if t_end is None else f"{t_end:g}"
@@ -96,7 +108,7 @@ def crossings(sec, runs, guarantee=None):
                 _fmt(s.get("min_distance_obstacles")),
                 _fmt(s.get("min_distance_self")),
                 s.get("max_active_pairs", "-"),
-                f"{clock.seconds:.0f}",
+                f"{r['wall']:.0f}",
             ]
         )
     sec.add(
@@ -139,12 +151,33 @@ def _fmt(v):
     return "-" if v is None else f"{v:.3g}"
 
 
-def _refined_runs(sec, grids, t_end, dt, spacing=None):
-    """{n: (shell, last state, clock)} of the contact tablecloth on each grid to t_end, the
-    proxy's samples per element the scenario's (``spacing`` None) or h / spacing (one proxy
-    spacing on every grid); None if a run failed (a failed check is added)."""
+def _refined_run(n, t_end, dt, per):
+    """The contact tablecloth on n x n to t_end (per: the proxy's samples per element, None the
+    scenario's): ({"seconds", "per", "error"}, {"dofs": the last state's}); the error's message
+    instead of the arrays if it stopped."""
     from cosserat_fem.scenarios import load_scenario
 
+    sc = load_scenario("tablecloth")
+    if per is not None:
+        sc.contact = dict(sc.contact, per_element=per)
+    shell, problem, x0 = sc.build(nodes=(n, n))
+    with Timer() as clock:
+        try:
+            last = None
+            for state in problem.simulate(t_end, dt, every=t_end, initial=x0):
+                last = state
+        except Exception as exc:
+            return {"error": f"{type(exc).__name__}: {exc}"}, {}
+    return {"seconds": clock.seconds, "per": problem.contact.proxy.per_element, "error": None}, {"dofs": last.dofs}
+
+
+def _refined_runs(sec, grids, t_end, dt, spacing=None, memo=None):
+    """{n: (shell, last dofs, seconds, proxy per element)} of the contact tablecloth on each grid
+    to t_end, the proxy's samples per element the scenario's (``spacing`` None) or h / spacing
+    (one proxy spacing on every grid); None if a run failed (a failed check is added)."""
+    from cosserat_fem.scenarios import load_scenario
+
+    memo = memo or Memo()
     runs = {}
     label = "" if spacing is None else f" proxy spacing {spacing:g}"
     for n in grids:
@@ -155,30 +188,24 @@ def _refined_runs(sec, grids, t_end, dt, spacing=None):
                 reason = f"h / spacing = {per:.4g} is not a whole number of proxy samples from 1 to 16"
                 sec.checks.append(failed(f"contact tablecloth {n}x{n}{label} t={t_end:g}", "runs", reason))
                 return None
-            sc.contact = dict(sc.contact, per_element=int(round(per)))
-        shell, problem, x0 = sc.build(nodes=(n, n))
-        with Timer() as clock:
-            try:
-                last = None
-                for state in problem.simulate(t_end, dt, every=t_end, initial=x0):
-                    last = state
-                runs[n] = (shell, last, clock, problem.contact.proxy.per_element)
-            except Exception as exc:
-                sec.checks.append(
-                    failed(f"contact tablecloth {n}x{n}{label} t={t_end:g}", "runs", f"{type(exc).__name__}: {exc}")
-                )
-                return None
+        per = None if spacing is None else int(round(per))
+        meta, arrays = memo.get("refinement", [n, t_end, dt, per], partial(_refined_run, n, t_end, dt, per))
+        if meta["error"]:
+            sec.checks.append(failed(f"contact tablecloth {n}x{n}{label} t={t_end:g}", "runs", meta["error"]))
+            return None
+        shell = sc.build(nodes=(n, n))[0]
+        runs[n] = (shell, arrays["dofs"], meta["seconds"], meta["per"])
     return runs
 
 
 def _distances(runs, grids):
     finest = max(grids)
-    fs, fstate, _, _ = runs[finest]
+    fs, fdofs, _, _ = runs[finest]
     A1, A2 = np.meshgrid(np.linspace(0, 60, 121), np.linspace(0, 60, 121), indexing="ij")
     h, dist, rows = [], [], []
     for n in sorted(grids)[:-1]:
-        shell, state, clock, per = runs[n]
-        d = shape_distance(shell, state.dofs, fs, fstate.dofs, points=(A1, A2), size=60.0)
+        shell, dofs, seconds, per = runs[n]
+        d = shape_distance(shell, dofs, fs, fdofs, points=(A1, A2), size=60.0)
         h.append(60.0 / (n - 1))
         dist.append(d["interior"])
         rows.append(
@@ -188,14 +215,14 @@ def _distances(runs, grids):
                 per,
                 f"{d['interior']:.3e}",
                 f"{d['interior_rms']:.3e}",
-                f"{clock.seconds:.0f}",
+                f"{seconds:.0f}",
             ]
         )
     shrink = min(dist[k] / dist[k + 1] for k in range(len(dist) - 1)) if len(dist) > 1 else float("nan")
     return fitted_rate(h, dist), shrink, rows
 
 
-def refinement(sec, grids, t_end, dt=0.05):
+def refinement(sec, grids, t_end, dt=0.05, memo=None):
     """The contact tablecloth's interior distance to the finest grid, twice: with the scenario's
     proxy (2 samples per element: its spacing h / 2 changes with the grid) and with one proxy
     spacing on every grid (the finest grid's h / 2; the proxy points then lie at the same
@@ -204,7 +231,7 @@ def refinement(sec, grids, t_end, dt=0.05):
     common = 60.0 / (finest - 1) / 2.0
     series = []
     for spacing in (None, common):
-        runs = _refined_runs(sec, grids, t_end, dt, spacing)
+        runs = _refined_runs(sec, grids, t_end, dt, spacing, memo)
         if runs is not None:  # a failed series has its failed check; the other is still reported
             series.append((spacing, *_distances(runs, grids)))
     for spacing, rate, shrink, rows in series:
@@ -240,11 +267,12 @@ def refinement(sec, grids, t_end, dt=0.05):
         sec.table(["grid", "h", "proxy per element", "interior max", "interior rms", "s"], rows)
 
 
-def contact_section(cfg):
-    """cfg: {"crossings": [(name, n or None, t_end or None)], "refinement": (grids, t_end)}."""
+def contact_section(cfg, memo=None):
+    """cfg: {"crossings": [(name, n or None, t_end or None)], "refinement": (grids, t_end)};
+    memo: a :class:`validation.memo.Memo` keeping each run's result (None: nothing kept)."""
     sec = Section(TITLE)
-    crossings(sec, cfg["crossings"], cfg.get("guarantee"))
+    crossings(sec, cfg["crossings"], cfg.get("guarantee"), memo)
     if cfg.get("refinement"):
         grids, t_end = cfg["refinement"]
-        refinement(sec, grids, t_end)
+        refinement(sec, grids, t_end, memo=memo)
     return sec

@@ -81,7 +81,7 @@ def shares(labels, jobs, mode):
     return [sorted(s[1], key=order.get) for s in loads if s[1]]
 
 
-def run(labels, jobs, *, quick, out, quiet, log):
+def run(labels, jobs, *, quick, out, quiet, log, fresh=False):
     """Run ``labels`` in ``jobs`` processes; returns the sections (:class:`Section`) in the order
     of ``labels``. A job that dies leaves a failed check naming its sections and its log."""
     from .common import Section, failed
@@ -108,6 +108,7 @@ def run(labels, jobs, *, quick, out, quiet, log):
         ]
         cmd += ["--quick"] if quick else []
         cmd += ["--quiet"] if quiet else []
+        cmd += ["--fresh"] if fresh else []
         log(f"job {k + 1}/{len(groups)} ({threads} thread(s)): {', '.join(group)}; its log: {logfile}")
         handle = logfile.open("w")
         procs.append((subprocess.Popen(cmd, stdout=handle, stderr=subprocess.STDOUT, env=env), handle, group))
