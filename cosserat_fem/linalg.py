@@ -46,11 +46,54 @@ _cbwr = {"mode": None}
 
 
 def _pardiso_library():
+    import importlib.util
+
+    if importlib.util.find_spec("pypardiso") is None:
+        return None
+    _locate_mkl_rt()  # before the import: pypardiso makes a solver as it is imported
     try:
         from pypardiso.pardiso_wrapper import PyPardisoSolver
-    except Exception:  # not installed, or MKL missing on this platform
+    except Exception:  # MKL missing on this platform
         return None
     return PyPardisoSolver
+
+
+def _locate_mkl_rt():
+    """Tell pypardiso where MKL's runtime library is (``PYPARDISO_MKL_RT``), once per process.
+
+    Without it, every ``PyPardisoSolver()`` that ``ctypes.util.find_library`` does not serve (a
+    pip-installed MKL, in the environment's lib/) searches the whole environment's lib* trees
+    recursively: 0.4 to 0.9 s per solver, one made by pypardiso's import and one per run
+    (measured 2026-12-17 in a venv with the test and study extras; 1.7 s of a 7.3 s tablecloth
+    run). The library found is the
+    one pypardiso's own search takes (the shortest matching path that loads), looked for first
+    directly in lib*/ and only then recursively; a value the user set, or a library that
+    find_library finds, is left to pypardiso."""
+    if _mkl_rt["done"]:
+        return
+    _mkl_rt["done"] = True
+    if os.environ.get("PYPARDISO_MKL_RT"):
+        return
+    from ctypes.util import find_library
+
+    if find_library("mkl_rt") or find_library("mkl_rt.1"):
+        return
+    import glob
+    import site
+    import sys
+
+    for base in (sys.prefix, site.USER_BASE):
+        for pattern, deep in (("[Ll]ib*/*mkl_rt*", False), ("[Ll]ib*/**/*mkl_rt*", True)):
+            for path in sorted(glob.glob(os.path.join(glob.escape(base), pattern), recursive=deep), key=len):
+                try:
+                    ctypes.CDLL(path)
+                except OSError:
+                    continue
+                os.environ["PYPARDISO_MKL_RT"] = path  # also for the processes started from this one
+                return
+
+
+_mkl_rt = {"done": False}
 
 
 def available_backends():

@@ -134,3 +134,23 @@ def test_same_pattern_knows_views_of_the_same_index_arrays():
     D = D.tocsr()
     D.eliminate_zeros()
     assert not same_pattern(pattern_of(A), D)
+
+
+@needs_pardiso
+def test_a_new_pardiso_solver_does_not_search_the_environment_for_mkl(monkeypatch, rng):
+    """pypardiso searched every lib* tree of the environment recursively for MKL at each solver
+    (0.4 to 0.9 s, twice per run); the library is located once per process (linalg._locate_mkl_rt)."""
+    import glob
+    import os
+    from ctypes.util import find_library
+
+    assert os.environ.get("PYPARDISO_MKL_RT") or find_library("mkl_rt") or find_library("mkl_rt.1")
+
+    def refuse(*args, **kwargs):
+        raise AssertionError(f"a recursive search for MKL: glob{args}")
+
+    monkeypatch.setattr(glob, "glob", refuse)
+    A, _ = symmetric(60, 8.0)
+    b = rng.normal(size=A.shape[0])
+    x = LinearSolver("pardiso").solve(sp.triu(A, format="csr"), b)
+    assert np.abs(A @ x - b).max() < 1e-9 * np.abs(b).max()

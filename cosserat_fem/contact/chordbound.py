@@ -52,7 +52,7 @@ def cell_bounds(shell, dofs, proxy):
     s2 = a2[:-1, None] + h2[:, None] * _OFFSETS[None, :]
     P1 = np.broadcast_to(s1[:, None, :, None], (h1.size, h2.size, _K, _K))
     P2 = np.broadcast_to(s2[None, :, None, :], (h1.size, h2.size, _K, _K))
-    D = shell.derivatives(dofs, P1, P2, order=3)
+    D = _sampler(shell, proxy, P1, P2)(dofs)
 
     nu = np.cross(D[(1, 0)], D[(0, 1)])
     nu /= np.maximum(np.linalg.norm(nu, axis=-1, keepdims=True), 1e-300)
@@ -67,6 +67,28 @@ def cell_bounds(shell, dofs, proxy):
         slope = np.hypot(norm(third[0]), norm(third[1])).max(axis=-1)
         n[(i, j)] = norm((i, j)).max(axis=-1) + delta * slope
     return (n[(2, 0)] * H1**2 + 2.0 * n[(1, 1)] * H1 * H2 + n[(0, 2)] * H2**2) / 8.0
+
+
+#: the derivatives the bound uses: the tangents (the normal), the second and the third
+_DERIVATIVES = ((1, 0), (0, 1), (2, 0), (1, 1), (0, 2), (3, 0), (2, 1), (1, 2), (0, 3))
+
+
+def _sampler(shell, proxy, P1, P2):
+    """The proxy's :class:`~cosserat_fem.fem.sampler.DerivativeSampler` of the cells' samples,
+    made at its first use and kept on the proxy (the samples are fixed); a shell without one
+    (no ``derivative_sampler``) evaluates ``shell.derivatives`` every time."""
+    kept = getattr(proxy, "_chord_sampler", None)
+    if kept is not None and kept[0] is shell:
+        return kept[1]
+    if hasattr(shell, "derivative_sampler"):
+        sampler = shell.derivative_sampler(P1, P2, _DERIVATIVES)
+    else:
+
+        def sampler(dofs):
+            return shell.derivatives(dofs, P1, P2, order=3)
+
+    proxy._chord_sampler = (shell, sampler)
+    return sampler
 
 
 def point_bounds(shell, dofs, proxy):

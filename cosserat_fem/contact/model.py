@@ -378,16 +378,13 @@ class Contact:
         if relag:  # the margins change here: the barrier's energy at this state jumps by the lag's work
             from .chordbound import point_bounds
 
-            saved = self._dt, self.last_eps  # the solve's, which terms() below would overwrite
-            before = self.terms(self.anchor, t, None, tangent=False)[0]
-            self._dt, self.last_eps = saved
+            before = self._margined_energy(x, t)
             self.bounds = point_bounds(self.shell, self.anchor, self.proxy)
         misses = 0
         for m in self.models:
             m.commit(x, self.time)
         if relag:
-            after = self.terms(self.anchor, t, None, tangent=False)[0]
-            self._dt, self.last_eps = saved
+            after = self._margined_energy(x, t)
             self._lag_work = float(after - before) if math.isfinite(after - before) else 0.0
             self.history["margin_work"] += self._lag_work
         for m in self.models:
@@ -397,6 +394,16 @@ class Contact:
             misses += c <= 0
         self.history["misses"] += int(misses > 0)
         self._record(x)
+
+    def _margined_energy(self, x, t):
+        """The barrier energy at proxy points x of the models whose margins a commit moves (the
+        obstacles'; self-contact's only with ``self_margin``, its pairs' minimum distances).
+        Self-contact's barrier without them is the same before and after a commit, and its
+        collision build was half the commit's cost (tablecloth 31 x 31 with self-contact)."""
+        eps = self._eps_u(None)
+        return sum(
+            m.terms(x, t, eps, False)[0] for m in self.models if not getattr(m, "is_self", False) or self.self_margin
+        )
 
     def _friction_gradient(self, dofs, time):
         x = self.proxy.points(dofs)

@@ -287,6 +287,13 @@ class Shell:
                 out[(p, q)] = val.reshape(shape + (3,))
         return out
 
+    def derivative_sampler(self, a1, a2, derivatives):
+        """A callable dofs -> {(p, q): d^(p+q) r / da1^p da2^q at the points (a1.shape + (3,))}
+        for fixed points, cheap to call again (:class:`~cosserat_fem.fem.sampler.DerivativeSampler`)."""
+        from .sampler import DerivativeSampler
+
+        return DerivativeSampler(self, a1, a2, derivatives)
+
     def evaluate(self, state, a1, a2):
         """Positions r(a1, a2) of a state (or dof vector), shape a1.shape + (3,)."""
         return self.derivatives(state, a1, a2, order=0)[(0, 0)]
