@@ -218,3 +218,38 @@ def test_a_checkpoint_of_another_contact_setup_is_refused_by_name(tmp_path):
         assert other.contact._restored is False and other.contact.time == before["time"]
     with pytest.raises(LoadError, match="written by a run with contact"):
         problem(contact=False).restore_load_states(saved)
+
+
+def test_the_built_in_obstacle_scenarios_run_with_the_whole_guarantee_and_a_file_can_turn_its_parts(tmp_path):
+    """guarantee = true in a file brings the chord margins with it (chord_margins = false keeps
+    only the dip); the built-in obstacle scenarios carry it, and their tables start the cloth
+    outside the dip margin: the barrier sees a gap above the 0.4 (4 mm) of the files before."""
+    from pathlib import Path
+
+    import pytest
+
+    from cosserat_fem.errors import ScenarioError
+    from cosserat_fem.scenarios import build, load_scenario
+
+    for name, gap in (("tablecloth", 0.4), ("square-tablecloth", 0.4), ("tablecloth-si", 0.004)):
+        sc = load_scenario(name)
+        assert sc.contact["guarantee"] and sc.contact["chord_margins"], name
+        shell, problem, x0 = sc.build()
+        c = problem.contact
+        obstacle = c.models[0].obstacles[0]
+        raw = obstacle.distance(c.proxy.points(x0), 0.0, hessian=False)[0].min() - c.offset
+        assert raw - c.models[0].dips[0] > gap, name  # the gap the barrier sees at the start
+    for name in ("sphere-drape", "sliding", "mesh-drape"):
+        assert load_scenario(name).contact["guarantee"], name
+    assert not load_scenario("handkerchief").contact["guarantee"]  # self-contact only: measured, off
+    src = (Path(build.__file__).parent / "sphere-drape.toml").read_text()
+    assert "guarantee = true" in src
+    for extra, margins in (("", True), ("chord_margins = false\n", False)):
+        path = tmp_path / f"s{int(margins)}.toml"
+        path.write_text(src.replace("guarantee = true", "guarantee = true\n" + extra))
+        sc = load_scenario(path)
+        assert sc.contact["chord_margins"] is margins
+        assert sc.make_contact().chord_margins is margins
+    path.write_text(src.replace("guarantee = true", "guarantee = true\nchord_margins = 1"))
+    with pytest.raises(ScenarioError, match="chord_margins"):
+        load_scenario(path)

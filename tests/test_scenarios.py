@@ -19,15 +19,21 @@ from cosserat_fem.scenarios import builtin_names, load_scenario
 # physics or the numerics changed and must be explained in the commit that updates them.
 PINNED = {
     # on their tables by contact since 2026-12-17 (IPC barrier and friction; the held nodes of the
-    # paper are support = "held"): the cloth now sinks into the barrier's gap and slides
-    "tablecloth": ("9x9", -0.4525048165937363, 2.804177220116851),
-    "square-tablecloth": ("9x9", -0.4542095563266372, 3.250755205635286),
-    "sphere-drape": ("9x9", -0.43084996797273756, 0.572369380846074),
+    # paper are support = "held"): the cloth now sinks into the barrier's gap and slides.
+    # The contact scenarios run with the guarantee since the 18th session of 2026-12-17 (the dip
+    # and chord margins folded into the gaps; the tables 0.65 below the cloth instead of 0.4):
+    # before, tablecloth -0.4525048165937363, 2.804177220116851; square-tablecloth
+    # -0.4542095563266372, 3.250755205635286; sphere-drape -0.43084996797273756, 0.572369380846074;
+    # mesh-drape -0.45956652039098295, 0.6400406813719461; sliding -0.4371331921129685,
+    # 2.831160206463147e-06
+    "tablecloth": ("9x9", -0.44530918514749535, 3.065470919953041),
+    "square-tablecloth": ("9x9", -0.44496711086168106, 3.711492534347012),
+    "sphere-drape": ("9x9", -0.4185430255997841, 1.2207541957371468),
     # a triangulated obstacle (meshes/ball.obj through ipctk), written 2026-12-17
-    "mesh-drape": ("5x5", -0.45956652039098295, 0.6400406813719461),
+    "mesh-drape": ("5x5", -0.4654614471449017, 0.7910080210989365),
     # the incline's gravity is tilted from -z: since 2026-12-17 the lowest point is measured along
-    # gravity (it was z, 0.00021560962614465909); the elastic energy, the physics, is unchanged
-    "sliding": ("5x5", -0.4371331921129685, 2.831160206463147e-06),
+    # gravity (it was z, 0.00021560962614465909)
+    "sliding": ("5x5", -0.4370705565202488, 3.252123412324919e-06),
     # the flag's gravity is along -x: since 2026-12-17 its lowest point is measured along gravity
     # (the height x; it was z, -0.006185351960307291); the elastic energy, the physics, is unchanged
     "flag": ("8x8", -0.04374766784499797, 0.0011410959908744768),

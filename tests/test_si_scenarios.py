@@ -24,8 +24,12 @@ except ModuleNotFoundError:  # pragma: no cover
 # curtain moves in y and +z (lowest point z stays 0): its centroid's z, pushed by the breeze.
 SI_PINNED = {
     # tablecloth-si on its table by contact since 2026-12-17 (held nodes: -0.013411578988546533,
-    # 0.0008323986120604425)
-    "tablecloth-si": ("7x7", 0.05, "lowest_point", -0.014735815857536009, 0.000863554212119103),
+    # 0.0008323986120604425); with the guarantee since the 18th session of 2026-12-17 (the table
+    # 6.5 mm below the cloth, the proxy refined to 16 samples per element). Pinned on 9 x 9 since:
+    # on 7 x 7 (before, -0.014735815857536009, 0.000863554212119103) even 16 samples leave a dip
+    # margin of 5.3 mm, so the barrier sees a start gap of 1.2 mm against the 4 mm at which it
+    # carries the cloth, and the first step threw the cloth off its table (no active point after)
+    "tablecloth-si": ("9x9", 0.05, "lowest_point", -0.014296918779053387, 0.0007614981942005644),
     "curtain": ("7x7", 0.05, "centroid_z", 8.380824436653796e-05, 5.812877920800386e-06),
     # flag-si's gravity is along -x: since 2026-12-17 its lowest point is measured along gravity (the
     # height x; it was z, -0.00016590341741677542); the elastic energy, the physics, is unchanged
@@ -55,7 +59,9 @@ def test_si_scenario_runs_from_the_cli(name, tmp_path, capsys):
     assert m["elastic_energy"] == pytest.approx(elastic, rel=1e-5)
     if scenario.obstacles:  # on its obstacles by contact: never through them, and carried by them
         c = summary["contact"]
-        assert 0 < c["min_distance_obstacles"] < c["dhat"]
+        # carried: points within the barrier's reach (with the guarantee's margins it reaches
+        # farther than dhat: the gap it sees is the distance minus the margin)
+        assert c["min_distance_obstacles"] > 0 and c["max_active_pairs"] > 0
         assert c["normal_force"][2] > 0
 
 

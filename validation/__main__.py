@@ -112,7 +112,7 @@ CONFIG = {
             ],
             "refinement": ((11, 16, 21, 31), 1.0),
             # the chord bound and the dip folded into the obstacles' gaps, the proxy refined
-            # (docs/contact.md, "The guarantee"; the scenario files leave it off)
+            # (docs/contact.md, "The guarantee"; the obstacle scenarios have it in their files, the self-contact ones not)
             "guarantee": True,
         },
         "renders": [

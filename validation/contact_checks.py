@@ -17,9 +17,11 @@ shrink with the scenario's proxy, whose control is the same refinement with one 
   held-node drape had no power rate (its support, a staircase of nodes, changes with the grid:
   the "table edge layer" diagnosis); with contact the support is the same table on every grid.
   The prediction: the distances shrink at a fitted rate > 1, and by more than 1.1 x at every
-  refinement. Twice: with the scenario's proxy (2 samples per element, so the proxy's spacing
-  and where its points meet the table's rim change with the grid), and with one proxy spacing
-  on every grid (the finest grid's), which refines the shell with the contact's sampling fixed.
+  refinement. Twice: with the scenario's proxy (chosen by the guarantee's dip rule: 5, 4, 3, 2
+  samples per element on 11, 16, 21, 31 nodes, spacings 1.70, 1.41, 1.41, 1.41; before the
+  guarantee was on in the file, 2 on every grid, so the proxy's spacing and where its points
+  meet the table's rim changed with the grid), and with one proxy spacing on every grid (the
+  finest grid's), which refines the shell with the contact's sampling fixed.
 """
 
 from __future__ import annotations
@@ -224,7 +226,7 @@ def _distances(runs, grids):
 
 def refinement(sec, grids, t_end, dt=0.05, memo=None):
     """The contact tablecloth's interior distance to the finest grid, twice: with the scenario's
-    proxy (2 samples per element: its spacing h / 2 changes with the grid) and with one proxy
+    proxy (the guarantee's choice, per grid) and with one proxy
     spacing on every grid (the finest grid's h / 2; the proxy points then lie at the same
     parameters on every grid), which refines the shell alone."""
     finest = max(grids)
@@ -254,7 +256,7 @@ def refinement(sec, grids, t_end, dt=0.05, memo=None):
             )
         )
         what = (
-            "the scenario's proxy (2 samples per element)"
+            "the scenario's proxy (its samples per element chosen by the guarantee)"
             if spacing is None
             else f"one proxy spacing, {spacing:g}, on every grid"
         )

@@ -128,7 +128,9 @@ DIAGNOSES = (
     Diagnosis(
         "the proxy's rim sampling",
         r"^contact tablecloth t=[^ ]+: smallest shrink of the interior distance per refinement$",
-        "The collision proxy samples the surface at 2 points per element, so its spacing, h / 2, and where its "
+        "Measured with 2 samples per element on every grid, before the guarantee was on in the tablecloth's file "
+        "(with it the proxy's samples per element are chosen per grid, 5, 4, 3, 2 on 11, 16, 21, 31 nodes). "
+        "The collision proxy sampled the surface at 2 points per element, so its spacing, h / 2, and where its "
         "points fall on the table's rounded rim (radius of curvature 1.5) change from grid to grid: a flat proxy "
         "triangle dips into the rim by up to h_p^2 / (8 rho) (h_p its longest edge, sqrt 2 h / 2), 0.67 on 16 x 16 "
         "and 0.375 on 21 x 21 against dhat "

@@ -177,12 +177,14 @@ class Contact:
         return self
 
     def _proxy(self, shell):
-        """The collision proxy: ``per_element`` given, or chosen (from 2 up to 8) as the
+        """The collision proxy: ``per_element`` given, or chosen (from 2 up to 16) as the
         smallest whose dip into the most curved analytic obstacle, h_p^2 / (8 rho), is at most
         dhat / 2 (a larger dip would take most of the barrier's room; it is folded into the
-        gaps), and with self-contact the finest that keeps the room between dhat and the
-        shortest proxy edge / sqrt 2 at least dhat / 4 (neighbouring triangles must start outside
-        each other's barrier; the chord error falls as the spacing squared)."""
+        gaps), and with self-contact the finest up to 8 (further only while the dip is larger)
+        that keeps the room between dhat and the shortest proxy edge / sqrt 2 at least dhat / 4
+        (neighbouring triangles must start outside each other's barrier; the chord error falls
+        as the spacing squared). Up to 8 before 2026-12-17: the SI tablecloth on 7 x 7 nodes
+        then kept a dip of 21 mm, above its 6.5 mm start gap, and missed from its start."""
         if self.per_element is not None:
             return Proxy(shell, self.per_element)
         from .chordbound import obstacle_dip
@@ -196,9 +198,9 @@ class Contact:
             shortest = float(np.linalg.norm(rest[px.edges[:, 0]] - rest[px.edges[:, 1]], axis=1).min())
             return shortest / math.sqrt(2) >= 1.25 * self.dhat
 
-        for p in range(3, 9):
+        for p in range(3, 17):
             dip = max((obstacle_dip(o, proxy.spacing) for o in self.obstacles), default=0.0)
-            if dip <= 0.5 * self.dhat and not self.self_contact:
+            if dip <= 0.5 * self.dhat and (not self.self_contact or p > 8):
                 break
             finer = Proxy(shell, p)
             if self.self_contact and not fits_self(finer):
@@ -458,20 +460,39 @@ class Contact:
     def frame_fields(self, shell, state, per_element=2):
         """Point data for output frames on ``sample_grid(shell, per_element)``: contact_gap, the
         distance to the nearest obstacle minus the offset [length] (inf: none), and
-        contact_pressure = kappa |b'(gap)| / dhat, the barrier's pressure there [pressure]."""
+        contact_pressure = kappa |b'(d)| / dhat, the barrier's pressure there [pressure], at the
+        gap the barrier sees, d = gap - margin (with the guarantee: the margins of the proxy,
+        interpolated linearly in the parameters to the frame's points; d kept >= 1e-6 dhat)."""
         from ..sampling import sample_grid
 
         A1, A2 = sample_grid(shell, per_element)
         x = shell.evaluate(state, A1.ravel(), A2.ravel()).reshape(-1, 3)
         t = getattr(state, "t", self.time) or 0.0
+        margins = {id(o): mg for m in self.models if hasattr(m, "margins") for o, mg in zip(m.obstacles, m.margins)}
         gap = np.full(len(x), np.inf)
+        seen = np.full(len(x), np.inf)
         for o in self.obstacles:
             if hasattr(o, "distance"):
-                gap = np.minimum(gap, o.distance(x, t, hessian=False)[0] - self.offset)
-        _, b1, _ = barrier(np.where(np.isfinite(gap), gap, 2 * self.dhat), self.dhat)
+                raw = o.distance(x, t, hessian=False)[0] - self.offset
+                gap = np.minimum(gap, raw)
+                seen = np.minimum(seen, raw - self._on_points(margins.get(id(o), 0.0), A1.ravel(), A2.ravel()))
+        seen = np.maximum(seen, 1e-6 * self.dhat)
+        _, b1, _ = barrier(np.where(np.isfinite(seen), seen, 2 * self.dhat), self.dhat)
         with np.errstate(invalid="ignore"):
             pressure = -self.stiffness * b1 / self.dhat
         return {"contact_gap": np.where(np.isfinite(gap), gap, -1.0), "contact_pressure": pressure}
+
+    def _on_points(self, values, a1, a2):
+        """Per-proxy-point ``values`` (a number: the same everywhere) at parametric points,
+        interpolated linearly on the proxy's parameter grid."""
+        values = np.asarray(values, dtype=float)
+        if values.ndim == 0:
+            return values
+        from scipy.interpolate import RegularGridInterpolator
+
+        grid = (self.proxy.A1[:, 0], self.proxy.A2[0, :])
+        at = RegularGridInterpolator(grid, values.reshape(self.proxy.shape), bounds_error=False, fill_value=None)
+        return at(np.column_stack([a1, a2]))
 
     def summary(self, dofs, time=None, energies=None):
         """The ``contact`` entry of summary.json: minimum distances over the run (to the

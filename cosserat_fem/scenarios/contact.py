@@ -115,12 +115,14 @@ def contact_entry(top, dynamic):
             "per_element",
             "support",
             "guarantee",
+            "chord_margins",
             "self_margin",
         },
     )
     if f.has("dhat") and f.has("distance"):
         raise ScenarioError("contact: give dhat or distance (the same thing), not both")
     key = "dhat" if f.has("dhat") else "distance"
+    guarantee = bool(f.choice("guarantee", (True, False), default=False))
     return {
         "dhat": f.number(key, required=True, low=0.0, low_open=True),
         "self_friction": f.number("friction", default=0.0, low=0.0),
@@ -129,7 +131,9 @@ def contact_entry(top, dynamic):
         "eps_v": f.number("eps_v", default=None, low=0.0, low_open=True),
         "offset": f.number("offset", default=0.0, low=0.0),
         "per_element": f.number("per_element", default=None, low=1, high=16, integer=True),  # None: 2, or automatic
-        "guarantee": bool(f.choice("guarantee", (True, False), default=False)),
+        "guarantee": guarantee,
+        # with the guarantee: the chord bound folded into the obstacles' gaps too (not only the dip)
+        "chord_margins": bool(f.choice("chord_margins", (True, False), default=guarantee)),
         # with the guarantee: self-contact's chord bounds as each pair's minimum distance (docs/contact.md)
         "self_margin": bool(f.choice("self_margin", (True, False), default=False)),
         "support": f.choice("support", ("contact", "held"), default="contact"),
