@@ -613,3 +613,20 @@ def test_the_workers_preload_names_modules_that_exist():
 
     for name in MODULES:
         assert importlib.import_module(name) is not None
+
+
+def test_the_local_clusters_workers_are_forked_unless_told_otherwise(monkeypatch):
+    """Forked workers share the imports of the process that starts them (a spawned one imports
+    numpy, SciPy, Dask and the package again: docs/sweeps.md); COSSERAT_WORKER_START chooses,
+    and a method the platform lacks is refused by name."""
+    import multiprocessing
+
+    from cosserat_fem.study.cluster import worker_start
+
+    monkeypatch.delenv("COSSERAT_WORKER_START", raising=False)
+    assert worker_start() == ("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+    monkeypatch.setenv("COSSERAT_WORKER_START", "spawn")
+    assert worker_start() == "spawn"
+    monkeypatch.setenv("COSSERAT_WORKER_START", "thread")
+    with pytest.raises(StudyError, match="COSSERAT_WORKER_START='thread' is not a start method"):
+        worker_start()

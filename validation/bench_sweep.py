@@ -15,7 +15,8 @@ the machine's speed falls on all):
   the ideal is the total / 2 and the strict ideal the runs' own times / 2;
 - sweep: ``cosserat_fem.study.sweep`` as a user calls it, with no cluster running: from the call
   to its return (the LocalCluster's start, the workers' imports, the 8 points, the table, the
-  cluster's close), and its ratio to both ideals (issue 18 asks for <= 1.2 x the ideal);
+  cluster's close), and its ratio to both ideals (issue 18 asks for <= 1.2 x the ideal); then
+  the same with the workers spawned instead of forked (``COSSERAT_WORKER_START=spawn``);
 - the per-point overhead: (sweep wall x workers - the points' own run times) / points, the time
   per point that a worker slot was not running a run (start-up shared out, dispatch, the
   result's return, the table's update); and, on a warm cluster, the round trip of a no-op task;
@@ -112,6 +113,21 @@ def fresh_processes(path, values, work, processes):
     return wall, own
 
 
+def _spawned_sweep(sweep, path, values, out, workers):
+    """The sweep's wall time (s) with its workers spawned (fresh interpreters) instead of forked."""
+    saved = os.environ.get("COSSERAT_WORKER_START")
+    os.environ["COSSERAT_WORKER_START"] = "spawn"
+    try:
+        start = time.perf_counter()
+        sweep(path, {"material.xi": values}, out=out, workers=workers, threads=1, progress=False)
+        return time.perf_counter() - start
+    finally:
+        if saved is None:
+            os.environ.pop("COSSERAT_WORKER_START")
+        else:
+            os.environ["COSSERAT_WORKER_START"] = saved
+
+
 def _noop_round_trip(workers):
     """The round trip of a no-op task on a warm LocalCluster of ``workers`` (s)."""
     from distributed import Client
@@ -149,7 +165,7 @@ def main(argv=None):
     load = os.getloadavg()
     print(f"{args.points} runs ({args.nodes} nodes, t_end {args.t_end:g}, dt 0.05) on {args.workers} workers x 1 core")
     print(f"load average at the start: {load[0]:.1f} {load[1]:.1f} {load[2]:.1f} ({os.cpu_count()} CPUs)")
-    ratios = []
+    ratios, spawned, controls = [], [], []
     try:
         for r in range(args.rounds):
             t_serial, (own_serial,) = fresh_processes(str(path), values, work, 1)
@@ -165,10 +181,12 @@ def main(argv=None):
                 progress=False,
             )
             t_sweep = time.perf_counter() - t0
+            t_spawn = _spawned_sweep(sweep, str(path), values, work / f"sweep-spawn-{r}", args.workers)
             t_noop = _noop_round_trip(args.workers)
             own = float(result.table["wall_seconds"].sum())
             overhead = (t_sweep * args.workers - own) / args.points
             ratios.append(t_sweep / ideal)
+            controls.append(t_control / ideal)
             print(f"round {r + 1}:")
             print(
                 f"  serial, one by one in a fresh process on 1 core: {t_serial:.1f} s from its start to its end "
@@ -191,12 +209,28 @@ def main(argv=None):
                 f"  control, {args.workers} fresh plain processes at once (no Dask): {t_control:.1f} s -> "
                 f"{t_control / ideal:.3f} x the ideal; sweep against the control: {t_sweep / t_control:.3f} x"
             )
+            print(
+                f"  the same sweep with spawned workers (COSSERAT_WORKER_START=spawn, the default before "
+                f"2026-12-17's 18th session): {t_spawn:.1f} s -> {t_spawn / ideal:.3f} x the ideal"
+            )
+            spawned.append(t_spawn / ideal)
             print(f"  statuses: {sorted(set(result.table['status']))}")
     finally:
         shutil.rmtree(work, ignore_errors=True)
     load = os.getloadavg()
     print(f"load average at the end: {load[0]:.1f} {load[1]:.1f} {load[2]:.1f}")
     print(f"sweep / ideal over the rounds: {', '.join(f'{x:.3f}' for x in ratios)} (issue 18: <= 1.2)")
+    print(f"with spawned workers: {', '.join(f'{x:.3f}' for x in spawned)}")
+    met = sum(x <= 1.2 for x in ratios)
+    print(f"met (<= 1.2) in {met} of {len(ratios)} round(s)", end="")
+    missed = [(x, c) for x, c in zip(ratios, controls) if x > 1.2]
+    if missed:
+        print(
+            "; the others, with the control (2 plain processes, no Dask) of the same round: "
+            + ", ".join(f"{x:.3f} (control {c:.3f})" for x, c in missed)
+        )
+    else:
+        print()
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@ from contextlib import contextmanager
 from ..errors import StudyError
 from .worker import worker_environment
 
-__all__ = ["client_for", "local_cluster", "machine_cpus", "scheduler_address"]
+__all__ = ["client_for", "local_cluster", "machine_cpus", "scheduler_address", "worker_start"]
 
 _SCHEMES = ("tcp://", "tls://", "ucx://", "ws://", "wss://", "inproc://")
 
@@ -98,7 +98,12 @@ def local_cluster(workers=None, threads=None, *, points=None, dashboard=False):
         # one task per worker thread, none queued behind a running one (with stealing off a queued
         # point could not move to a worker that frees first)
         "distributed.scheduler.worker-saturation": 1.0,
+        "distributed.worker.multiprocessing-method": worker_start(),
     }
+    if quieter["distributed.worker.multiprocessing-method"] == "fork":
+        from .preload import _import_all
+
+        _import_all()  # here once, so that every forked worker starts with a run's imports and caches
     with dask.config.set(quieter):
         cluster = distributed.LocalCluster(
             n_workers=workers,
@@ -112,6 +117,33 @@ def local_cluster(workers=None, threads=None, *, points=None, dashboard=False):
             preload=["cosserat_fem.study.preload"],  # the run's imports beside the worker's start
         )
     return cluster, threads
+
+
+def worker_start():
+    """How the LocalCluster starts its worker processes: "fork" where the platform has it, else
+    "spawn"; ``COSSERAT_WORKER_START=spawn`` (or forkserver) to choose.
+
+    A spawned worker starts a fresh interpreter and imports numpy, SciPy, Dask and the package
+    again (about 2 s of CPU each on this machine, while the cluster starts); a forked one shares
+    what this process has imported. Measured 2026-12-17 (8 points of about 4 s, 2 workers,
+    ``validation/bench_sweep.py``): see docs/sweeps.md. Forking is safe here: the workers set
+    their thread counts at each run (threadpoolctl for MKL and OpenMP, the kernel threads by
+    argument), the kernel thread pools are rebuilt in a forked child (cosserat_fem/threads.py),
+    and a Dask worker starts its own event loop. Before forking, this process makes the imports
+    of a run and warms its caches (``cosserat_fem.study.preload``) once, so that no worker does
+    them again: without that, the first point of each forked worker waited 1.3 s for its imports
+    and ran 1 to 2 s slower than the later ones (numba's cache, MKL, matplotlib's fonts)."""
+    import multiprocessing
+
+    method = os.environ.get("COSSERAT_WORKER_START", "").strip() or "fork"
+    if method not in multiprocessing.get_all_start_methods():
+        if os.environ.get("COSSERAT_WORKER_START", "").strip():
+            raise StudyError(
+                f"COSSERAT_WORKER_START={method!r} is not a start method of this platform; choose one of "
+                f"{', '.join(multiprocessing.get_all_start_methods())}"
+            )
+        method = "spawn"
+    return method
 
 
 def scheduler_address(scheduler):
