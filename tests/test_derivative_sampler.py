@@ -41,7 +41,7 @@ def test_irregular_points_fall_back_to_the_derivatives(rng):
     assert all(np.array_equal(got[d], want[d]) for d in DERIVATIVES)
 
 
-def test_the_chord_bound_by_the_sampler_equals_it_by_the_derivatives(rng):
+def test_the_chord_bound_by_the_sampler_and_its_compiled_loop_equals_it_by_the_derivatives(rng):
     shell, x = _shell_and_state(rng)
     proxy = Proxy(shell, per_element=3)
 
@@ -54,3 +54,7 @@ def test_the_chord_bound_by_the_sampler_equals_it_by_the_derivatives(rng):
         got = chordbound.cell_bounds(shell, x, proxy)
         assert np.abs(got - want).max() <= 1e-12 * want.max()
     assert proxy._chord_sampler[1].fast
+    from cosserat_fem.fem import compiled
+
+    # with numba, the bound above came from the compiled loop (contact/chordloops.py)
+    assert (chordbound._loops() is not None) == (compiled.backend() == "numba")

@@ -52,7 +52,26 @@ def cell_bounds(shell, dofs, proxy):
     s2 = a2[:-1, None] + h2[:, None] * _OFFSETS[None, :]
     P1 = np.broadcast_to(s1[:, None, :, None], (h1.size, h2.size, _K, _K))
     P2 = np.broadcast_to(s2[None, :, None, :], (h1.size, h2.size, _K, _K))
-    D = _sampler(shell, proxy, P1, P2)(dofs)
+    sampler = _sampler(shell, proxy, P1, P2)
+    H1, H2 = h1[:, None], h2[None, :]
+    delta = np.hypot(H1, H2) / (2 * (_K - 1))
+    loops = _loops() if getattr(sampler, "fast", False) else None
+    if loops is not None:  # the same bound in one compiled pass over the samples
+        values, rows = sampler.products(dofs)
+        out = np.empty(h1.size * h2.size)
+        full = np.broadcast_to
+        loops.cell_bounds(
+            values,
+            rows,
+            *sampler.inv_h,
+            _K * _K,
+            np.ascontiguousarray(full(H1, delta.shape)).ravel(),
+            np.ascontiguousarray(full(H2, delta.shape)).ravel(),
+            delta.ravel(),
+            out,
+        )
+        return out.reshape(h1.size, h2.size)
+    D = sampler(dofs)
 
     nu = np.cross(D[(1, 0)], D[(0, 1)])
     nu /= np.maximum(np.linalg.norm(nu, axis=-1, keepdims=True), 1e-300)
@@ -60,8 +79,6 @@ def cell_bounds(shell, dofs, proxy):
     def norm(k):  # |nu . d r|: the normal part (the second fundamental form for k of order 2)
         return np.abs(np.einsum("...i,...i->...", nu, D[k])).reshape(h1.size, h2.size, _K * _K)
 
-    H1, H2 = h1[:, None], h2[None, :]
-    delta = np.hypot(H1, H2) / (2 * (_K - 1))
     n = {}
     for (i, j), third in (((2, 0), ((3, 0), (2, 1))), ((1, 1), ((2, 1), (1, 2))), ((0, 2), ((1, 2), (0, 3)))):
         slope = np.hypot(norm(third[0]), norm(third[1])).max(axis=-1)
@@ -71,6 +88,20 @@ def cell_bounds(shell, dofs, proxy):
 
 #: the derivatives the bound uses: the tangents (the normal), the second and the third
 _DERIVATIVES = ((1, 0), (0, 1), (2, 0), (1, 1), (0, 2), (3, 0), (2, 1), (1, 2), (0, 3))
+
+
+def _loops():
+    """:mod:`cosserat_fem.contact.chordloops` where the compiled kernels are in use
+    (``COSSERAT_KERNEL``, :func:`cosserat_fem.fem.compiled.backend`), else None (numpy)."""
+    from ..fem import compiled
+
+    if compiled.backend() != "numba":
+        return None
+    try:
+        from . import chordloops
+    except Exception:  # numba missing or broken: the numpy path (the element kernels warn)
+        return None
+    return chordloops
 
 
 def _sampler(shell, proxy, P1, P2):

@@ -51,10 +51,21 @@ class DerivativeSampler:
         where[self._elements] = np.arange(self._elements.size)
         self._pick = local.ravel() * self._elements.size + where[e]  # row (local point, element) of a product
         hx, hy = shell.element_sizes[e, 0], shell.element_sizes[e, 1]
+        self.inv_h = (1.0 / hx, 1.0 / hy)  # of each point's element [1 / length]
         self._basis, self._scale = {}, {}
         for p, q in self.derivatives:
             self._basis[(p, q)] = np.ascontiguousarray(basis_2d(s[first], t[first], p, q).T)  # (distinct, 16)
             self._scale[(p, q)] = (1.0 / (hx**p * hy**q))[:, None]
+
+    def products(self, dofs):
+        """The unscaled values behind :meth:`__call__` (fast path only): (values, rows), values
+        of shape (len(derivatives), rows, 3) and rows (npts,), so that derivative k = (p, q) at
+        point i is values[k, rows[i]] * inv_h[0][i]**p * inv_h[1][i]**q."""
+        shell = self.shell
+        c = shell.kernel.local_coefficients(shell._vector(dofs), self._elements)  # (elements, 16, 3)
+        c = np.ascontiguousarray(c.transpose(1, 0, 2)).reshape(16, -1)  # (16, elements * 3)
+        values = np.stack([(self._basis[d] @ c).reshape(-1, 3) for d in self.derivatives])
+        return values, self._pick
 
     def __call__(self, dofs):
         shell = self.shell
