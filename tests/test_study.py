@@ -283,6 +283,15 @@ def test_unreachable_scheduler_is_named_within_its_timeout(strip, tmp_path, monk
         sweep(strip, {"material.xi": [1]}, out=tmp_path / "d", scheduler="tls://127.0.0.1:9", progress=False)
     with pytest.raises(StudyError, match="has no protocol; give tcp://HOST:PORT"):
         sweep(strip, {"material.xi": [1]}, out=tmp_path / "c", scheduler="127.0.0.1:9", progress=False)
+    # a sweep that could not start leaves no folder behind, so that the next one (with the address
+    # fixed and other settings) is not refused as another sweep's (found by review)
+    assert not any((tmp_path / name).exists() for name in "abcd")
+    (tmp_path / "e").mkdir()  # an empty folder the user made stays, empty
+    with pytest.raises(StudyError, match="has no protocol"):
+        sweep(strip, {"material.xi": [1]}, out=tmp_path / "e", scheduler="127.0.0.1:9", progress=False)
+    assert (tmp_path / "e").is_dir() and not any((tmp_path / "e").iterdir())
+    monkeypatch.delenv("DASK_SCHEDULER_ADDRESS")
+    sweep(strip, {"material.xi": [1]}, out=tmp_path / "a", static=True, workers=1, progress=False)  # not refused
 
 
 def test_a_folder_of_another_sweep_is_refused_unless_overwrite(grid, strip, tmp_path):
@@ -615,16 +624,36 @@ def test_the_workers_preload_names_modules_that_exist():
         assert importlib.import_module(name) is not None
 
 
+def test_the_drape_calibration_takes_no_run_settings_it_would_ignore(capsys):
+    """The drape test fixes its runs' settings: calibrate drape refuses --t-end and the like
+    instead of accepting and ignoring them (found by review)."""
+    from cosserat_fem.cli import main
+
+    for flag in (["--t-end", "3"], ["--static"], ["--dt", "0.1"], ["--checkpoint-every", "5"]):
+        with pytest.raises(SystemExit) as err:
+            main(["calibrate", "drape", "--measured-dc", "0.6", "--fabric", "cotton-broadcloth", "--out", "x", *flag])
+        assert err.value.code == 2 and "unrecognized arguments" in capsys.readouterr().err
+
+
 def test_the_local_clusters_workers_are_forked_unless_told_otherwise(monkeypatch):
     """Forked workers share the imports of the process that starts them (a spawned one imports
     numpy, SciPy, Dask and the package again: docs/sweeps.md); COSSERAT_WORKER_START chooses,
     and a method the platform lacks is refused by name."""
-    import multiprocessing
+
+    import sys
+
+    import numpy as np
+    import psutil
 
     from cosserat_fem.study.cluster import worker_start
 
     monkeypatch.delenv("COSSERAT_WORKER_START", raising=False)
-    assert worker_start() == ("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+    assert worker_start() == ("fork" if sys.platform.startswith("linux") else "spawn")
+    # a process holding more than a quarter of a worker's share of the memory spawns its workers:
+    # forked, each would count this process's pages against its own memory limit
+    big = np.ones(int(0.3 * psutil.virtual_memory().total / 64 / 8))  # 0.3 x the share of 64 workers
+    assert worker_start(64) == "spawn" and worker_start(1) == ("fork" if sys.platform.startswith("linux") else "spawn")
+    del big
     monkeypatch.setenv("COSSERAT_WORKER_START", "spawn")
     assert worker_start() == "spawn"
     monkeypatch.setenv("COSSERAT_WORKER_START", "thread")

@@ -20,7 +20,9 @@ def _positive_int(text):
     return n
 
 
-def _run_options(p):
+def _run_options(p, points=True):
+    """The folder and cluster options, and with ``points`` the run settings of every point (the
+    drape calibration has none: the drape test fixes them)."""
     p.add_argument("--out", required=True, help="the sweep (or calibration) folder")
     p.add_argument(
         "--scheduler",
@@ -34,6 +36,9 @@ def _run_options(p):
     )
     p.add_argument("--threads", type=_positive_int, default=None, help="cores per run (default: the CPUs / workers)")
     p.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for --scheduler (default 10)")
+    p.add_argument("--overwrite", action="store_true", help="replace a folder made by another sweep definition")
+    if not points:
+        return
     p.add_argument("--static", action="store_true", help="solve each point for its rest state")
     p.add_argument("--t-end", type=float, default=None, help="simulated duration of every point")
     p.add_argument("--dt", type=float, default=None, help="time step of every point")
@@ -41,7 +46,6 @@ def _run_options(p):
     p.add_argument(
         "--checkpoint-every", type=int, default=50, metavar="N", help="checkpoint every N steps (default 50)"
     )
-    p.add_argument("--overwrite", action="store_true", help="replace a folder made by another sweep definition")
 
 
 def add_commands(sub):
@@ -97,7 +101,7 @@ def add_commands(sub):
     drape.add_argument("--rtol", type=float, default=0.01, help="relative width of the final bracket (default 0.01)")
     drape.add_argument("--max-rounds", type=_positive_int, default=8, help="rounds of evaluations (default 8)")
     drape.add_argument("--per-round", type=_positive_int, default=None, help="evaluations per round (default: workers)")
-    _run_options(drape)
+    _run_options(drape, points=False)
     drape.set_defaults(func=_calibrate_drape)
 
     plot = sub.choices.get("plot")
@@ -209,7 +213,7 @@ def _calibrate_drape(args):
             lo, hi = (float(v) for v in bounds.split(","))
         except ValueError:
             raise StudyError(f"--vary takes material.xi or material.xi=LOW,HIGH [N m], got {args.vary!r}") from None
-    options = {k: v for k, v in _run_kwargs(args).items() if k in ("scheduler", "workers", "threads", "timeout")}
+    options = {k: getattr(args, k) for k in ("scheduler", "workers", "threads", "timeout")}
     result = calibrate_drape(
         args.measured_dc,
         args.fabric,

@@ -98,7 +98,7 @@ def local_cluster(workers=None, threads=None, *, points=None, dashboard=False):
         # one task per worker thread, none queued behind a running one (with stealing off a queued
         # point could not move to a worker that frees first)
         "distributed.scheduler.worker-saturation": 1.0,
-        "distributed.worker.multiprocessing-method": worker_start(),
+        "distributed.worker.multiprocessing-method": worker_start(workers),
     }
     if quieter["distributed.worker.multiprocessing-method"] == "fork":
         from .preload import _import_all
@@ -119,9 +119,17 @@ def local_cluster(workers=None, threads=None, *, points=None, dashboard=False):
     return cluster, threads
 
 
-def worker_start():
-    """How the LocalCluster starts its worker processes: "fork" where the platform has it, else
-    "spawn"; ``COSSERAT_WORKER_START=spawn`` (or forkserver) to choose.
+def worker_start(workers=1):
+    """How a LocalCluster of ``workers`` starts its worker processes: "fork" on Linux while this
+    process is small (below a quarter of a worker's share of the memory), else "spawn";
+    ``COSSERAT_WORKER_START=spawn`` (or fork, forkserver) to choose.
+
+    Why the memory test: a forked worker's resident memory counts the pages it shares with this
+    process, and Dask pauses a worker at 80 % of its memory limit (the machine's memory / the
+    workers) and kills it at 95 %; forked from a process holding 2 GB, every worker reported
+    2.17 GB, and with the pause lowered to match, a sweep hung where spawned workers finished
+    (found by review, 2026-12-17). Not on macOS or Windows, where Python itself starts processes
+    by spawn (fork is unsafe with their system libraries).
 
     A spawned worker starts a fresh interpreter and imports numpy, SciPy, Dask and the package
     again (about 2 s of CPU each on this machine, while the cluster starts); a forked one shares
@@ -134,16 +142,26 @@ def worker_start():
     them again: without that, the first point of each forked worker waited 1.3 s for its imports
     and ran 1 to 2 s slower than the later ones (numba's cache, MKL, matplotlib's fonts)."""
     import multiprocessing
+    import sys
 
-    method = os.environ.get("COSSERAT_WORKER_START", "").strip() or "fork"
-    if method not in multiprocessing.get_all_start_methods():
-        if os.environ.get("COSSERAT_WORKER_START", "").strip():
+    chosen = os.environ.get("COSSERAT_WORKER_START", "").strip()
+    if chosen:
+        if chosen not in multiprocessing.get_all_start_methods():
             raise StudyError(
-                f"COSSERAT_WORKER_START={method!r} is not a start method of this platform; choose one of "
+                f"COSSERAT_WORKER_START={chosen!r} is not a start method of this platform; choose one of "
                 f"{', '.join(multiprocessing.get_all_start_methods())}"
             )
-        method = "spawn"
-    return method
+        return chosen
+    if not sys.platform.startswith("linux"):
+        return "spawn"
+    try:
+        import psutil  # a dependency of distributed
+
+        own = psutil.Process().memory_info().rss
+        share = psutil.virtual_memory().total / max(1, int(workers))
+    except Exception:
+        return "spawn"
+    return "fork" if own < 0.25 * share else "spawn"
 
 
 def scheduler_address(scheduler):

@@ -115,6 +115,16 @@ class SweepFolder:
         for name in (DEFINITION, "results.parquet", "results.csv"):
             (path / name).unlink(missing_ok=True)
 
+    def discard(self, remove_folder=True):
+        """Remove what :meth:`prepare` wrote (a sweep that could not start), and with
+        ``remove_folder`` the folder itself if nothing else is in it."""
+        self._clear(self.path)
+        if remove_folder:
+            try:
+                self.path.rmdir()
+            except OSError:
+                pass
+
     def point_folder(self, index):
         return self.path / self.definition["points"][index]["folder"]
 

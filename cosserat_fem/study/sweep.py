@@ -98,6 +98,8 @@ def sweep(
         "run": run,
         "points": [{"index": i, "folder": f"points/{i:04d}", "parameters": p} for i, p in enumerate(pts)],
     }
+    existed = Path(out).exists()
+    fresh = not (existed and Path(out).is_dir() and any(Path(out).iterdir()))
     folder = SweepFolder.prepare(out, definition, overwrite=overwrite)
     rows, todo = {}, []
     for i in range(len(pts)):
@@ -119,6 +121,7 @@ def sweep(
     if reused:
         bar.message(f"sweep {folder.path}: {len(reused)} of {len(pts)} points already done, {len(todo)} to run")
     computed = []
+    connected = discarded = False
     try:
         if todo:
             tasks = {
@@ -140,17 +143,24 @@ def sweep(
                 security=security,
                 dashboard=dashboard,
             ) as (client, per_run, dashboard):
+                connected = True
                 if dashboard:
                     bar.message(f"Dask dashboard: {dashboard}")
                 hosts = workers_per_host(client)
                 for task in tasks.values():
                     task.update(threads=per_run, workers_per_host=hosts)
                 _collect(client, tasks, pts, folder, rows, computed, bar, on_point)
+    except StudyError:
+        if fresh and not connected:  # no scheduler to run on: leave no sweep folder behind
+            folder.discard(remove_folder=not existed)
+            discarded = True
+        raise
     finally:
         if computed:
             bar.update(force=True)
         bar.close()
-        table = folder.write_table(rows)
+        if not discarded:
+            table = folder.write_table(rows)
     return SweepResult(folder.path, table, computed=computed, reused=reused)
 
 
