@@ -17,7 +17,17 @@ from pathlib import Path
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
-from . import benchmarks, contact_checks, drape, energy_checks, geometry_checks, renders, resolved, shapes  # noqa: E402
+from . import (  # noqa: E402
+    benchmarks,
+    calibrate_drape_roundtrip,
+    contact_checks,
+    drape,
+    energy_checks,
+    geometry_checks,
+    renders,
+    resolved,
+    shapes,
+)
 from .common import SECTION_ORDER  # noqa: E402
 from .memo import Memo  # noqa: E402
 from .runs import Runner  # noqa: E402
@@ -65,6 +75,7 @@ CONFIG = {
         ],
         # none: a drape takes minutes even on the coarsest mesh (the full mode runs them)
         "drape": (),
+        "calibration": False,  # 13 drapes, about 2 minutes
     },
     "full": {
         "dt_newmark": 0.1,
@@ -126,6 +137,8 @@ CONFIG = {
         ],
         # mesh sizes [m] of the drape test, coarse to fine (the bending lengths are 19 and 21 mm)
         "drape": (0.05, 0.04, 0.03, 0.02),
+        # the drape calibration's round trip (issue 18)
+        "calibration": True,
     },
 }
 
@@ -145,6 +158,7 @@ LABELS = (
     "contact",
     "renders",
     "drape",
+    "calibration",
 )
 #: where each mode writes by default: the committed report is the full mode's only
 DEFAULT_OUT = {"full": Path(__file__).parent / "report", "quick": Path(__file__).parent / "report-quick"}
@@ -220,6 +234,7 @@ def main(argv=None):
         ("contact", lambda: contact_checks.contact_section(cfg["contact"], memo)),
         ("renders", lambda: renders.renders(runner, cfg["renders"], out, cfg.get("render_panels", renders.PANELS))),
         ("drape", lambda: drape.drape(cfg["drape"], out)),
+        ("calibration", lambda: calibrate_drape_roundtrip.section(cfg["calibration"], out)),
     ]
     assert tuple(label for label, _ in steps) == LABELS
     sections = []
@@ -503,6 +518,7 @@ QUESTIONS = {
     "Mainardi-Codazzi residual over time": "Does the Mainardi-Codazzi residual shrink under refinement?",
     "The effect of phi: folds and creases": "What does phi do to folds and creases (the paper's claims)?",
     drape.TITLE: "Does the drape test predict measured drape coefficients and node counts (issue 17)?",
+    calibrate_drape_roundtrip.TITLE: "Does the drape calibration recover a known bending rigidity (issue 18)?",
 }
 
 

@@ -37,6 +37,7 @@ SECTION_ORDER = (
     "Contact: no interpenetration on any frame, and the refinement of the contact drape",
     "Renders: FEM and FD side by side",
     "The Cusick drape test against measured fabrics",
+    "Calibration by drape: the round trip of a simulated drape coefficient (issue 18)",
 )
 
 

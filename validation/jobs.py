@@ -40,6 +40,7 @@ COST = {
         "contact": 11,
         "renders": 25,
         "drape": 1,
+        "calibration": 1,
     },
     "full": {
         "benchmarks": 180,
@@ -55,6 +56,7 @@ COST = {
         "contact": 2100,
         "renders": 200,
         "drape": 2400,
+        "calibration": 240,
     },
 }
 
