@@ -15,6 +15,7 @@ then gives bit-identical results on the same machine with the same number of thr
 from __future__ import annotations
 
 import ctypes
+import functools
 import os
 import warnings
 from types import SimpleNamespace
@@ -58,6 +59,7 @@ def _pardiso_library():
     return PyPardisoSolver
 
 
+@functools.lru_cache(maxsize=1)
 def _locate_mkl_rt():
     """Tell pypardiso where MKL's runtime library is (``PYPARDISO_MKL_RT``), once per process.
 
@@ -69,9 +71,6 @@ def _locate_mkl_rt():
     one pypardiso's own search takes (the shortest matching path that loads), looked for first
     directly in lib*/ and only then recursively; a value the user set, or a library that
     find_library finds, is left to pypardiso."""
-    if _mkl_rt["done"]:
-        return
-    _mkl_rt["done"] = True
     if os.environ.get("PYPARDISO_MKL_RT"):
         return
     from ctypes.util import find_library
@@ -91,9 +90,6 @@ def _locate_mkl_rt():
                     continue
                 os.environ["PYPARDISO_MKL_RT"] = path  # also for the processes started from this one
                 return
-
-
-_mkl_rt = {"done": False}
 
 
 def available_backends():

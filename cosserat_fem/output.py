@@ -69,6 +69,11 @@ def atomic_write_text(path, text):
     _atomic(path, lambda f: f.write(text))
 
 
+def atomic_write_npz(path, arrays):
+    """``np.savez`` of {name: array} to ``path``, atomically (:func:`_atomic`)."""
+    _atomic(path, lambda f: np.savez(f, **arrays), mode="wb")
+
+
 def frame_data(shell, state, per_element=2):
     """Points (m, 3), quads (c, 4) (triangles (c, 3) on a triangle mesh) and point data of a
     state on a refined sample grid.
@@ -185,8 +190,8 @@ def save_checkpoint(folder, checkpoint, *, entries, settings):
         "entries": [list(e) for e in entries],
         "settings": settings,
     }
-    arrays["meta"] = np.array(json.dumps(meta, default=_json_default))
-    _atomic(Path(folder) / CHECKPOINT, lambda f: np.savez(f, **arrays), mode="wb")
+    arrays["meta"] = np.array(json.dumps(meta, default=json_default))
+    atomic_write_npz(Path(folder) / CHECKPOINT, arrays)
 
 
 def load_checkpoint(folder):
@@ -227,10 +232,11 @@ def load_checkpoint(folder):
 
 
 def write_summary(folder, summary):
-    atomic_write_text(Path(folder) / "summary.json", json.dumps(summary, indent=2, default=_json_default))
+    atomic_write_text(Path(folder) / "summary.json", json.dumps(summary, indent=2, default=json_default))
 
 
-def _json_default(obj):
+def json_default(obj):
+    """json.dumps' ``default``: numpy arrays as lists, numpy scalars as numbers."""
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, np.generic):

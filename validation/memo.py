@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+
+from cosserat_fem.output import atomic_write_npz, atomic_write_text, json_default
 
 __all__ = ["Memo", "code_fingerprint"]
 
@@ -38,15 +39,6 @@ def code_fingerprint():
     return h.hexdigest()
 
 
-def _plain(v):
-    """numpy scalars and arrays as JSON's numbers and lists (json.dumps' default)."""
-    if isinstance(v, np.generic):
-        return v.item()
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    raise TypeError(f"{type(v).__name__} is not JSON-serialisable: store it as an array")
-
-
 class Memo:
     """``memo.get(kind, args, compute)``: compute's result for these args, stored or computed now.
 
@@ -64,7 +56,7 @@ class Memo:
         self.reused = 0
 
     def _paths(self, kind, args):
-        key = json.dumps({"kind": kind, "args": args, "code": code_fingerprint()}, sort_keys=True, default=_plain)
+        key = json.dumps({"kind": kind, "args": args, "code": code_fingerprint()}, sort_keys=True, default=json_default)
         digest = hashlib.sha256(key.encode()).hexdigest()[:20]
         return self.folder / f"{kind}-{digest}.json", self.folder / f"{kind}-{digest}.npz"
 
@@ -86,11 +78,7 @@ class Memo:
             return meta, arrays  # a run that stopped is not kept: a rerun tries it again
         self.folder.mkdir(parents=True, exist_ok=True)
         if arrays:
-            tmp = arr_path.with_name(arr_path.stem + ".tmp.npz")
-            np.savez(tmp, **arrays)
-            os.replace(tmp, arr_path)
-        text = json.dumps({"value": meta, "_arrays": bool(arrays), "args": args}, default=_plain)
-        tmp = meta_path.with_suffix(".tmp")
-        tmp.write_text(text)
-        os.replace(tmp, meta_path)  # last: the .json's presence means both files are whole
+            atomic_write_npz(arr_path, arrays)
+        text = json.dumps({"value": meta, "_arrays": bool(arrays), "args": args}, default=json_default)
+        atomic_write_text(meta_path, text)  # last: the .json's presence means both files are whole
         return json.loads(text)["value"], arrays  # as a later reuse returns it (numpy scalars as numbers)

@@ -59,17 +59,8 @@ def cell_bounds(shell, dofs, proxy):
     if loops is not None:  # the same bound in one compiled pass over the samples
         values, rows = sampler.products(dofs)
         out = np.empty(h1.size * h2.size)
-        full = np.broadcast_to
-        loops.cell_bounds(
-            values,
-            rows,
-            *sampler.inv_h,
-            _K * _K,
-            np.ascontiguousarray(full(H1, delta.shape)).ravel(),
-            np.ascontiguousarray(full(H2, delta.shape)).ravel(),
-            delta.ravel(),
-            out,
-        )
+        cells1, cells2 = (np.ascontiguousarray(np.broadcast_to(H, delta.shape)).ravel() for H in (H1, H2))
+        loops.cell_bounds(values, rows, *sampler.inv_h, _K * _K, cells1, cells2, delta.ravel(), out)
         return out.reshape(h1.size, h2.size)
     D = sampler(dofs)
 

@@ -73,12 +73,10 @@ class DerivativeSampler:
             order = max(p + q for p, q in self.derivatives)
             out = shell.derivatives(dofs, *self._a, order=order)
             return {d: out[d].reshape(self.shape + (3,)) for d in self.derivatives}
-        c = shell.kernel.local_coefficients(shell._vector(dofs), self._elements)  # (elements, 16, 3)
-        c = np.ascontiguousarray(c.transpose(1, 0, 2)).reshape(16, -1)  # (16, elements * 3)
+        values, rows = self.products(dofs)
         out = {}
-        for d in self.derivatives:
-            values = (self._basis[d] @ c).reshape(-1, 3)  # (distinct * elements, 3): one product
-            picked = np.take(values, self._pick, axis=0)
+        for k, d in enumerate(self.derivatives):
+            picked = np.take(values[k], rows, axis=0)
             picked *= self._scale[d]
             out[d] = picked.reshape(self.shape + (3,))
         return out
