@@ -183,3 +183,44 @@ def test_a_self_margin_capped_at_a_commit_never_shrinks_and_stays_below_the_dist
     assert len(both) > 10
     for k in both:
         assert second[k][0] >= first[k][0] and second[k][0] < second[k][1]
+
+
+def test_the_candidates_floor_skips_only_what_a_fresh_check_would_find_empty_or_clear():
+    """The folded sheet with its layers 0.127 apart (no pair within dhat = 0.035 + the margin):
+    the kept candidates' floor gives an empty collision set where ipctk's own broad phase and
+    narrow phase find none, and a state near the accepted one clear without ipctk's intersection
+    test; the upper layer pushed through the lower is not clear (the test runs and finds it), and
+    the squeezed fold (layers 0.02 apart, inside dhat) gets its pairs."""
+    contact, model, squeezed = _squeezed_fold()
+    x0 = contact.proxy.points(contact.shell.rest_dofs)
+    ipc = model.ipc
+    calls = {"has_intersections": 0}
+
+    class Counting:
+        def __getattr__(self, name):
+            return getattr(ipc, name)
+
+        def has_intersections(self, *args):
+            calls["has_intersections"] += 1
+            return ipc.has_intersections(*args)
+
+    model.ipc = Counting()
+    model.commit(x0, 0.0)  # the accepted state (rest: free of intersections)
+    rng = np.random.default_rng(5)
+    x = x0 + 0.3 * model.margin * rng.uniform(-1, 1, x0.shape) / math.sqrt(3)
+    B, _, g, _ = model.terms(x, 0.0, None, False)
+    fresh = ipc.NormalCollisions()
+    fresh.build(model.mesh, np.asfortranarray(x), contact.dhat, 0.0, model.broad)
+    print(f"floor {model._floor:.4f}, dhat + margin {contact.dhat + model.margin:.4f}, fresh pairs {len(fresh)}")
+    assert len(fresh) == 0 and B == 0.0 and not g.any()
+    assert model.stats["floor_skips"] >= 1
+    assert model.clear(x, 0.0) and calls["has_intersections"] == 0
+    assert model.max_step(x0, x, 0.0) == 1.0
+    upper = (x0[:, 2] > 0.1) & (x0[:, 1] < 0.5)
+    through = x0.copy()
+    through[upper, 2] -= 0.2  # half the upper layer 0.07 below the lower: the sheet crosses it
+    assert ipc.has_intersections(model.mesh, np.asfortranarray(through), model.broad)
+    assert not model.clear(through, 0.0) and calls["has_intersections"] == 1
+    assert model.max_step(x0, through, 0.0) < 1.0
+    B, _, _, _ = model.terms(squeezed, 0.0, None, False)
+    assert B > 0  # the squeezed layers are within dhat: not skipped

@@ -26,6 +26,7 @@ class ObstacleContact:
     def __init__(self, obstacles):
         self.obstacles = obstacles
         self.lag = [None] * len(obstacles)
+        self._kept = {}  # obstacle index -> its last distances (_raw)
         self.friction_force = np.zeros(3)  # total friction force on the cloth over the last accepted step
 
     def bind(self, contact, problem):
@@ -40,9 +41,18 @@ class ObstacleContact:
         self.started = False  # the first commit sets the margins at once (the start is clear)
 
     def _raw(self, o, x, t, hessian=False):
-        """The proxy points' gaps phi - offset (without the margins), normals, Hessians of phi."""
+        """The proxy points' gaps phi - offset (without the margins), normals, Hessians of phi.
+        The last result of each obstacle is kept: a Newton iteration asks for the same state
+        again (the barrier's terms, then the step bound from there; the commit's margins, lag
+        and report). Its arrays are shared: callers do not write into them."""
+        k = self.obstacles.index(o)
+        kept = self._kept.get(k)  # (t, x, gaps, normals, Hessians or None)
+        if kept is not None and kept[0] == t and (kept[4] is not None or not hessian) and np.array_equal(kept[1], x):
+            return kept[2], kept[3], kept[4] if hessian else None
         phi, n, H = o.distance(x, t, hessian)
-        return phi - self.c.offset, n, H
+        out = phi - self.c.offset
+        self._kept[k] = (t, np.array(x, dtype=float), out, n, H)
+        return out, n, H
 
     def _gaps(self, o, x, t, hessian=False):
         """The gaps the barrier sees: phi - offset - margin (the margins fixed since the last
@@ -248,7 +258,7 @@ class ObstacleContact:
             lam = -c.scale * w[act] * b1  # normal force magnitude per point [force]
             nn = n[act]
             P = np.eye(3) - nn[:, :, None] * nn[:, None, :]
-            phi = self._raw(o, x[act], t)[0] + c.offset
+            phi = raw[act] + c.offset  # the distances of the active points
             surface = x[act] - phi[:, None] * nn  # closest obstacle points
             t0 = t
 

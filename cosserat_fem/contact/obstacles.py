@@ -200,14 +200,15 @@ class _RoundedCore(Obstacle):
     within ``rounding`` of C, so phi(x) = dist(x, C) - rounding. Outside C the Hessian of the
     distance is (I - n n^T - Dp) / dist, Dp the derivative of the closest-point map."""
 
-    def _closest(self, X):
-        """(p (n, 3), Dp (n, 3, 3), inside depth (n,) (> 0 inside C), inward face normal (n, 3))."""
+    def _closest(self, X, derivative=True):
+        """(p (n, 3), Dp (n, 3, 3) or None without ``derivative``, inside depth (n,) (> 0
+        inside C), inward face normal (n, 3))."""
         raise NotImplementedError
 
     def local_distance(self, X, hessian=True):
-        p, Dp, depth, face = self._closest(X)
+        p, Dp, depth, face = self._closest(X, hessian)
         r = X - p
-        dist = np.linalg.norm(r, axis=1)
+        dist = np.sqrt(np.einsum("ij,ij->i", r, r))
         out = dist > 1e-12 * (1.0 + np.abs(X).max(initial=1.0))
         n = np.where(out[:, None], r / np.maximum(dist, 1e-300)[:, None], face)
         phi = np.where(out, dist, -depth) - self.rounding
@@ -240,21 +241,23 @@ class Cylinder(_RoundedCore):
                 f"{self.name}: rounding = {rounding:g} must be smaller than the radius and half the depth"
             )
 
-    def _closest(self, X):
+    def _closest(self, X, derivative=True):
         R, top = self.radius - self.rounding, self.height - self.rounding
         bottom = self.height - self.depth + self.rounding
         q = X[:, :2] - self.center
-        rho = np.linalg.norm(q, axis=1)
+        rho = np.sqrt(np.einsum("ij,ij->i", q, q))
         e = q / np.maximum(rho, 1e-300)[:, None]
         rim = rho > R
         p = X.copy()
         p[:, :2] = np.where(rim[:, None], self.center + R * e, X[:, :2])
         p[:, 2] = np.clip(X[:, 2], bottom, top)
-        Dp = np.zeros((X.shape[0], 3, 3))
-        et = np.column_stack([-e[:, 1], e[:, 0], np.zeros(len(X))])
-        Dp[rim] = (R / rho[rim])[:, None, None] * et[rim, :, None] * et[rim, None, :]
-        Dp[~rim, 0, 0] = Dp[~rim, 1, 1] = 1.0
-        Dp[:, 2, 2] = ((X[:, 2] > bottom) & (X[:, 2] < top)).astype(float)
+        Dp = None
+        if derivative:
+            Dp = np.zeros((X.shape[0], 3, 3))
+            et = np.column_stack([-e[:, 1], e[:, 0], np.zeros(len(X))])
+            Dp[rim] = (R / rho[rim])[:, None, None] * et[rim, :, None] * et[rim, None, :]
+            Dp[~rim, 0, 0] = Dp[~rim, 1, 1] = 1.0
+            Dp[:, 2, 2] = ((X[:, 2] > bottom) & (X[:, 2] < top)).astype(float)
         side, up, down = R - rho, top - X[:, 2], X[:, 2] - bottom
         depth = np.minimum(np.minimum(side, up), down)
         face = np.where((up <= side)[:, None], [0.0, 0.0, 1.0], np.column_stack([e, np.zeros(len(X))]))
@@ -312,13 +315,15 @@ class Box(_RoundedCore):
         hi = np.array([self.center[0] + h[0], self.center[1] + h[1], self.height - self.rounding])
         return lo, hi
 
-    def _closest(self, X):
+    def _closest(self, X, derivative=True):
         lo, hi = self._bounds()
         p = np.clip(X, lo, hi)
-        inside_axis = (X > lo) & (X < hi)
-        Dp = np.zeros((X.shape[0], 3, 3))
-        for i in range(3):
-            Dp[:, i, i] = inside_axis[:, i]
+        Dp = None
+        if derivative:
+            inside_axis = (X > lo) & (X < hi)
+            Dp = np.zeros((X.shape[0], 3, 3))
+            for i in range(3):
+                Dp[:, i, i] = inside_axis[:, i]
         gaps = np.concatenate([X - lo, hi - X], axis=1)  # (n, 6)
         depth = gaps.min(axis=1)
         normals = np.concatenate([-np.eye(3), np.eye(3)])

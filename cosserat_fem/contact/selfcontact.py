@@ -21,7 +21,16 @@ triangle or edge is a convex combination of its vertices, so it moves at most as
 farthest of them, and the distance of two primitives changes by at most twice that, so a pair
 within dhat now was within dhat + margin at x_b. The step bound reuses them when both ends of
 the step are within margin / 2 of x_b (along a straight step every point stays within the
-larger of its two displacements), else it runs ipctk's own broad phase.
+larger of its two displacements), else it runs ipctk's own broad phase. With the candidates
+goes their floor: the smallest distance of any candidate pair at x_b (or dhat + reach + margin
+when none is that close; a pair that is not a candidate was farther than that). At a state
+whose points are at most m from x_b every pair is at least floor - 2 m apart, so while that
+exceeds dhat + reach the collision set is empty without a narrow phase; while it stays > 0 along
+a straight step, no step bound is needed, and a state reached that way from an accepted one
+(free of intersections) is free of them too: an intersection can only begin where an edge
+touches a triangle, an edge-edge or vertex-face distance of 0. (A draped tablecloth's
+self-contact has no pair within dhat at all; its collision builds and intersection tests were
+15 % of the run.)
 
 The guarantee (docs/contact.md): the true surface over a proxy cell is within the cell's chord
 bound b of the proxy (``chordbound``), so two patches cannot cross while their proxy primitives
@@ -102,7 +111,9 @@ class SelfContact:
         self.margin = max(0.05 * contact.dhat, min(contact.dhat, 0.5 * (spacing / math.sqrt(2) - contact.dhat)))
         self._base = None  # positions the candidates were built at
         self._candidates = None
-        self.stats = {"builds": 0, "reuses": 0, "ccd_reuses": 0, "ccd_full": 0, "ccd_skipped": 0}
+        self._floor = -math.inf  # the candidates' smallest pair distance where they were built
+        self._committed = None  # the last accepted state's proxy points (free of intersections)
+        self.stats = {"builds": 0, "reuses": 0, "ccd_reuses": 0, "ccd_full": 0, "ccd_skipped": 0, "floor_skips": 0}
         self.F, self.E = F, E
         self.vertex_bound = np.zeros(self.proxy.count)  # safety x the chord bound per proxy point
         self.reach = 0.0  # the largest pair dmin: pairs are collected within dhat + reach
@@ -122,20 +133,41 @@ class SelfContact:
         return float(np.sqrt(np.einsum("ij,ij->i", x - self._base, x - self._base).max()))
 
     def _candidates_at(self, x):
-        if self._moved(x) > 0.5 * self.margin or self.reach > self._built_reach:
+        """The kept candidates, rebuilt at x when a point moved more than margin / 2 from where
+        they were built (or the reach grew), and how far the points are from there."""
+        moved = self._moved(x)
+        if moved > 0.5 * self.margin or self.reach > self._built_reach:
+            X = np.asfortranarray(x)
             cand = self.ipc.Candidates()
-            cand.build(self.mesh, np.asfortranarray(x), 0.5 * (self.c.dhat + self.reach + self.margin), self.broad)
+            cover = self.c.dhat + self.reach + self.margin  # every pair within cover is a candidate
+            cand.build(self.mesh, X, 0.5 * cover, self.broad)
             self._candidates, self._base = cand, np.array(x, dtype=float)
             self._built_reach = self.reach
+            col = self.ipc.NormalCollisions()
+            col.build(cand, self.mesh, X, cover, 0.0)
+            self._floor = min(cover, math.sqrt(col.compute_minimum_distance(self.mesh, X))) if len(col) else cover
             self.stats["builds"] += 1
+            moved = 0.0
         else:
             self.stats["reuses"] += 1
-        return self._candidates
+        return self._candidates, moved
+
+    def _apart(self, x):
+        """A lower bound on every pair's distance at x: the kept candidates' floor less twice
+        the farthest a point is from where they were built (-inf before any). It holds at any x,
+        covered or not (a pair that is not a candidate was farther than the floor there), and
+        along a straight step the smaller of its two ends' bounds holds (no point gets farther
+        from where the candidates were built than at the farther end)."""
+        return self._floor - 2.0 * self._moved(x)
 
     def _build(self, x, bound=None):
         col = self.ipc.NormalCollisions()
         col.use_area_weighting = True
-        col.build(self._candidates_at(x), self.mesh, np.asfortranarray(x), self.c.dhat, self.reach)
+        cand, moved = self._candidates_at(x)
+        if self._floor - 2.0 * moved > self.c.dhat + self.reach:
+            self.stats["floor_skips"] += 1
+            return col  # no pair within dhat + reach: empty
+        col.build(cand, self.mesh, np.asfortranarray(x), self.c.dhat, self.reach)
         if self.reach > 0:
             for key, pair, need in self._pairs(col, self.vertex_bound if bound is None else bound):
                 pair.dmin = min(need, self._caps.get(key, math.inf))
@@ -172,6 +204,17 @@ class SelfContact:
         return float(max(bound[v] for v in a) + max(bound[v] for v in b))
 
     def clear(self, x, t):
+        """Whether the proxy at x is free of intersections. Without a test when the last
+        accepted state (free of them) and x are both covered by the kept candidates and their
+        floor keeps every pair > 0 apart on the straight way between them: an intersection can
+        only begin where an edge touches a triangle, and then an edge-edge or vertex-face
+        distance is 0."""
+        if self._committed is not None:
+            if min(self._apart(self._committed), self._apart(x)) > 0.0:
+                return True
+            self._candidates_at(x)  # rebuilt at x if it is not covered (its terms would be next)
+            if min(self._apart(self._committed), self._apart(x)) > 0.0:
+                return True
         return not self.ipc.has_intersections(self.mesh, np.asfortranarray(x), self.broad)
 
     def check(self, x, t):
@@ -220,7 +263,7 @@ class SelfContact:
 
     def max_step(self, x0, x1, t):
         X0, X1 = np.asfortranarray(x0), np.asfortranarray(x1)
-        if self._clear_along(x0, x1):
+        if min(self._apart(x0), self._apart(x1)) > 0.0 or self._clear_along(x0, x1):
             self.stats["ccd_skipped"] += 1
             return 1.0
         if max(self._moved(x0), self._moved(x1)) <= 0.5 * self.margin:
@@ -234,6 +277,7 @@ class SelfContact:
         dhat + the larger of 2 max b and the reach (a fresh broad phase), and, with
         ``self_margin``, lag the pairs' minimum distances from the chord bounds here."""
         c = self.c
+        self._committed = np.array(x, dtype=float)
         if not c.guarantee:
             return
         b = c.bounds if c.bounds is not None else np.zeros(len(x))
@@ -247,8 +291,11 @@ class SelfContact:
         self._caps = {}
         X = np.asfortranarray(x)
         col = self.ipc.NormalCollisions()
-        col.build(self.mesh, X, c.dhat, max(2.0 * float(b.max(initial=0.0)), self.reach), self.broad)
+        within = max(2.0 * float(b.max(initial=0.0)), self.reach)
         self.clearance = math.inf
+        if self._apart(x) > c.dhat + within:  # no pair within dhat + within: none to measure
+            return
+        col.build(self.mesh, X, c.dhat, within, self.broad)
         for key, pair, pa, pb in self._primitives(col):
             d = math.sqrt(pair.compute_distance(pair.dof(X, self.E, self.F)))
             self.clearance = min(self.clearance, d - self._need(pa, pb, b))

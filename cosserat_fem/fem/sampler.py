@@ -53,6 +53,7 @@ class DerivativeSampler:
         hx, hy = shell.element_sizes[e, 0], shell.element_sizes[e, 1]
         self.inv_h = (1.0 / hx, 1.0 / hy)  # of each point's element [1 / length]
         self._basis, self._scale = {}, {}
+        self._values = None  # products()'s buffer
         for p, q in self.derivatives:
             self._basis[(p, q)] = np.ascontiguousarray(basis_2d(s[first], t[first], p, q).T)  # (distinct, 16)
             self._scale[(p, q)] = (1.0 / (hx**p * hy**q))[:, None]
@@ -60,12 +61,19 @@ class DerivativeSampler:
     def products(self, dofs):
         """The unscaled values behind :meth:`__call__` (fast path only): (values, rows), values
         of shape (len(derivatives), rows, 3) and rows (npts,), so that derivative k = (p, q) at
-        point i is values[k, rows[i]] * inv_h[0][i]**p * inv_h[1][i]**q."""
+        point i is values[k, rows[i]] * inv_h[0][i]**p * inv_h[1][i]**q. ``values`` is this
+        sampler's own buffer, written again by the next call (read it before that): a fresh
+        array of this size (19 MB for the 31 x 31 tablecloth's chord bound) cost more in page
+        faults than its products (21 against 5 ms per call, measured)."""
         shell = self.shell
         c = shell.kernel.local_coefficients(shell._vector(dofs), self._elements)  # (elements, 16, 3)
         c = np.ascontiguousarray(c.transpose(1, 0, 2)).reshape(16, -1)  # (16, elements * 3)
-        values = np.stack([(self._basis[d] @ c).reshape(-1, 3) for d in self.derivatives])
-        return values, self._pick
+        distinct = next(iter(self._basis.values())).shape[0]
+        if self._values is None:
+            self._values = np.empty((len(self.derivatives), distinct * self._elements.size, 3))
+        for k, d in enumerate(self.derivatives):
+            np.matmul(self._basis[d], c, out=self._values[k].reshape(distinct, -1))
+        return self._values, self._pick
 
     def __call__(self, dofs):
         shell = self.shell
