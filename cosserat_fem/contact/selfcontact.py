@@ -169,9 +169,105 @@ class SelfContact:
             return col  # no pair within dhat + reach: empty
         col.build(cand, self.mesh, np.asfortranarray(x), self.c.dhat, self.reach)
         if self.reach > 0:
-            for key, pair, need in self._pairs(col, self.vertex_bound if bound is None else bound):
-                pair.dmin = min(need, self._caps.get(key, math.inf))
+            bound = self.vertex_bound if bound is None else bound
+            caps = self._caps
+            for kind, objs, ids, A, B in self._table(col, dtypes=False):
+                need = self._need_all(A, B, bound)
+                vals = need.tolist()
+                if caps:  # a pair of need 0 keeps 0 (every cap is > 0)
+                    for i in np.flatnonzero(need > 0).tolist():
+                        vals[i] = min(vals[i], caps.get(self._key(kind, ids[i]), math.inf))
+                for pair, v in zip(objs, vals):
+                    pair.dmin = v
         return col
+
+    @staticmethod
+    def _key(kind, row):
+        a, b = int(row[0]), int(row[1])
+        if kind in ("ee", "vv"):
+            a, b = min(a, b), max(a, b)
+        return (kind, a, b)
+
+    def _table(self, col, dtypes=True):
+        """(kind, collisions, ids (n, 2 or 3), vertices of A (n, k), vertices of B (n, l)) of
+        every kind present, read once from ipctk (the ids as :meth:`_primitives` keys them before
+        sorting; with ``dtypes``, for fv, ee and ev a third column: the stored distance type)."""
+        F, E = self.F, self.E
+        out = []
+        fv = col.fv_collisions
+        if fv:
+            if dtypes:
+                ids = np.array([(c.vertex_id, c.face_id, int(c.known_dtype())) for c in fv], dtype=np.int64)
+            else:
+                ids = np.array([(c.vertex_id, c.face_id) for c in fv], dtype=np.int64)
+            out.append(("fv", fv, ids, ids[:, :1], F[ids[:, 1]]))
+        ee = col.ee_collisions
+        if ee:
+            if dtypes:
+                ids = np.array([(c.edge0_id, c.edge1_id, int(c.dtype)) for c in ee], dtype=np.int64)
+            else:
+                ids = np.array([(c.edge0_id, c.edge1_id) for c in ee], dtype=np.int64)
+            out.append(("ee", ee, ids, E[ids[:, 0]], E[ids[:, 1]]))
+        ev = col.ev_collisions
+        if ev:
+            if dtypes:
+                ids = np.array([(c.edge_id, c.vertex_id, int(c.known_dtype())) for c in ev], dtype=np.int64)
+            else:
+                ids = np.array([(c.edge_id, c.vertex_id) for c in ev], dtype=np.int64)
+            out.append(("ev", ev, ids, E[ids[:, 0]], ids[:, 1:2]))
+        vv = col.vv_collisions
+        if vv:
+            ids = np.array([(c.vertex0_id, c.vertex1_id) for c in vv], dtype=np.int64)
+            out.append(("vv", vv, ids, ids[:, :1], ids[:, 1:2]))
+        return out
+
+    def _need_all(self, A, B, bound):
+        """:meth:`_need` of every row (the same floating-point operations)."""
+        m2 = self.proxy.shape[1]
+        i, j = np.divmod(A[:, 0], m2)
+        k, l_ = np.divmod(B[:, 0], m2)
+        near = np.maximum(np.abs(i - k), np.abs(j - l_)) <= NEAR
+        need = bound[A].max(axis=1) + bound[B].max(axis=1)
+        need[near] = 0.0
+        return need
+
+    _EE = {  # EdgeEdgeDistanceType -> (point of A or None, point of B or None): None = the line
+        0: (0, 0), 1: (0, 1), 2: (1, 0), 3: (1, 1), 4: (None, 0), 5: (None, 1), 6: (0, None), 7: (1, None),
+        8: (None, None),
+    }
+
+    def _approx_d2(self, kind, ids, A, B, X):
+        """Squared distances of the rows by numpy (to round-off of ipctk's compute_distance;
+        NaN where the distance type is not handled here: the caller asks ipctk)."""
+        n = len(ids)
+        d2 = np.full(n, np.nan)
+        if kind == "vv":
+            d2[:] = _sq(X[A[:, 0]] - X[B[:, 0]])
+        elif kind == "ev":
+            ok = ids[:, 2] == 2  # P_E
+            d2[ok] = _point_line(X[B[ok, 0]], X[A[ok, 0]], X[A[ok, 1]])
+        elif kind == "fv":
+            ok = ids[:, 2] == 6  # P_T
+            d2[ok] = _point_plane(X[A[ok, 0]], X[B[ok, 0]], X[B[ok, 1]], X[B[ok, 2]])
+        elif kind == "ee":
+            dt = ids[:, 2]
+            for t, (pa, pb) in self._EE.items():
+                ok = dt == t
+                if not ok.any():
+                    continue
+                a0, a1, b0, b1 = X[A[ok, 0]], X[A[ok, 1]], X[B[ok, 0]], X[B[ok, 1]]
+                if pa is not None and pb is not None:
+                    d2[ok] = _sq((a0, a1)[pa] - (b0, b1)[pb])
+                elif pa is None and pb is not None:
+                    d2[ok] = _point_line((b0, b1)[pb], a0, a1)
+                elif pb is None and pa is not None:
+                    d2[ok] = _point_line((a0, a1)[pa], b0, b1)
+                else:
+                    d2[ok] = _line_line(a0, a1, b0, b1)
+        return d2
+
+    def _exact_d(self, pair, X):
+        return math.sqrt(pair.compute_distance(pair.dof(X, self.E, self.F)))
 
     def _pairs(self, col, bound):
         """(key, collision, bound_A + bound_B) of every collision: bound per proxy point, a
@@ -296,17 +392,39 @@ class SelfContact:
         if self._apart(x) > c.dhat + within:  # no pair within dhat + within: none to measure
             return
         col.build(self.mesh, X, c.dhat, within, self.broad)
-        for key, pair, pa, pb in self._primitives(col):
-            d = math.sqrt(pair.compute_distance(pair.dof(X, self.E, self.F)))
-            self.clearance = min(self.clearance, d - self._need(pa, pb, b))
-            if self.reach <= 0:
-                continue
-            # at most 0.9 of the room above the dmin it was solved with (d > that dmin): a pair
-            # resting on its barrier keeps its dmin (capped at 0.9 d it would shrink at every commit)
-            held = min(self._need(pa, pb, solved), caps.get(key, math.inf))
-            room = held + 0.9 * (d - held) if d > held else 0.9 * d  # d <= held: a state not solved with them
-            if self._need(pa, pb, self.vertex_bound) >= room:
-                self._caps[key] = room
+        # by kind, vectorized: the clearance's candidates by numpy distances (to round-off), then
+        # ipctk's own distance of every pair within TOL of the least, and of every pair that can get
+        # a cap (need > 0 with the new bounds; a pair of need 0 never does: every room is > 0), as before
+        TOL = 1e-9
+        rows = []
+        for kind, objs, ids, A, B in self._table(col):
+            nb = self._need_all(A, B, b)
+            d = np.sqrt(self._approx_d2(kind, ids, A, B, X))
+            rows.append((kind, objs, ids, A, B, nb, d))
+        approx = [r[6] - r[5] for r in rows]
+        low = min((float(np.nanmin(a)) for a in approx if np.isfinite(a).any()), default=math.inf)
+        exact = {}  # (kind index, row) -> exact distance
+        for n, (kind, objs, ids, A, B, nb, d) in enumerate(rows):
+            pick = np.flatnonzero(~np.isfinite(d) | (approx[n] <= low + TOL * (1.0 + abs(low))))
+            if self.reach > 0:
+                pick = np.union1d(pick, np.flatnonzero(self._need_all(A, B, self.vertex_bound) > 0))
+            for i in pick.tolist():
+                e = exact[n, i] = self._exact_d(objs[i], X)
+                self.clearance = min(self.clearance, e - float(nb[i]))
+        if self.reach <= 0:
+            return
+        for n, (kind, objs, ids, A, B, nb, d) in enumerate(rows):
+            new = self._need_all(A, B, self.vertex_bound)
+            old = self._need_all(A, B, solved)
+            for i in np.flatnonzero(new > 0).tolist():
+                key = self._key(kind, ids[i])
+                d_i = exact[n, i]
+                # at most 0.9 of the room above the dmin it was solved with (d > that dmin): a pair
+                # resting on its barrier keeps its dmin (capped at 0.9 d it would shrink at every commit)
+                held = min(float(old[i]), caps.get(key, math.inf))
+                room = held + 0.9 * (d_i - held) if d_i > held else 0.9 * d_i  # d <= held: a state not solved with them
+                if float(new[i]) >= room:
+                    self._caps[key] = room
 
     _KINDS = ("fv", "ee", "ev", "vv")
 
@@ -345,8 +463,31 @@ class SelfContact:
         d2 = col.compute_minimum_distance(self.mesh, X) if len(col) else math.inf
         active = len(col)
         if self.reach > 0:  # collected within dhat + reach: count the pairs within dhat + their own dmin
-            active = sum(
-                math.sqrt(p.compute_distance(p.dof(X, self.E, self.F))) < p.dmin + self.c.dhat
-                for _, p, _ in self._pairs(col, self.vertex_bound)
-            )
+            active = 0
+            for kind, objs, ids, A, B in self._table(col):
+                d = np.sqrt(self._approx_d2(kind, ids, A, B, X))
+                dmin = np.array([p.dmin for p in objs])
+                lim = dmin + self.c.dhat
+                unsure = ~np.isfinite(d) | (np.abs(d - lim) <= 1e-9 * (1.0 + lim))
+                active += int(np.count_nonzero((d < lim) & ~unsure))
+                active += sum(self._exact_d(objs[i], X) < lim[i] for i in np.flatnonzero(unsure).tolist())
         return {"self": True, "min_distance": math.sqrt(d2) if math.isfinite(d2) else math.inf, "active": active}
+
+
+def _sq(v):
+    return np.einsum("ij,ij->i", v, v)
+
+
+def _point_line(p, a, b):
+    e = b - a
+    return _sq(np.cross(e, p - a)) / _sq(e)
+
+
+def _point_plane(p, t0, t1, t2):
+    n = np.cross(t1 - t0, t2 - t0)
+    return np.einsum("ij,ij->i", p - t0, n) ** 2 / _sq(n)
+
+
+def _line_line(a0, a1, b0, b1):
+    n = np.cross(a1 - a0, b1 - b0)
+    return np.einsum("ij,ij->i", b0 - a0, n) ** 2 / _sq(n)
