@@ -160,7 +160,8 @@ class SelfContact:
         from where the candidates were built than at the farther end)."""
         return self._floor - 2.0 * self._moved(x)
 
-    def _build(self, x, bound=None):
+    def _build(self, x, bound=None, every=False):
+        """The collision set at x (every: also the pairs without barrier terms, for :meth:`report`)."""
         col = self.ipc.NormalCollisions()
         col.use_area_weighting = True
         cand, moved = self._candidates_at(x)
@@ -171,14 +172,22 @@ class SelfContact:
         if self.reach > 0:
             bound = self.vertex_bound if bound is None else bound
             caps = self._caps
-            for kind, objs, ids, A, B in self._table(col, dtypes=False):
+            X = np.asfortranarray(x)
+            for kind, objs, ids, A, B in self._table(col):
                 need = self._need_all(A, B, bound)
-                vals = need.tolist()
                 if caps:  # a pair of need 0 keeps 0 (every cap is > 0)
                     for i in np.flatnonzero(need > 0).tolist():
-                        vals[i] = min(vals[i], caps.get(self._key(kind, ids[i]), math.inf))
-                for pair, v in zip(objs, vals):
+                        need[i] = min(need[i], caps.get(self._key(kind, ids[i]), math.inf))
+                # only the pairs within dhat + their own dmin have barrier terms (the others' are 0):
+                # keep those, and any whose numpy distance is within round-off of that or not known
+                d = np.sqrt(self._approx_d2(kind, ids, A, B, X))
+                lim = need + self.c.dhat
+                keep = np.flatnonzero(every | ~np.isfinite(d) | (d < lim + 1e-9 * (1.0 + lim))).tolist()
+                kept = [objs[i] for i in keep]
+                for pair, v in zip(kept, need[keep].tolist()):
                     pair.dmin = v
+                if len(kept) < len(objs):
+                    setattr(col, kind + "_collisions", kept)
         return col
 
     @staticmethod
@@ -459,7 +468,7 @@ class SelfContact:
 
     def report(self, x, t):
         X = np.asfortranarray(x)
-        col = self._build(X)
+        col = self._build(X, every=True)
         d2 = col.compute_minimum_distance(self.mesh, X) if len(col) else math.inf
         active = len(col)
         if self.reach > 0:  # collected within dhat + reach: count the pairs within dhat + their own dmin
