@@ -224,3 +224,34 @@ def test_the_candidates_floor_skips_only_what_a_fresh_check_would_find_empty_or_
     assert model.max_step(x0, through, 0.0) < 1.0
     B, _, _, _ = model.terms(squeezed, 0.0, None, False)
     assert B > 0  # the squeezed layers are within dhat: not skipped
+
+
+def test_with_a_reach_the_kept_pairs_give_the_energy_and_gradient_of_every_pair():
+    """Self-contact with minimum distances (self_margin, bounds of 0.02 put in by hand) collects
+    pairs within dhat + the reach and keeps those within dhat + their own dmin (numpy distances
+    by ipctk's distance types): the barrier and its gradient equal those over every collected
+    pair, and the numpy distances equal ipctk's to ROUND."""
+    from cosserat_fem.contact.selfcontact import ROUND
+
+    contact, model, x0 = _squeezed_fold(guarantee=True, self_margin=True)
+    contact.growth = math.inf
+    contact.bounds = np.full(len(x0), 0.02)
+    model.commit(x0, 0.0)
+    X = np.asfortranarray(x0)
+    kept, every = model._build(X), model._build(X, every=True)
+    assert 0 < len(kept) < len(every)
+    for col in (kept, every):
+        assert all(p.dmin >= 0 for p in list(col.ee_collisions) + list(col.fv_collisions))
+    B, g = model.potential(kept, model.mesh, X), model.potential.gradient(kept, model.mesh, X)
+    B_all, g_all = model.potential(every, model.mesh, X), model.potential.gradient(every, model.mesh, X)
+    print(f"pairs kept {len(kept)} of {len(every)}, barrier {B:.6g}")
+    assert B > 0 and B == pytest.approx(B_all, rel=1e-12)
+    assert np.allclose(g, g_all, rtol=0, atol=1e-12 * np.abs(g_all).max())
+    checked = 0
+    for kind, objs, ids, A, Bv in model._table(every):
+        d = np.sqrt(model._approx_d2(kind, ids, A, Bv, X))
+        for i in np.flatnonzero(np.isfinite(d)).tolist():
+            exact = model._exact_d(objs[i], X)
+            assert abs(d[i] - exact) <= ROUND * (1.0 + exact)
+            checked += 1
+    assert checked > 100

@@ -62,6 +62,15 @@ __all__ = ["SelfContact", "import_ipctk", "NEAR"]
 #: more sharply than the proxy resolves; not proved here)
 NEAR = 3
 
+#: how far (relative) the numpy distances of :meth:`SelfContact._approx_d2` may be from ipctk's.
+#: They matter only near d = dmin + dhat, the end of a pair's barrier: there, for a line-line
+#: distance, the round-off is about eps |w| / (d sin), w the offset of the edges' first points
+#: (|w| / d < 10 on a proxy whose dhat is a third of its spacing), and the lines within 1e-4 rad
+#: of parallel are left to ipctk (NaN), so it is below 1e-11; the point-plane and point-line
+#: types are better conditioned. A pair misjudged within ROUND is at its barrier's end, where its
+#: value and derivatives vanish.
+ROUND = 1e-6
+
 
 def import_ipctk():
     try:
@@ -179,10 +188,11 @@ class SelfContact:
                     for i in np.flatnonzero(need > 0).tolist():
                         need[i] = min(need[i], caps.get(self._key(kind, ids[i]), math.inf))
                 # only the pairs within dhat + their own dmin have barrier terms (the others' are 0):
-                # keep those, and any whose numpy distance is within round-off of that or not known
+                # keep those, and any whose numpy distance is within ROUND of that or not known (a
+                # pair misjudged there is at its barrier's end, where its value and derivatives vanish)
                 d = np.sqrt(self._approx_d2(kind, ids, A, B, X))
                 lim = need + self.c.dhat
-                keep = np.flatnonzero(every | ~np.isfinite(d) | (d < lim + 1e-9 * (1.0 + lim))).tolist()
+                keep = np.flatnonzero(every | ~np.isfinite(d) | (d < lim + ROUND * (1.0 + lim))).tolist()
                 kept = [objs[i] for i in keep]
                 for pair, v in zip(kept, need[keep].tolist()):
                     pair.dmin = v
@@ -404,7 +414,7 @@ class SelfContact:
         # by kind, vectorized: the clearance's candidates by numpy distances (to round-off), then
         # ipctk's own distance of every pair within TOL of the least, and of every pair that can get
         # a cap (need > 0 with the new bounds; a pair of need 0 never does: every room is > 0), as before
-        TOL = 1e-9
+        TOL = ROUND
         rows = []
         for kind, objs, ids, A, B in self._table(col):
             nb = self._need_all(A, B, b)
@@ -477,7 +487,7 @@ class SelfContact:
                 d = np.sqrt(self._approx_d2(kind, ids, A, B, X))
                 dmin = np.array([p.dmin for p in objs])
                 lim = dmin + self.c.dhat
-                unsure = ~np.isfinite(d) | (np.abs(d - lim) <= 1e-9 * (1.0 + lim))
+                unsure = ~np.isfinite(d) | (np.abs(d - lim) <= ROUND * (1.0 + lim))
                 active += int(np.count_nonzero((d < lim) & ~unsure))
                 active += sum(self._exact_d(objs[i], X) < lim[i] for i in np.flatnonzero(unsure).tolist())
         return {"self": True, "min_distance": math.sqrt(d2) if math.isfinite(d2) else math.inf, "active": active}
@@ -498,5 +508,11 @@ def _point_plane(p, t0, t1, t2):
 
 
 def _line_line(a0, a1, b0, b1):
-    n = np.cross(a1 - a0, b1 - b0)
-    return np.einsum("ij,ij->i", b0 - a0, n) ** 2 / _sq(n)
+    """Squared distances of the lines, NaN where they are within 1e-4 rad of parallel (there
+    the cross product's round-off, eps / sin, could pass ROUND: ipctk is asked instead)."""
+    u, v = a1 - a0, b1 - b0
+    n = np.cross(u, v)
+    nn = _sq(n)
+    out = np.einsum("ij,ij->i", b0 - a0, n) ** 2 / np.where(nn > 0, nn, 1.0)
+    out[nn < 1e-8 * _sq(u) * _sq(v)] = np.nan
+    return out
