@@ -227,15 +227,16 @@ def test_the_candidates_floor_skips_only_what_a_fresh_check_would_find_empty_or_
 
 
 def test_with_a_reach_the_kept_pairs_give_the_energy_and_gradient_of_every_pair():
-    """Self-contact with minimum distances (self_margin, bounds of 0.02 put in by hand) collects
+    """Self-contact with minimum distances (self_margin, bounds up to 0.02 put in by hand) collects
     pairs within dhat + the reach and keeps those within dhat + their own dmin (numpy distances
     by ipctk's distance types): the barrier and its gradient equal those over every collected
-    pair, and the numpy distances equal ipctk's to ROUND."""
+    pair, the numpy distances equal ipctk's to ROUND, and no pair within dhat + its dmin is
+    missing from the candidates (their boxes inflated per point, not by the largest dmin)."""
     from cosserat_fem.contact.selfcontact import ROUND
 
     contact, model, x0 = _squeezed_fold(guarantee=True, self_margin=True)
     contact.growth = math.inf
-    contact.bounds = np.full(len(x0), 0.02)
+    contact.bounds = 0.02 * np.clip(x0[:, 1], 0.0, 1.0) ** 2  # uneven (0 to 0.02 along a2): per point matters
     model.commit(x0, 0.0)
     X = np.asfortranarray(x0)
     kept, every = model._build(X), model._build(X, every=True)
@@ -255,3 +256,14 @@ def test_with_a_reach_the_kept_pairs_give_the_energy_and_gradient_of_every_pair(
             assert abs(d[i] - exact) <= ROUND * (1.0 + exact)
             checked += 1
     assert checked > 100
+    # the per-point candidates miss no pair within dhat + its own dmin: against ipctk's own broad
+    # phase with every box inflated by the largest dmin
+    fresh = ipc_pairs = model.ipc.NormalCollisions()
+    fresh.build(model.mesh, X, contact.dhat, model.reach, model.broad)
+    want = set()
+    for key, pair, pa, pb in model._primitives(ipc_pairs):
+        if model._exact_d(pair, X) < contact.dhat + model._need(pa, pb, model.vertex_bound):
+            want.add(key)
+    have = {key for key, _, _, _ in model._primitives(kept)}
+    print(f"pairs within dhat + their dmin: {len(want)}, from {len(fresh)} of the global broad phase")
+    assert want and want <= have

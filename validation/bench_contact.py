@@ -12,7 +12,8 @@ Printed: wall time of each, its ratio to the held run, and the share of a step s
 self-contact) and the step bounds (AdditiveCCD for self-contact, the tangent-line bound for the
 table), timed around those calls; for self-contact also how often its kept broad phase was
 rebuilt (selfcontact.py). With ``--handkerchief N,T`` also the handkerchief on N x N to t = T
-with and without self-contact (issue 14: 30,20, at most 3 x). NVIDIA Newton's VBD is not run
+with and without self-contact (issue 14: 30,20, at most 3 x), and with ``--self-margin`` also
+with self-contact's guarantee (each pair's chord bounds as its minimum distance). NVIDIA Newton's VBD is not run
 here (41.8 s for the 31 x 31 drape, 3 s, table contact on, measured 2026-12-17: TOOLCHAIN.md).
 Run: python validation/bench_contact.py [--rounds N] [--handkerchief 30,20] [--no-tablecloth]
 """
@@ -46,7 +47,9 @@ def _timed(cls, name):
 def run(mode, t_end=3.0, nodes=None):
     if mode.startswith("handkerchief"):
         scenario = load_scenario("handkerchief")
-        scenario.contact = dict(scenario.contact, self_contact=mode.endswith("+ self"))
+        scenario.contact = dict(scenario.contact, self_contact="+ self" in mode)
+        if mode.endswith("+ margin"):  # the guarantee: each pair's chord bounds as its minimum distance
+            scenario.contact = dict(scenario.contact, guarantee=True, self_margin=True)
     else:
         scenario = load_scenario("tablecloth")
         if mode == "table + self":
@@ -95,6 +98,9 @@ def main(argv=None):
     parser.add_argument("--t-end", type=float, default=3.0)
     parser.add_argument("--handkerchief", default=None, help="N,T: also the handkerchief on N x N to t = T")
     parser.add_argument("--no-tablecloth", action="store_true")
+    parser.add_argument(
+        "--self-margin", action="store_true", help="with --handkerchief: also self-contact with self_margin (the guarantee)"
+    )
     args = parser.parse_args(argv)
     _timed(ObstacleContact, "max_step")
     try:
@@ -111,7 +117,7 @@ def main(argv=None):
     if args.handkerchief:
         n, t = args.handkerchief.split(",")
         hk = (int(n), float(t))
-        modes = modes + ["handkerchief", "handkerchief + self"]
+        modes = modes + ["handkerchief", "handkerchief + self"] + (["handkerchief + self + margin"] if args.self_margin else [])
     results = {m: [] for m in modes}
     for r in range(args.rounds):
         for m in modes if r % 2 == 0 else modes[::-1]:  # alternating order
@@ -136,11 +142,11 @@ def main(argv=None):
             continue
         base = np.median([s for s, _, _ in results[ref]])
         print(f"\n{title}, median of {args.rounds} round(s)")
-        print(f"{'run':20s} {'seconds':>8s} {'/ ' + ref:>14s} {'broad+CCD':>10s}  notes")
+        print(f"{'run':28s} {'seconds':>8s} {'/ ' + ref:>14s} {'broad+CCD':>10s}  notes")
         for m in group:
             seconds = float(np.median([s for s, _, _ in results[m]]))
             share = float(np.median([c / s for s, c, _ in results[m]]))
-            print(f"{m:20s} {seconds:8.1f} {seconds / base:14.2f} {100 * share:9.1f}%  {results[m][-1][2]}")
+            print(f"{m:28s} {seconds:8.1f} {seconds / base:14.2f} {100 * share:9.1f}%  {results[m][-1][2]}")
     print(
         "issue 14's targets: table + self at most 2 x the held run; the handkerchief with self-contact at most 3 x without"
     )

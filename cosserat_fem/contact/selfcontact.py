@@ -71,6 +71,10 @@ NEAR = 3
 #: value and derivatives vanish.
 ROUND = 1e-6
 
+#: with minimum distances the candidates are built for HEADROOM x the points' bounds, so that
+#: the bounds' slow growth (the ratchet) does not rebuild them at every commit
+HEADROOM = 1.25
+
 
 def import_ipctk():
     try:
@@ -126,7 +130,7 @@ class SelfContact:
         self.F, self.E = F, E
         self.vertex_bound = np.zeros(self.proxy.count)  # safety x the chord bound per proxy point
         self.reach = 0.0  # the largest pair dmin: pairs are collected within dhat + reach
-        self._built_reach = 0.0  # the reach the kept candidates were built for
+        self._radius = np.zeros(self.proxy.count)  # per point: the inflation the kept candidates were built with
         self._caps = {}  # pair -> dmin cap (0.9 of its room above its dmin at the commit)
         self.clearance = math.inf
         self._started = False
@@ -141,17 +145,47 @@ class SelfContact:
             return math.inf
         return float(np.sqrt(np.einsum("ij,ij->i", x - self._base, x - self._base).max()))
 
+    def _ring_max(self, v):
+        """Per proxy point, the largest of v (n,) over the corners of the triangles it is a corner
+        of: then the smallest of it over the corners of any edge or triangle is at least the
+        largest of v over them (the corners of a triangle are each other's neighbours)."""
+        top = v[self.F].max(axis=1)
+        out = np.array(v, dtype=float)
+        for k in range(3):
+            np.maximum.at(out, self.F[:, k], top)
+        return out
+
+    def _candidate_set(self, X, radius, inflation):
+        """ipctk's candidates at X of the pairs whose boxes, each corner's inflated by its
+        ``radius`` (n,) or None and every box by ``inflation``, overlap: with radius = ring max
+        of r, every pair within 2 inflation + r_A + r_B (r of a primitive: the largest of its
+        corners'). The per-corner boxes are made through ipctk's continuous broad phase, whose
+        box of a corner spans its two positions, given as X - radius and X + radius."""
+        cand = self.ipc.Candidates()
+        if radius is None or not radius.any():
+            cand.build(self.mesh, X, inflation, self.broad)
+        else:
+            R = radius[:, None]
+            cand.build(self.mesh, np.asfortranarray(X - R), np.asfortranarray(X + R), inflation, self.broad)
+        return cand
+
     def _candidates_at(self, x):
         """The kept candidates, rebuilt at x when a point moved more than margin / 2 from where
-        they were built (or the reach grew), and how far the points are from there."""
+        they were built (or a pair's minimum distance grew past what they were built for), and
+        how far the points are from there. They hold every pair within dhat + margin + its
+        minimum distance where they were built: with minimum distances, the boxes are inflated
+        per point (HEADROOM x the ring max of the points' bounds, so that bounds that grow a
+        little keep them), not by the largest pair's (on the 16 x 16 handkerchief that collected
+        6,600 pairs per evaluation, nearly all of one patch, for none within its barrier)."""
         moved = self._moved(x)
-        if moved > 0.5 * self.margin or self.reach > self._built_reach:
+        need = self._ring_max(self.vertex_bound) if self.reach > 0 else None
+        if moved > 0.5 * self.margin or (need is not None and np.any(need > self._radius)):
             X = np.asfortranarray(x)
-            cand = self.ipc.Candidates()
-            cover = self.c.dhat + self.reach + self.margin  # every pair within cover is a candidate
-            cand.build(self.mesh, X, 0.5 * cover, self.broad)
+            radius = None if need is None else HEADROOM * need
+            cover = self.c.dhat + self.margin  # every pair within cover + its minimum distance is a candidate
+            cand = self._candidate_set(X, radius, 0.5 * cover)
             self._candidates, self._base = cand, np.array(x, dtype=float)
-            self._built_reach = self.reach
+            self._radius = np.zeros(len(x)) if radius is None else radius
             col = self.ipc.NormalCollisions()
             col.build(cand, self.mesh, X, cover, 0.0)
             self._floor = min(cover, math.sqrt(col.compute_minimum_distance(self.mesh, X))) if len(col) else cover
@@ -410,7 +444,11 @@ class SelfContact:
         self.clearance = math.inf
         if self._apart(x) > c.dhat + within:  # no pair within dhat + within: none to measure
             return
-        col.build(self.mesh, X, c.dhat, within, self.broad)
+        if self.reach > 0:  # the pairs within dhat + their own bounds' sum (chord or dmin), per point
+            cand = self._candidate_set(X, self._ring_max(np.maximum(b, self.vertex_bound)), 0.5 * c.dhat)
+            col.build(cand, self.mesh, X, c.dhat, within)
+        else:
+            col.build(self.mesh, X, c.dhat, within, self.broad)
         # by kind, vectorized: the clearance's candidates by numpy distances (to round-off), then
         # ipctk's own distance of every pair within TOL of the least, and of every pair that can get
         # a cap (need > 0 with the new bounds; a pair of need 0 never does: every room is > 0), as before
