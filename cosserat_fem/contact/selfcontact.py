@@ -241,35 +241,22 @@ class SelfContact:
             a, b = min(a, b), max(a, b)
         return (kind, a, b)
 
-    def _table(self, col, dtypes=True):
-        """(kind, collisions, ids (n, 2 or 3), vertices of A (n, k), vertices of B (n, l)) of
-        every kind present, read once from ipctk (the ids as :meth:`_primitives` keys them before
-        sorting; with ``dtypes``, for fv, ee and ev a third column: the stored distance type)."""
+    def _table(self, col):
+        """(kind, collisions, ids, vertices of A (n, k), vertices of B (n, l)) of every kind
+        present, read once from ipctk. ids (n, 3) for fv, ee and ev: the two primitives' ids (as
+        :meth:`_primitives` keys them before sorting) and the stored distance type; (n, 2) for vv."""
         F, E = self.F, self.E
         out = []
-        fv = col.fv_collisions
-        if fv:
-            if dtypes:
-                ids = np.array([(c.vertex_id, c.face_id, int(c.known_dtype())) for c in fv], dtype=np.int64)
-            else:
-                ids = np.array([(c.vertex_id, c.face_id) for c in fv], dtype=np.int64)
+        if fv := col.fv_collisions:
+            ids = np.array([(c.vertex_id, c.face_id, int(c.known_dtype())) for c in fv], dtype=np.int64)
             out.append(("fv", fv, ids, ids[:, :1], F[ids[:, 1]]))
-        ee = col.ee_collisions
-        if ee:
-            if dtypes:
-                ids = np.array([(c.edge0_id, c.edge1_id, int(c.dtype)) for c in ee], dtype=np.int64)
-            else:
-                ids = np.array([(c.edge0_id, c.edge1_id) for c in ee], dtype=np.int64)
+        if ee := col.ee_collisions:
+            ids = np.array([(c.edge0_id, c.edge1_id, int(c.dtype)) for c in ee], dtype=np.int64)
             out.append(("ee", ee, ids, E[ids[:, 0]], E[ids[:, 1]]))
-        ev = col.ev_collisions
-        if ev:
-            if dtypes:
-                ids = np.array([(c.edge_id, c.vertex_id, int(c.known_dtype())) for c in ev], dtype=np.int64)
-            else:
-                ids = np.array([(c.edge_id, c.vertex_id) for c in ev], dtype=np.int64)
+        if ev := col.ev_collisions:
+            ids = np.array([(c.edge_id, c.vertex_id, int(c.known_dtype())) for c in ev], dtype=np.int64)
             out.append(("ev", ev, ids, E[ids[:, 0]], ids[:, 1:2]))
-        vv = col.vv_collisions
-        if vv:
+        if vv := col.vv_collisions:
             ids = np.array([(c.vertex0_id, c.vertex1_id) for c in vv], dtype=np.int64)
             out.append(("vv", vv, ids, ids[:, :1], ids[:, 1:2]))
         return out
