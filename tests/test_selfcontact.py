@@ -226,44 +226,43 @@ def test_the_candidates_floor_skips_only_what_a_fresh_check_would_find_empty_or_
     assert B > 0  # the squeezed layers are within dhat: not skipped
 
 
-def test_with_a_reach_the_kept_pairs_give_the_energy_and_gradient_of_every_pair():
-    """Self-contact with minimum distances (self_margin, bounds up to 0.02 put in by hand) collects
-    pairs within dhat + the reach and keeps those within dhat + their own dmin (numpy distances
-    by ipctk's distance types): the barrier and its gradient equal those over every collected
-    pair, the numpy distances equal ipctk's to ROUND, and no pair within dhat + its dmin is
-    missing from the candidates (their boxes inflated per point, not by the largest dmin)."""
-    from cosserat_fem.contact.selfcontact import ROUND
+def test_with_a_reach_the_kept_pairs_give_the_energy_and_gradient_of_the_global_set():
+    """Self-contact with minimum distances (self_margin, bounds up to 0.02 put in by hand, uneven)
+    collects its pairs from candidates inflated per point, split once into one patch's (minimum
+    distance 0, within dhat) and the others (within dhat + their own dmin, by numpy distances
+    over ipctk's distance types): the barrier and its gradient equal those of ipctk's own broad
+    phase over every pair within dhat + the largest dmin, each given its dmin; no pair within
+    dhat + its dmin is missing; and the numpy distances equal ipctk's to ROUND."""
+    from cosserat_fem.contact.selfcontact import ROUND, _parts_of
 
     contact, model, x0 = _squeezed_fold(guarantee=True, self_margin=True)
     contact.growth = math.inf
     contact.bounds = 0.02 * np.clip(x0[:, 1], 0.0, 1.0) ** 2  # uneven (0 to 0.02 along a2): per point matters
     model.commit(x0, 0.0)
     X = np.asfortranarray(x0)
-    kept, every = model._build(X), model._build(X, every=True)
-    assert 0 < len(kept) < len(every)
-    for col in (kept, every):
-        assert all(p.dmin >= 0 for p in list(col.ee_collisions) + list(col.fv_collisions))
-    B, g = model.potential(kept, model.mesh, X), model.potential.gradient(kept, model.mesh, X)
-    B_all, g_all = model.potential(every, model.mesh, X), model.potential.gradient(every, model.mesh, X)
-    print(f"pairs kept {len(kept)} of {len(every)}, barrier {B:.6g}")
-    assert B > 0 and B == pytest.approx(B_all, rel=1e-12)
-    assert np.allclose(g, g_all, rtol=0, atol=1e-12 * np.abs(g_all).max())
+    kept = model._build(X)
+    fresh = model.ipc.NormalCollisions()  # the reference: every pair within dhat + the reach
+    fresh.use_area_weighting = True
+    fresh.build(model.mesh, X, contact.dhat, model.reach, model.broad)
+    want = set()
+    for key, pair, pa, pb in model._primitives(fresh):
+        pair.dmin = min(model._need(pa, pb, model.vertex_bound), model._caps.get(key, math.inf))
+        if model._exact_d(pair, X) < contact.dhat + pair.dmin:
+            want.add(key)
+    have = {key for key, _, _, _ in model._primitives(kept)}
+    parts = [q for q in _parts_of(kept) if len(q)]
+    B = sum(model.potential(q, model.mesh, X) for q in parts)
+    g = sum(model.potential.gradient(q, model.mesh, X) for q in parts)
+    B_ref, g_ref = model.potential(fresh, model.mesh, X), model.potential.gradient(fresh, model.mesh, X)
+    print(f"pairs kept {len(kept)} (of them one patch's {len(parts[0])}), global set {len(fresh)}, within their dmin {len(want)}")
+    assert 0 < len(kept) < len(fresh) and want and want <= have
+    assert B > 0 and B == pytest.approx(B_ref, rel=1e-12)
+    assert np.allclose(g, g_ref, rtol=0, atol=1e-12 * np.abs(g_ref).max())
     checked = 0
-    for kind, objs, ids, A, Bv in model._table(every):
+    for kind, objs, ids, A, Bv in model._table(model._build(X, every=True)):
         d = np.sqrt(model._approx_d2(kind, ids, A, Bv, X))
         for i in np.flatnonzero(np.isfinite(d)).tolist():
             exact = model._exact_d(objs[i], X)
             assert abs(d[i] - exact) <= ROUND * (1.0 + exact)
             checked += 1
     assert checked > 100
-    # the per-point candidates miss no pair within dhat + its own dmin: against ipctk's own broad
-    # phase with every box inflated by the largest dmin
-    fresh = ipc_pairs = model.ipc.NormalCollisions()
-    fresh.build(model.mesh, X, contact.dhat, model.reach, model.broad)
-    want = set()
-    for key, pair, pa, pb in model._primitives(ipc_pairs):
-        if model._exact_d(pair, X) < contact.dhat + model._need(pa, pb, model.vertex_bound):
-            want.add(key)
-    have = {key for key, _, _, _ in model._primitives(kept)}
-    print(f"pairs within dhat + their dmin: {len(want)}, from {len(fresh)} of the global broad phase")
-    assert want and want <= have

@@ -124,6 +124,7 @@ class SelfContact:
         self.margin = max(0.05 * contact.dhat, min(contact.dhat, 0.5 * (spacing / math.sqrt(2) - contact.dhat)))
         self._base = None  # positions the candidates were built at
         self._candidates = None
+        self._parts = None  # with minimum distances: the kept candidates split (near, far), see _split
         self._floor = -math.inf  # the candidates' smallest pair distance where they were built
         self._committed = None  # the last accepted state's proxy points (free of intersections)
         self.stats = {"builds": 0, "reuses": 0, "ccd_reuses": 0, "ccd_full": 0, "ccd_skipped": 0, "floor_skips": 0}
@@ -169,6 +170,29 @@ class SelfContact:
             cand.build(self.mesh, np.asfortranarray(X - R), np.asfortranarray(X + R), inflation, self.broad)
         return cand
 
+    def _split(self, cand):
+        """(near, far): the candidates whose every pair of corners is within NEAR proxy cells on
+        the parameter grid (one patch: any collision made of them has minimum distance 0), and
+        the others (a collision made of them may have one: judged pair by pair). Read from ipctk
+        once per build of the candidates, so that an evaluation handles only the far pairs."""
+        m2 = self.proxy.shape[1]
+        near, far = self.ipc.Candidates(), self.ipc.Candidates()
+        for kind, first, second in (("ee", "edge0_id", "edge1_id"), ("fv", "vertex_id", "face_id")):
+            objs = list(getattr(cand, kind + "_candidates"))
+            if not objs:
+                continue
+            ids = np.array([(getattr(c, first), getattr(c, second)) for c in objs], dtype=np.int64)
+            A = self.E[ids[:, 0]] if kind == "ee" else ids[:, :1]
+            B = self.E[ids[:, 1]] if kind == "ee" else self.F[ids[:, 1]]
+            ai, aj = np.divmod(A, m2)
+            bi, bj = np.divmod(B, m2)
+            apart = np.maximum(
+                np.abs(ai[:, :, None] - bi[:, None, :]), np.abs(aj[:, :, None] - bj[:, None, :])
+            ).max(axis=(1, 2))
+            setattr(near, kind + "_candidates", [objs[i] for i in np.flatnonzero(apart <= NEAR).tolist()])
+            setattr(far, kind + "_candidates", [objs[i] for i in np.flatnonzero(apart > NEAR).tolist()])
+        return near, far
+
     def _candidates_at(self, x):
         """The kept candidates, rebuilt at x when a point moved more than margin / 2 from where
         they were built (or a pair's minimum distance grew past what they were built for), and
@@ -186,6 +210,7 @@ class SelfContact:
             cand = self._candidate_set(X, radius, 0.5 * cover)
             self._candidates, self._base = cand, np.array(x, dtype=float)
             self._radius = np.zeros(len(x)) if radius is None else radius
+            self._parts = None if radius is None else self._split(cand)
             col = self.ipc.NormalCollisions()
             col.build(cand, self.mesh, X, cover, 0.0)
             self._floor = min(cover, math.sqrt(col.compute_minimum_distance(self.mesh, X))) if len(col) else cover
@@ -211,28 +236,35 @@ class SelfContact:
         if self._floor - 2.0 * moved > self.c.dhat + self.reach:
             self.stats["floor_skips"] += 1
             return col  # no pair within dhat + reach: empty
-        col.build(cand, self.mesh, np.asfortranarray(x), self.c.dhat, self.reach)
-        if self.reach > 0:
-            bound = self.vertex_bound if bound is None else bound
-            caps = self._caps
-            X = np.asfortranarray(x)
-            for kind, objs, ids, A, B in self._table(col):
-                need = self._need_all(A, B, bound)
-                if caps:  # a pair of need 0 keeps 0 (every cap is > 0)
-                    for i in np.flatnonzero(need > 0).tolist():
-                        need[i] = min(need[i], caps.get(self._key(kind, ids[i]), math.inf))
-                # only the pairs within dhat + their own dmin have barrier terms (the others' are 0):
-                # keep those, and any whose numpy distance is within ROUND of that or not known (a
-                # pair misjudged there is at its barrier's end, where its value and derivatives vanish)
-                d = np.sqrt(self._approx_d2(kind, ids, A, B, X))
-                lim = need + self.c.dhat
-                keep = np.flatnonzero(every | ~np.isfinite(d) | (d < lim + ROUND * (1.0 + lim))).tolist()
-                kept = [objs[i] for i in keep]
-                for pair, v in zip(kept, need[keep].tolist()):
-                    pair.dmin = v
-                if len(kept) < len(objs):
-                    setattr(col, kind + "_collisions", kept)
-        return col
+        X = np.asfortranarray(x)
+        if self.reach <= 0 or self._parts is None:
+            col.build(cand, self.mesh, X, self.c.dhat, self.reach)
+            return col
+        near_cand, far_cand = self._parts
+        # one patch: minimum distance 0, the pairs within dhat (within dhat + reach for report())
+        col.build(near_cand, self.mesh, X, self.c.dhat + (self.reach if every else 0.0), 0.0)
+        far = self.ipc.NormalCollisions()
+        far.use_area_weighting = True
+        far.build(far_cand, self.mesh, X, self.c.dhat, self.reach)
+        bound = self.vertex_bound if bound is None else bound
+        caps = self._caps
+        for kind, objs, ids, A, B in self._table(far):
+            need = self._need_all(A, B, bound)
+            if caps:  # a pair of need 0 keeps 0 (every cap is > 0)
+                for i in np.flatnonzero(need > 0).tolist():
+                    need[i] = min(need[i], caps.get(self._key(kind, ids[i]), math.inf))
+            # only the pairs within dhat + their own dmin have barrier terms (the others' are 0):
+            # keep those, and any whose numpy distance is within ROUND of that or not known (a
+            # pair misjudged there is at its barrier's end, where its value and derivatives vanish)
+            d = np.sqrt(self._approx_d2(kind, ids, A, B, X))
+            lim = need + self.c.dhat
+            keep = np.flatnonzero(every | ~np.isfinite(d) | (d < lim + ROUND * (1.0 + lim))).tolist()
+            kept = [objs[i] for i in keep]
+            for pair, v in zip(kept, need[keep].tolist()):
+                pair.dmin = v
+            if len(kept) < len(objs):
+                setattr(far, kind + "_collisions", kept)
+        return _Parts(col, far)
 
     @staticmethod
     def _key(kind, row):
@@ -245,6 +277,8 @@ class SelfContact:
         """(kind, collisions, ids, vertices of A (n, k), vertices of B (n, l)) of every kind
         present, read once from ipctk. ids (n, 3) for fv, ee and ev: the two primitives' ids (as
         :meth:`_primitives` keys them before sorting) and the stored distance type; (n, 2) for vv."""
+        if isinstance(col, _Parts):
+            return [row for part in col.parts for row in self._table(part)]
         F, E = self.F, self.E
         out = []
         if fv := col.fv_collisions:
@@ -321,6 +355,10 @@ class SelfContact:
         edge-edge or vertex-vertex pair has its ids sorted: ipctk's parallel broad phase gives
         them in either order from build to build (measured: a cap keyed (171, 103) missed at
         (103, 171), leaving a dmin above its pair's distance)."""
+        if isinstance(col, _Parts):
+            for part in col.parts:
+                yield from self._primitives(part)
+            return
         F, E = self.F, self.E
         for c in col.fv_collisions:
             yield ("fv", c.vertex_id, c.face_id), c, (c.vertex_id,), F[c.face_id]
@@ -368,13 +406,14 @@ class SelfContact:
             return 0.0, 0.0, np.zeros(self.proxy.W.shape[1]), None
         if col.compute_minimum_distance(self.mesh, X) <= 0.0:
             return math.inf, math.inf, None, None
-        B = float(self.potential(col, self.mesh, X))
+        parts = [p for p in _parts_of(col) if len(p)]
+        B = sum(float(self.potential(p, self.mesh, X)) for p in parts)
         if not math.isfinite(B):  # a pair inside its minimum distance (the lagged chord bound)
             return math.inf, math.inf, None, None
-        g = self.proxy.WT @ self.potential.gradient(col, self.mesh, X)
+        g = self.proxy.WT @ sum(self.potential.gradient(p, self.mesh, X) for p in parts)
         H = None
         if tangent:
-            Hp = self.potential.hessian(col, self.mesh, X, self.ipc.PSDProjectionMethod.CLAMP)
+            Hp = sum(self.potential.hessian(p, self.mesh, X, self.ipc.PSDProjectionMethod.CLAMP) for p in parts)
             H = (self.proxy.WT @ (Hp.tocsr() @ self.proxy.W)).tocsr()
         return B, 0.0, g, H
 
@@ -433,7 +472,12 @@ class SelfContact:
             return
         if self.reach > 0:  # the pairs within dhat + their own bounds' sum (chord or dmin), per point
             cand = self._candidate_set(X, self._ring_max(np.maximum(b, self.vertex_bound)), 0.5 * c.dhat)
-            col.build(cand, self.mesh, X, c.dhat, within)
+            near_cand, far_cand = self._split(cand)
+            near = self.ipc.NormalCollisions()  # one patch: need 0, the clearance is the distance
+            near.build(near_cand, self.mesh, X, c.dhat, within)
+            if len(near):
+                self.clearance = math.sqrt(near.compute_minimum_distance(self.mesh, X))
+            col.build(far_cand, self.mesh, X, c.dhat, within)
         else:
             col.build(self.mesh, X, c.dhat, within, self.broad)
         # by kind, vectorized: the clearance's candidates by numpy distances (to round-off), then
@@ -541,3 +585,21 @@ def _line_line(a0, a1, b0, b1):
     out = np.einsum("ij,ij->i", b0 - a0, n) ** 2 / np.where(nn > 0, nn, 1.0)
     out[nn < 1e-8 * _sq(u) * _sq(v)] = np.nan
     return out
+
+
+class _Parts:
+    """A collision set in parts (the pairs of one patch, minimum distance 0, and the others),
+    with the two queries the callers make of a whole set."""
+
+    def __init__(self, *parts):
+        self.parts = parts
+
+    def __len__(self):
+        return sum(len(p) for p in self.parts)
+
+    def compute_minimum_distance(self, mesh, X):
+        return min((p.compute_minimum_distance(mesh, X) for p in self.parts if len(p)), default=math.inf)
+
+
+def _parts_of(col):
+    return col.parts if isinstance(col, _Parts) else (col,)
