@@ -215,7 +215,6 @@ def test_the_candidates_floor_skips_only_what_a_fresh_check_would_find_empty_or_
     assert len(fresh) == 0 and B == 0.0 and not g.any()
     assert model.stats["floor_skips"] >= 1
     assert model.clear(x, 0.0) and calls["has_intersections"] == 0
-    assert model.max_step(x0, x, 0.0) == 1.0
     upper = (x0[:, 2] > 0.1) & (x0[:, 1] < 0.5)
     through = x0.copy()
     through[upper, 2] -= 0.2  # half the upper layer 0.07 below the lower: the sheet crosses it
@@ -226,20 +225,66 @@ def test_the_candidates_floor_skips_only_what_a_fresh_check_would_find_empty_or_
     assert B > 0  # the squeezed layers are within dhat: not skipped
 
 
-def test_with_a_reach_the_kept_pairs_give_the_energy_and_gradient_of_the_global_set():
-    """Self-contact with minimum distances (self_margin, bounds up to 0.02 put in by hand, uneven)
-    collects its pairs from candidates inflated per point, split once into one patch's (minimum
-    distance 0, within dhat) and the others (within dhat + their own dmin, by numpy distances
-    over ipctk's distance types): the barrier and its gradient equal those of ipctk's own broad
-    phase over every pair within dhat + the largest dmin, each given its dmin; no pair within
-    dhat + its dmin is missing; and the numpy distances equal ipctk's to ROUND."""
-    from cosserat_fem.contact.selfcontact import ROUND, _parts_of
 
-    contact, model, x0 = _squeezed_fold(guarantee=True, self_margin=True)
-    contact.growth = math.inf
-    contact.bounds = 0.02 * np.clip(x0[:, 1], 0.0, 1.0) ** 2  # uneven (0 to 0.02 along a2): per point matters
-    model.commit(x0, 0.0)
-    X = np.asfortranarray(x0)
+def test_the_floor_counts_both_primitives_motion():
+    """Layers whose closest pair is just inside the candidates' reach (dhat + margin) where they
+    are built; both its edges then move towards each other by 0.95 x margin / 2 (every point
+    within the kept candidates' range), which brings the pair within dhat: the collision set is
+    built (the pair's barrier is > 0, as ipctk's own broad phase finds), not skipped. A floor less
+    only once the motion (a bound that ignored the second primitive) would have skipped it."""
+    contact, model, _ = _squeezed_fold()
+    ipc, shell = model.ipc, contact.shell
+
+    def layers(L):  # the fold with its upper layer L above the lower
+        def f(a1, a2):
+            x, y, z = folded(a1, a2)
+            return x, y, z * L / (2 * R)
+
+        return contact.proxy.points(shell.interpolate(f))
+
+    def closest(x):
+        col = ipc.NormalCollisions()
+        X = np.asfortranarray(x)
+        col.build(model.mesh, X, 0.2, 0.0, model.broad)
+        return math.sqrt(col.compute_minimum_distance(model.mesh, X))
+
+    cover = contact.dhat + model.margin
+    target = cover - 0.4 * model.margin  # inside the reach, above dhat + margin / 2
+    lo, hi = 0.02, 2 * R
+    for _ in range(25):  # the layer height whose closest pair is at target
+        L = 0.5 * (lo + hi)
+        lo, hi = (L, hi) if closest(layers(L)) < target else (lo, L)
+    base = layers(L)
+    model.terms(base, 0.0, None, False)  # candidates built here
+    X = np.asfortranarray(base)
+    col = ipc.NormalCollisions()
+    col.build(model.mesh, X, 0.2, 0.0, model.broad)
+    d, key, pa, pb = min(
+        ((model._exact_d(p, X), k, a, b) for k, p, a, b in model._primitives(col) if k[0] == "ee"), key=lambda r: r[0]
+    )
+    assert contact.dhat + 0.5 * model.margin < model._floor < cover
+    a0, a1, b0, b1 = base[pa[0]], base[pa[1]], base[pb[0]], base[pb[1]]
+    n = np.cross(a1 - a0, b1 - b0)
+    n *= np.sign(n @ (b0 - a0)) / np.linalg.norm(n)
+    m = 0.95 * 0.5 * model.margin
+    x = base.copy()
+    x[list(pa)] += m * n
+    x[list(pb)] -= m * n
+    fresh = ipc.NormalCollisions()
+    fresh.build(model.mesh, np.asfortranarray(x), contact.dhat, 0.0, model.broad)
+    B = model.terms(x, 0.0, None, False)[0]
+    print(f"floor {model._floor:.5f}, moved {model._moved(x):.5f}, fresh pairs within dhat {len(fresh)}, B {B:.3g}")
+    assert model.stats["builds"] == 1 and model._moved(x) <= 0.5 * model.margin  # the kept candidates
+    assert model._floor - model._moved(x) > contact.dhat > model._floor - 2 * model._moved(x)
+    assert len(fresh) >= 1 and B > 0
+
+
+def _against_global(contact, model, X):
+    """The self_margin model's collision set at X against ipctk's global broad phase within dhat +
+    the reach, each pair given its dmin: (kept set, pairs needed, barrier, reference barrier,
+    gradient, reference gradient)."""
+    from cosserat_fem.contact.selfcontact import _parts_of
+
     kept = model._build(X)
     fresh = model.ipc.NormalCollisions()  # the reference: every pair within dhat + the reach
     fresh.use_area_weighting = True
@@ -250,14 +295,51 @@ def test_with_a_reach_the_kept_pairs_give_the_energy_and_gradient_of_the_global_
         if model._exact_d(pair, X) < contact.dhat + pair.dmin:
             want.add(key)
     have = {key for key, _, _, _ in model._primitives(kept)}
+    assert want and want <= have  # no pair within dhat + its dmin is missing
     parts = [q for q in _parts_of(kept) if len(q)]
     B = sum(model.potential(q, model.mesh, X) for q in parts)
     g = sum(model.potential.gradient(q, model.mesh, X) for q in parts)
     B_ref, g_ref = model.potential(fresh, model.mesh, X), model.potential.gradient(fresh, model.mesh, X)
-    print(f"pairs kept {len(kept)} (of them one patch's {len(parts[0])}), global set {len(fresh)}, within their dmin {len(want)}")
-    assert 0 < len(kept) < len(fresh) and want and want <= have
+    print(f"pairs kept {len(kept)}, global set {len(fresh)}, within their dmin {len(want)}, B {B:.6g}")
+    assert 0 < len(kept) < len(fresh)
     assert B > 0 and B == pytest.approx(B_ref, rel=1e-12)
     assert np.allclose(g, g_ref, rtol=0, atol=1e-12 * np.abs(g_ref).max())
+    return kept
+
+
+def test_with_a_reach_the_kept_pairs_give_the_energy_and_gradient_of_the_global_set():
+    """Self-contact with minimum distances (self_margin, bounds up to 0.02 put in by hand) collects
+    its pairs from candidates inflated per point (the ring max of the bounds), split once into one
+    patch's (minimum distance 0, within dhat) and the others (within dhat + their own dmin, by
+    numpy distances over ipctk's distance types): on the squeezed fold made uneven by 1e-3 of
+    noise (the layers' edges not exactly parallel), for bounds smooth along a2, on every second
+    point only (where a point's own bound would miss its neighbours'), and grown at a second
+    commit past what the kept candidates were built for, the barrier and its gradient equal those
+    of ipctk's own broad phase over every pair within dhat + the largest dmin, each given its
+    dmin, and no pair within dhat + its dmin is missing; the numpy distances equal ipctk's to
+    ROUND."""
+    from cosserat_fem.contact.selfcontact import ROUND
+
+    contact, model, x0 = _squeezed_fold(guarantee=True, self_margin=True)
+    contact.growth = math.inf
+    x0 = x0 + 1e-3 * np.random.default_rng(8).uniform(-1, 1, x0.shape)
+    X = np.asfortranarray(x0)
+    every_second = np.where(np.arange(len(x0)) % 2 == 0, 0.02, 0.0)
+    for bounds in (0.02 * np.clip(x0[:, 1], 0.0, 1.0) ** 2, every_second):
+        model.commit(x0, 0.0)  # (a second commit at the same state keeps the larger vertex bounds)
+        contact.bounds = bounds
+        model.commit(x0, 0.0)
+        kept = _against_global(contact, model, X)
+    contact2, model2, _ = _squeezed_fold(guarantee=True, self_margin=True)
+    contact2.growth = math.inf
+    contact2.bounds = np.full(len(x0), 0.004)
+    model2.commit(x0, 0.0)
+    model2._build(X)  # candidates for bounds of 0.004
+    builds = model2.stats["builds"]
+    contact2.bounds = every_second  # grown past them: rebuilt
+    model2.commit(x0, 0.0)
+    _against_global(contact2, model2, X)
+    assert model2.stats["builds"] == builds + 1
     checked = 0
     for kind, objs, ids, A, Bv in model._table(model._build(X, every=True)):
         d = np.sqrt(model._approx_d2(kind, ids, A, Bv, X))

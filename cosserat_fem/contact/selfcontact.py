@@ -25,10 +25,11 @@ larger of its two displacements), else it runs ipctk's own broad phase. With the
 goes their floor: the smallest distance of any candidate pair at x_b (or dhat + reach + margin
 when none is that close; a pair that is not a candidate was farther than that). At a state
 whose points are at most m from x_b every pair is at least floor - 2 m apart, so while that
-exceeds dhat + reach the collision set is empty without a narrow phase; while it stays > 0 along
-a straight step, no step bound is needed, and a state reached that way from an accepted one
-(free of intersections) is free of them too: an intersection can only begin where an edge
-touches a triangle, an edge-edge or vertex-face distance of 0. (A draped tablecloth's
+exceeds dhat + reach the collision set is empty without a narrow phase, and while it stays > 0
+along a straight step from an accepted state (free of intersections) the state reached is free of
+them too: an intersection can only begin where an edge touches a triangle, an edge-edge or
+vertex-face distance of 0. (The step bound keeps ipctk's CCD, which also keeps a tenth of each
+pair's distance: its conservative rescaling.) (A draped tablecloth's
 self-contact has no pair within dhat at all; its collision builds and intersection tests were
 15 % of the run.)
 
@@ -438,7 +439,7 @@ class SelfContact:
 
     def max_step(self, x0, x1, t):
         X0, X1 = np.asfortranarray(x0), np.asfortranarray(x1)
-        if min(self._apart(x0), self._apart(x1)) > 0.0 or self._clear_along(x0, x1):
+        if self._clear_along(x0, x1):
             self.stats["ccd_skipped"] += 1
             return 1.0
         if max(self._moved(x0), self._moved(x1)) <= 0.5 * self.margin:
@@ -543,7 +544,9 @@ class SelfContact:
         }
 
     def resume(self, x, t):
-        """At a checkpoint's state: nothing is lagged but what :meth:`read_state` gave back."""
+        """At a checkpoint's state (an accepted one, free of intersections): nothing is lagged
+        but what :meth:`read_state` gave back."""
+        self._committed = np.array(x, dtype=float)
 
     def report(self, x, t):
         X = np.asfortranarray(x)
