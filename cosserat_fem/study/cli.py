@@ -114,7 +114,7 @@ def add_commands(sub):
         ("--out", "sweep folder: the PNG (default FOLDER/Y_vs_X.png)"),
     ):
         if flag not in plot._option_string_actions:
-            plot.add_argument(flag, default=None, dest=f"sweep_{flag[2:]}", help=text)
+            plot.add_argument(flag, default=None, dest=f"sweep_{flag[2:]}", metavar=flag[2:].upper(), help=text)
     plot.set_defaults(func=_plot_dispatch(plot.get_default("func")))
 
 
