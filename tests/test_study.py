@@ -659,3 +659,24 @@ def test_the_local_clusters_workers_are_forked_unless_told_otherwise(monkeypatch
     monkeypatch.setenv("COSSERAT_WORKER_START", "thread")
     with pytest.raises(StudyError, match="COSSERAT_WORKER_START='thread' is not a start method"):
         worker_start()
+
+
+def test_the_progress_counts_no_task_of_a_paused_worker_as_running():
+    """The progress line's running count: per worker at most its threads of the sweep's tasks,
+    and none on a worker Dask paused for its memory (its tasks wait; they were counted before)."""
+    from cosserat_fem.study.sweep import _running
+
+    class Client:
+        def scheduler_info(self):
+            return {
+                "workers": {
+                    "a": {"status": "running", "nthreads": 1},
+                    "b": {"status": "paused", "nthreads": 1},
+                    "c": {"status": "running", "nthreads": 2},
+                }
+            }
+
+        def processing(self):
+            return {"a": ["p0", "p1", "other"], "b": ["p2"], "c": ["p3", "other", "p4", "p5"]}
+
+    assert _running(Client(), {"p0", "p1", "p2", "p3", "p4", "p5"}) == 1 + 0 + 2

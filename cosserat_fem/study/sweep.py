@@ -194,9 +194,7 @@ def _collect(client, tasks, pts, folder, rows, computed, bar, on_point):
             running = None
             if bar.enabled and (finished or time.monotonic() - asked > 2.0):  # two scheduler calls at most every 2 s
                 asked = time.monotonic()
-                # the scheduler's 'processing' may include a task queued behind a running one
-                slots = sum(w.get("nthreads", 1) for w in client.scheduler_info().get("workers", {}).values())
-                running = min(slots, sum(k in keys for ks in client.processing().values() for k in ks))
+                running = _running(client, keys)
             bar.update(done=len(rows), failed=sum(r["status"] != "finished" for r in rows.values()), running=running)
     finally:
         for future in pending:
@@ -240,3 +238,17 @@ def _run_settings(static, t_end, dt, discretization, checkpoint_every):
         "discretization": discretization_name(discretization),
         "checkpoint_every": checkpoint_every,
     }
+
+
+def _running(client, keys):
+    """How many of the sweep's tasks (``keys``) are running: per worker, those the scheduler has
+    given it, at most its threads (its 'processing' may include a task queued behind a running
+    one), and none on a worker that Dask has paused for its memory (its tasks wait)."""
+    workers = client.scheduler_info().get("workers", {})
+    count = 0
+    for address, tasks in client.processing().items():
+        w = workers.get(address, {})
+        if str(w.get("status", "running")).lower().endswith("paused"):
+            continue
+        count += min(w.get("nthreads", 1), sum(k in keys for k in tasks))
+    return count
