@@ -147,6 +147,11 @@ def main(argv=None):
             seconds = float(np.median([s for s, _, _ in results[m]]))
             share = float(np.median([c / s for s, c, _ in results[m]]))
             print(f"{m:28s} {seconds:8.1f} {seconds / base:14.2f} {100 * share:9.1f}%  {results[m][-1][2]}")
+        if args.rounds > 1:  # each round's ratios (the median's spread on a machine whose speed varies)
+            for m in group:
+                if m != ref:
+                    each = ", ".join(f"{s / r[0]:.2f}" for (s, _, _), r in zip(results[m], results[ref]))
+                    print(f"  {m} / {ref}, round by round: {each}")
     print(
         "issue 14's targets: table + self at most 2 x the held run; the handkerchief with self-contact at most 3 x without"
     )
