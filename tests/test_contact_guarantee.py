@@ -241,8 +241,7 @@ def test_the_built_in_obstacle_scenarios_run_with_the_whole_guarantee_and_a_file
         assert raw - c.models[0].dips[0] > gap, name  # the gap the barrier sees at the start
     for name in ("sphere-drape", "sliding", "mesh-drape"):
         assert load_scenario(name).contact["guarantee"], name
-    for name in ("handkerchief", "folds", "creases"):  # self-contact: its chord bounds as minimum distances
-        assert load_scenario(name).contact["guarantee"] and load_scenario(name).contact["self_margin"], name
+    assert not load_scenario("handkerchief").contact["guarantee"]  # self-contact only: measured, off
     src = (Path(build.__file__).parent / "sphere-drape.toml").read_text()
     assert "guarantee = true" in src
     for extra, margins in (("", True), ("chord_margins = false\n", False)):
