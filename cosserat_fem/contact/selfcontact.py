@@ -133,6 +133,7 @@ class SelfContact:
         self.vertex_bound = np.zeros(self.proxy.count)  # safety x the chord bound per proxy point
         self.reach = 0.0  # the largest pair dmin: pairs are collected within dhat + reach
         self._radius = np.zeros(self.proxy.count)  # per point: the inflation the kept candidates were built with
+        self._ring = None  # (vertex bounds, their ring max): see _ring_bound
         self._caps = {}  # pair -> dmin cap (0.9 of its room above its dmin at the commit)
         self.clearance = math.inf
         self._started = False
@@ -157,6 +158,13 @@ class SelfContact:
             np.maximum.at(out, self.F[:, k], top)
         return out
 
+    def _ring_bound(self):
+        """:meth:`_ring_max` of the vertex bounds, made again only when they change (a commit or
+        a checkpoint gives a new array; an evaluation reads it)."""
+        if self._ring is None or self._ring[0] is not self.vertex_bound:
+            self._ring = (self.vertex_bound, self._ring_max(self.vertex_bound))
+        return self._ring[1]
+
     def _candidate_set(self, X, radius, inflation):
         """ipctk's candidates at X of the pairs whose boxes, each corner's inflated by its
         ``radius`` (n,) or None and every box by ``inflation``, overlap: with radius = ring max
@@ -176,7 +184,6 @@ class SelfContact:
         the parameter grid (one patch: any collision made of them has minimum distance 0), and
         the others (a collision made of them may have one: judged pair by pair). Read from ipctk
         once per build of the candidates, so that an evaluation handles only the far pairs."""
-        m2 = self.proxy.shape[1]
         near, far = self.ipc.Candidates(), self.ipc.Candidates()
         for kind, first, second in (("ee", "edge0_id", "edge1_id"), ("fv", "vertex_id", "face_id")):
             objs = list(getattr(cand, kind + "_candidates"))
@@ -185,11 +192,7 @@ class SelfContact:
             ids = np.array([(getattr(c, first), getattr(c, second)) for c in objs], dtype=np.int64)
             A = self.E[ids[:, 0]] if kind == "ee" else ids[:, :1]
             B = self.E[ids[:, 1]] if kind == "ee" else self.F[ids[:, 1]]
-            ai, aj = np.divmod(A, m2)
-            bi, bj = np.divmod(B, m2)
-            apart = np.maximum(
-                np.abs(ai[:, :, None] - bi[:, None, :]), np.abs(aj[:, :, None] - bj[:, None, :])
-            ).max(axis=(1, 2))
+            apart = self._cells_apart(A, B).max(axis=(1, 2))
             setattr(near, kind + "_candidates", [objs[i] for i in np.flatnonzero(apart <= NEAR).tolist()])
             setattr(far, kind + "_candidates", [objs[i] for i in np.flatnonzero(apart > NEAR).tolist()])
         return near, far
@@ -203,7 +206,7 @@ class SelfContact:
         little keep them), not by the largest pair's (on the 16 x 16 handkerchief that collected
         6,600 pairs per evaluation, nearly all of one patch, for none within its barrier)."""
         moved = self._moved(x)
-        need = self._ring_max(self.vertex_bound) if self.reach > 0 else None
+        need = self._ring_bound() if self.reach > 0 else None
         if moved > 0.5 * self.margin or (need is not None and np.any(need > self._radius)):
             X = np.asfortranarray(x)
             radius = None if need is None else HEADROOM * need
@@ -229,7 +232,7 @@ class SelfContact:
         from where the candidates were built than at the farther end)."""
         return self._floor - 2.0 * self._moved(x)
 
-    def _build(self, x, bound=None, every=False):
+    def _build(self, x, every=False):
         """The collision set at x (every: also the pairs without barrier terms, for :meth:`report`)."""
         col = self.ipc.NormalCollisions()
         col.use_area_weighting = True
@@ -247,10 +250,9 @@ class SelfContact:
         far = self.ipc.NormalCollisions()
         far.use_area_weighting = True
         far.build(far_cand, self.mesh, X, self.c.dhat, self.reach)
-        bound = self.vertex_bound if bound is None else bound
         caps = self._caps
         for kind, objs, ids, A, B in self._table(far):
-            need = self._need_all(A, B, bound)
+            need = self._need_all(A, B, self.vertex_bound)
             if caps:  # a pair of need 0 keeps 0 (every cap is > 0)
                 for i in np.flatnonzero(need > 0).tolist():
                     need[i] = min(need[i], caps.get(self._key(kind, ids[i]), math.inf))
@@ -296,12 +298,18 @@ class SelfContact:
             out.append(("vv", vv, ids, ids[:, :1], ids[:, 1:2]))
         return out
 
+    def _cells_apart(self, A, B):
+        """Proxy points A (n, k) against B (n, l): how many proxy cells apart each pair of them is
+        on the parameter grid (the larger of the two index differences), shape (n, k, l)."""
+        ai, aj = np.divmod(A, self.proxy.shape[1])
+        bi, bj = np.divmod(B, self.proxy.shape[1])
+        return np.maximum(np.abs(ai[:, :, None] - bi[:, None, :]), np.abs(aj[:, :, None] - bj[:, None, :]))
+
     def _need_all(self, A, B, bound):
-        """:meth:`_need` of every row (the same floating-point operations)."""
-        m2 = self.proxy.shape[1]
-        i, j = np.divmod(A[:, 0], m2)
-        k, l_ = np.divmod(B[:, 0], m2)
-        near = np.maximum(np.abs(i - k), np.abs(j - l_)) <= NEAR
+        """Per row of primitives A (n, k) and B (n, l) (their points): the sum of the largest
+        ``bound`` over each, or 0 for primitives within NEAR proxy cells of each other on the
+        parameter grid (their first points; one patch of the surface, not two layers)."""
+        near = self._cells_apart(A[:, :1], B[:, :1])[:, 0, 0] <= NEAR
         need = bound[A].max(axis=1) + bound[B].max(axis=1)
         need[near] = 0.0
         return need
@@ -364,19 +372,15 @@ class SelfContact:
         for c in col.fv_collisions:
             yield ("fv", c.vertex_id, c.face_id), c, (c.vertex_id,), F[c.face_id]
         for c in col.ee_collisions:
-            yield ("ee", *sorted((c.edge0_id, c.edge1_id))), c, E[c.edge0_id], E[c.edge1_id]
+            yield self._key("ee", (c.edge0_id, c.edge1_id)), c, E[c.edge0_id], E[c.edge1_id]
         for c in col.ev_collisions:
             yield ("ev", c.edge_id, c.vertex_id), c, E[c.edge_id], (c.vertex_id,)
         for c in col.vv_collisions:
-            yield ("vv", *sorted((c.vertex0_id, c.vertex1_id))), c, (c.vertex0_id,), (c.vertex1_id,)
+            yield self._key("vv", (c.vertex0_id, c.vertex1_id)), c, (c.vertex0_id,), (c.vertex1_id,)
 
     def _need(self, a, b, bound):
-        m2 = self.proxy.shape[1]
-        i, j = divmod(int(a[0]), m2)
-        k, l_ = divmod(int(b[0]), m2)
-        if max(abs(i - k), abs(j - l_)) <= NEAR:
-            return 0.0
-        return float(max(bound[v] for v in a) + max(bound[v] for v in b))
+        """:meth:`_need_all` of one pair of primitives (their points a, b)."""
+        return float(self._need_all(np.array([a], dtype=np.int64), np.array([b], dtype=np.int64), bound)[0])
 
     def clear(self, x, t):
         """Whether the proxy at x is free of intersections. Without a test when the last

@@ -54,6 +54,7 @@ class DerivativeSampler:
         self.inv_h = (1.0 / hx, 1.0 / hy)  # of each point's element [1 / length]
         self._basis, self._scale = {}, {}
         self._values = None  # products()'s buffer
+        self._distinct = first.size  # distinct local points: the rows of each basis table
         for p, q in self.derivatives:
             self._basis[(p, q)] = np.ascontiguousarray(basis_2d(s[first], t[first], p, q).T)  # (distinct, 16)
             self._scale[(p, q)] = (1.0 / (hx**p * hy**q))[:, None]
@@ -68,11 +69,10 @@ class DerivativeSampler:
         shell = self.shell
         c = shell.kernel.local_coefficients(shell._vector(dofs), self._elements)  # (elements, 16, 3)
         c = np.ascontiguousarray(c.transpose(1, 0, 2)).reshape(16, -1)  # (16, elements * 3)
-        distinct = next(iter(self._basis.values())).shape[0]
         if self._values is None:
-            self._values = np.empty((len(self.derivatives), distinct * self._elements.size, 3))
+            self._values = np.empty((len(self.derivatives), self._distinct * self._elements.size, 3))
         for k, d in enumerate(self.derivatives):
-            np.matmul(self._basis[d], c, out=self._values[k].reshape(distinct, -1))
+            np.matmul(self._basis[d], c, out=self._values[k].reshape(self._distinct, -1))
         return self._values, self._pick
 
     def __call__(self, dofs):
