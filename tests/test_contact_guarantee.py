@@ -109,6 +109,76 @@ def test_the_surface_between_proxy_points_stays_off_a_small_sphere_only_with_the
     assert true1 >= summary["clearance_obstacles"] - 1e-12  # the clearance is a lower bound of the true gap
 
 
+def _twisted_over_a_small_sphere():
+    """A 2 x 1 sheet (8 x 4 elements) bent, twisted and stretched (a general smooth state) over
+    a sphere of radius 0.05 (a small rho: a large dip), with the guarantee's proxy of 2 samples
+    per element. Returns shell, state, proxy, the sphere and gap(points)."""
+    shell = Shell(rectangle((0, 2), (0, 1), nodes=(9, 5)), Material(1.0, 0.1), mass=1.0)
+    q = shell.interpolate(
+        lambda a1, a2: (a1 + 0.05 * np.sin(2 * a2), a2, 0.12 + 0.3 * (a1 - 1.0) ** 2 + 0.4 * (a1 - 1.0) * (a2 - 0.5))
+    )
+    sphere = Sphere((1.03, 0.47, 0.03), 0.05)  # its top 0.04 below the sheet
+    return shell, q, Proxy(shell, 2), sphere, lambda y: sphere.distance(y, 0.0, hessian=False)[0]
+
+
+def test_the_refined_certificate_is_a_lower_bound_of_the_true_gap_and_sharp():
+    """On every cell of a coarse proxy over a curved, twisted sheet above a small sphere, the
+    refined certificate (the cell split 8 x 8, the same chord bound and dip on the sub-cells)
+    lies below the true gap (the surface sampled 48 x 48 over the cell) and within the
+    sub-cells' largest chord bound + dip of it (proved: the sub-corners are surface points),
+    which is about (b + dip) / 64; the proxy's own certificate (corner gaps - b - dip) is below
+    both and, on the cells near the sphere, less sharp."""
+    from cosserat_fem.contact.certify import refined_clearance
+
+    shell, q, proxy, sphere, gap = _twisted_over_a_small_sphere()
+    m1, m2 = proxy.shape
+    cells = np.array([(i, j) for i in range(m1 - 1) for j in range(m2 - 1)])
+    refined = refined_clearance(shell, q, proxy, cells, gap, sphere)
+    b = cell_bounds(shell, q, proxy)
+    dip = obstacle_dip(sphere, proxy.spacing)
+    g = gap(proxy.points(q)).reshape(m1, m2)
+    coarse = np.minimum.reduce([g[:-1, :-1], g[1:, :-1], g[:-1, 1:], g[1:, 1:]]) - b - dip
+    a1, a2 = proxy.A1[:, 0], proxy.A2[0, :]
+    s = np.linspace(0.0, 1.0, 49)
+    for n, (i, j) in enumerate(cells):
+        A1, A2 = np.meshgrid(a1[i] + (a1[i + 1] - a1[i]) * s, a2[j] + (a2[j + 1] - a2[j]) * s, indexing="ij")
+        true = float(gap(shell.evaluate(q, A1, A2).reshape(-1, 3)).min())
+        assert coarse[i, j] <= true + 1e-12 and refined[n] <= true + 1e-12
+        assert true - refined[n] <= 2.0 * (b[i, j] + dip) / 64
+    near = coarse.ravel() < 0.05
+    print(
+        f"dip {dip:.3g}, largest chord bound {b.max():.3g}; cells near the sphere {near.sum()}: proxy certificate "
+        f"{coarse.min():.4g}, refined {refined.min():.4g}"
+    )
+    assert near.sum() >= 2 and coarse.min() < 0 < refined.min()
+    assert np.all(refined[near] > coarse.ravel()[near])
+
+
+def test_the_in_run_clearance_refines_the_cells_of_the_points_whose_certificate_fails(monkeypatch):
+    """The obstacle model's clearance at a commit refines the (up to 4) cells around each point
+    whose coarse certificate is <= 0 (at most REFINED of them) and keeps the coarse value
+    elsewhere: with every point's certificate forced below 0 and REFINED above the point count it
+    is the refined certificate of the whole proxy; with REFINED = 0 it is the coarse minimum."""
+    from cosserat_fem.contact import analytic
+    from cosserat_fem.contact.certify import refined_clearance
+    from cosserat_fem.contact.chordbound import point_bounds
+
+    shell, q, _, sphere, gap = _twisted_over_a_small_sphere()
+    contact = Contact([sphere], dhat=0.02, guarantee=True, per_element=2)
+    Problem(shell, loads=[Gravity((0, 0, -G))], contact=contact)
+    contact.anchor, contact.bounds = q, point_bounds(shell, q, contact.proxy)
+    model, proxy = contact.models[0], contact.proxy
+    x = proxy.points(q)
+    coarse = gap(x) - contact.bounds - model.dips[0] - 10.0  # every point below 0
+    m1, m2 = proxy.shape
+    cells = np.array([(i, j) for i in range(m1 - 1) for j in range(m2 - 1)])
+    monkeypatch.setattr(analytic, "REFINED", proxy.count)
+    whole = refined_clearance(shell, q, proxy, cells, gap, sphere).min()
+    assert model._clearance(sphere, coarse, x, 0.0) == whole
+    monkeypatch.setattr(analytic, "REFINED", 0)
+    assert model._clearance(sphere, coarse, x, 0.0) == coarse.min()
+
+
 def test_the_barrier_with_margins_matches_finite_differences():
     """After a commit on a curved sheet over a sphere the margins (safety x chord bound + dip)
     are positive and fixed until the next commit: the barrier's gradient and Hessian of the

@@ -66,14 +66,16 @@ def crossings(sec, runs, guarantee=None, memo=None):
                 bound(label, max(r["crossings"]), below=0.5, source="issue 14: every frame free of intersections")
             )
         chord = max(r["chord"], default=float("nan"))
-        gap, gself = s.get("min_distance_obstacles"), s.get("min_distance_self")
-        if gap is not None and r["dip"] is not None:  # the true surface's clearance from the obstacles
+        gself = s.get("min_distance_self")
+        surface = [v for v in r.get("surface", []) if v is not None]
+        if surface:  # the true surface's clearance from the obstacles, on every frame
             sec.checks.append(
                 bound(
-                    f"clearance {name} {grid if n is None else f'{n}x{n}'} t={until}: proxy gap - chord - dip",
-                    gap - chord - r["dip"],
+                    f"clearance {name} {grid if n is None else f'{n}x{n}'} t={until}: surface gap - chord - dip, 4 x finer",
+                    min(surface),
                     above=0.0,
-                    source="docs/contact.md, the guarantee: the surface is within the chord error of the proxy",
+                    source="docs/contact.md, the guarantee: the surface sampled 4 x finer than the proxy, minus that "
+                    "sampling's chord error and dip (validation.contact_runs.surface_clearance), every frame",
                 )
             )
         for key, what in (("clearance_obstacles", "obstacles"), ("clearance_self", "self")):
@@ -107,6 +109,7 @@ def crossings(sec, runs, guarantee=None, memo=None):
                 "on" if (s.get("min_distance_self") is not None or _self_on(name)) else "off",
                 s.get("per_element", "-"),
                 _fmt(s.get("clearance_obstacles")) + " / " + _fmt(s.get("clearance_self")),
+                _fmt(min([v for v in r.get("surface", []) if v is not None], default=None)),
                 _fmt(s.get("min_distance_obstacles")),
                 _fmt(s.get("min_distance_self")),
                 s.get("max_active_pairs", "-"),
@@ -116,10 +119,12 @@ def crossings(sec, runs, guarantee=None, memo=None):
     sec.add(
         "Every frame of every built-in scenario with contact, counted by orientation tests on the surface sampled "
         "4 x per element (the proxy: 2 x). Grids and end times as listed (\"file's\": the scenario's own). "
-        "The clearance checks fold the proxy's chord error (the largest distance of the surface from the proxy's "
-        "flat triangles, measured on every frame 4 x finer than the proxy) and the dip of a flat triangle into a "
-        "curved obstacle into the smallest proxy distances of the run (gaps over every accepted state, chord "
-        "errors over the frames).",
+        "The obstacle clearance of the frames: the surface sampled 4 x finer than the proxy, its smallest gap minus "
+        "that sampling's chord error (measured on a grid twice finer) and its dip into a curved obstacle, on every "
+        "frame (it replaced, on 2026-12-18, the proxy's smallest gap of the run minus the largest chord error of the "
+        "frames, which paired a gap and a chord error from different places and times: tablecloth-si's frames had "
+        "chord errors of 7.9 mm in the folds of the hanging cloth, far from the table). The self clearance still "
+        "pairs the run's smallest proxy self distance with twice the frames' largest chord error.",
         "",
     )
     sec.table(
@@ -134,6 +139,7 @@ def crossings(sec, runs, guarantee=None, memo=None):
             "self-contact",
             "proxy per element",
             "in-run clearance (obstacles / self)",
+            "surface clearance (frames)",
             "min gap to obstacles",
             "min self distance",
             "max active pairs",

@@ -19,7 +19,7 @@ import numpy as np
 from cosserat_fem.contact.intersections import chord_error, crossing_pairs, sampled_surface
 from cosserat_fem.scenarios import load_scenario
 
-__all__ = ["crossing_run", "CONTACT_SCENARIOS"]
+__all__ = ["crossing_run", "surface_clearance", "CONTACT_SCENARIOS"]
 
 #: the built-in scenarios with contact (obstacles or self-contact)
 CONTACT_SCENARIOS = (
@@ -54,7 +54,7 @@ def crossing_run(
     every: frame interval (None: the file's); guarantee: None (the file's) or True / False (the
     chord bound and the dip folded into the obstacles' gaps, the proxy refined); self_margin:
     None (off) or True (self-contact's pairs get the chord bounds as minimum distances). Returns a dict: ``times``, ``crossings`` (per frame),
-    ``seconds`` (the integration alone, without the counting), ``summary`` (the contact entry),
+    ``surface`` (per frame, :func:`surface_clearance`), ``seconds`` (the integration alone, without the counting), ``summary`` (the contact entry),
     ``steps``, ``iterations``, ``error`` (None or the message of a run that stopped)."""
     sc = scenario if scenario is not None else load_scenario(name)
     if self_contact is not None and sc.contact is not None:
@@ -67,7 +67,7 @@ def crossing_run(
     tc = sc.time
     t_end = tc["t_end"] if t_end is None else t_end
     every = tc.get("every") if every is None else every
-    out = {"times": [], "crossings": [], "chord": [], "seconds": 0.0, "error": None, "summary": None, "steps": 0}
+    out = {"times": [], "crossings": [], "chord": [], "surface": [], "seconds": 0.0, "error": None, "summary": None, "steps": 0}
     out["iterations"] = 0
     per = problem.contact.proxy.per_element if problem.contact is not None else 2
     out["dip"] = _dip(problem.contact)
@@ -88,6 +88,7 @@ def crossing_run(
             out["times"].append(float(state.t))
             out["crossings"].append(crossing_pairs(pts, faces))
             out["chord"].append(chord_error(shell, state.dofs, per, fine=4))
+            out["surface"].append(surface_clearance(shell, state.dofs, problem.contact, state.t, per))
             last = state
             start = time.perf_counter()
     except Exception as exc:  # reported, not raised: the section turns it into a failed check
@@ -98,6 +99,34 @@ def crossing_run(
         if problem.contact is not None:
             out["summary"] = problem.contact.summary(last.dofs, last.t)
     return out
+
+
+def surface_clearance(shell, dofs, contact, t, per_element, fine=4):
+    """A lower estimate [length] of the true surface's smallest gap to the analytic obstacles at
+    one state, independent of the run's chord bound: the surface sampled ``fine`` times finer
+    than the proxy (``per_element`` samples per element), min over the samples of phi - offset,
+    minus that sampling's chord error (measured on a grid twice finer,
+    :func:`~cosserat_fem.contact.intersections.chord_error`) and its dip h^2 / (8 rho) (h its
+    longest rest edge, ``fine`` times the proxy's shorter). The surface is within the chord error of
+    the fine sampling's flat triangles, and each of those reaches at most its dip below its
+    lowest corner. None without analytic obstacles (a mesh obstacle has no closed-form distance;
+    its CCD keeps the proxy's triangles off its triangles)."""
+    if contact is None:
+        return None
+    analytic = [o for o in contact.obstacles if hasattr(o, "distance")]
+    if not analytic:
+        return None
+    per = per_element * fine
+    pts, _ = sampled_surface(shell, dofs, per)
+    chord = chord_error(shell, dofs, per, fine=2)
+    low = np.inf
+    for o in analytic:
+        rho = getattr(o, "rounding", None) if o.kind in ("cylinder", "box") else getattr(o, "radius", None)
+        h = contact.proxy.spacing / fine
+        dip = 0.0 if o.kind == "plane" else (np.inf if not rho else h * h / (8 * rho))
+        gap = o.distance(pts, t, False)[0] - contact.offset
+        low = min(low, float(gap.min()) - chord - dip)
+    return low
 
 
 def _dip(contact):

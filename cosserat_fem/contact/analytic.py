@@ -15,6 +15,10 @@ from ..errors import ContactError
 from .barrier import barrier, friction_mollifier
 from .chordbound import ratchet
 
+#: at most this many proxy points per obstacle and commit get their cells' refined certificate
+#: (about 6 ms per cell on the Hermite shell; the others keep the coarse one)
+REFINED = 16
+
 __all__ = ["ObstacleContact"]
 
 
@@ -196,7 +200,7 @@ class ObstacleContact:
         self.clearance = math.inf
         for i, o in enumerate(self.obstacles):
             raw = self._raw(o, x, t)[0]
-            self.clearance = min(self.clearance, float((raw - b - self.dips[i]).min()))
+            self.clearance = min(self.clearance, self._clearance(o, raw - b - self.dips[i], x, t))
             self.solved[i] = self.margins[i]
             if c.guarantee:
                 chord = c.safety * b if c.chord_margins else 0.0
@@ -207,6 +211,34 @@ class ObstacleContact:
                 cap = np.where(raw > held, held + 0.9 * (raw - held), 0.9 * np.maximum(raw, 0.0))
                 self.margins[i] = np.minimum(ratchet(previous, chord + self.dips[i], c.growth), cap)
         self.started = True
+
+    def _clearance(self, o, coarse, x, t):
+        """The true surface's clearance from ``o`` at an accepted state: min over the proxy
+        points of ``coarse`` (gap - chord bound - dip, per point), where that is <= 0 at up to
+        REFINED points the refined certificate of their cells instead
+        (:func:`~cosserat_fem.contact.certify.refined_clearance`; the rest keep their coarse
+        value, a lower bound too)."""
+        low = float(coarse.min())
+        if low > 0 or self.c.bounds is None or not hasattr(self.c.shell, "derivatives"):
+            return low
+        from .certify import refined_clearance
+
+        bad = np.flatnonzero(coarse <= 0)
+        worst = bad[np.argsort(coarse[bad])[:REFINED]]
+        if worst.size == 0:
+            return low
+        m1, m2 = self.proxy.shape
+        i, j = np.divmod(worst, m2)
+        di, dj = np.meshgrid([-1, 0], [-1, 0], indexing="ij")
+        ci, cj = i[:, None] + di.ravel(), j[:, None] + dj.ravel()
+        inside = (ci >= 0) & (ci < m1 - 1) & (cj >= 0) & (cj < m2 - 1)
+        cells = np.unique(np.column_stack([ci[inside], cj[inside]]), axis=0)
+        offset = self.c.offset
+        refined = refined_clearance(
+            self.c.shell, self.c.anchor, self.proxy, cells, lambda y: o.distance(y, t, False)[0] - offset, o
+        )
+        rest = np.delete(coarse, worst)
+        return float(min(refined.min(), rest.min() if rest.size else np.inf))
 
     def commit(self, x, t):
         self.friction_force, _ = self._step_friction(x, t)
