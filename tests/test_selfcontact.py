@@ -348,3 +348,104 @@ def test_with_a_reach_the_kept_pairs_give_the_energy_and_gradient_of_the_global_
             assert abs(d[i] - exact) <= ROUND * (1.0 + exact)
             checked += 1
     assert checked > 100
+
+
+def test_triangle_distances_match_ipctk_and_crossing_triangles_are_at_zero():
+    """contact/tridist.py against ipctk's point-triangle and edge-edge distances (the least of the
+    15, exact for triangles that do not cross) on 300 random pairs, some of them crossing
+    each other (those at 0, as their orientation tests say); and parallel or touching pairs."""
+    from cosserat_fem.contact.tridist import triangle_distance_sq
+
+    rng = np.random.default_rng(11)
+    T = rng.uniform(-1, 1, (300, 3, 3))
+    U = rng.uniform(-1, 1, (300, 3, 3)) + rng.uniform(0, 0.6, (300, 1, 3))
+    got = triangle_distance_sq(T, U)
+    crossing = 0
+    for t, u, g in zip(T, U, got):
+        pt = [ipctk.point_triangle_distance(p, *u) for p in t] + [ipctk.point_triangle_distance(p, *t) for p in u]
+        ee = [ipctk.edge_edge_distance(t[i], t[(i + 1) % 3], u[j], u[(j + 1) % 3]) for i in range(3) for j in range(3)]
+        x = np.concatenate([t, u])
+        crosses = crossing_pairs(x, np.array([[0, 1, 2], [3, 4, 5]])) > 0
+        crossing += crosses
+        assert g == (0.0 if crosses else pytest.approx(min(pt + ee), rel=1e-9, abs=1e-14))
+    print(f"{crossing} of 300 random pairs cross")
+    assert 30 <= crossing <= 270
+    flat = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], dtype=float)
+    assert triangle_distance_sq(flat, flat + [0.2, 0.1, 0.3]) == pytest.approx(0.09)  # parallel, 0.3 above
+    assert triangle_distance_sq(flat, flat[::-1] + [1.0, 0, 0]) == 0.0  # sharing a corner
+
+
+def _wavy_fold():
+    """The folded sheet (9 x 9 nodes) squeezed to 0.02 between its layers, both layers given the
+    same wave of amplitude 0.02 and wavelength 0.25 up to x = 0.25, fading out by x = 0.35 (a
+    chord bound of the proxy comparable with the gap): (shell, state, proxy)."""
+    from cosserat_fem.contact.proxy import Proxy
+
+    shell = Shell(rectangle((0, 1), (0, 1), nodes=(9, 9)), Material(10.0, 1e-4), mass=1.0, rest=folded)
+
+    def wavy(a1, a2):
+        x, y, z = folded(a1, a2)
+        u = np.clip((0.35 - x) / 0.1, 0.0, 1.0)  # the wave fades out (smoothstep) before the fold at x = 0.4
+        wave = 0.02 * np.cos(2 * np.pi * x / 0.25) * np.cos(2 * np.pi * y / 0.25) * u * u * (3 - 2 * u)
+        return x, y, z * 0.02 / (2 * R) + wave
+
+    return shell, shell.interpolate(wavy), Proxy(shell, 2)
+
+
+def test_the_refined_self_certificate_is_below_the_true_distance_of_two_layers_and_sharper():
+    """Two cells of the wavy fold, one in each layer, one above the other: the refined
+    certificate (both cells split 4 x 4, distance of the sub-triangles minus their chord bounds)
+    lies below the distance of the two surfaces sampled 40 x 40 per cell (points on them: an
+    upper estimate of their distance), within twice the largest sub-cell bound of it, and above
+    the proxy's certificate (distance of the cells' two triangles minus both chord bounds),
+    which is below 0 here."""
+    from cosserat_fem.contact.certify import refined_self_clearance
+    from cosserat_fem.contact.chordbound import cell_bounds
+    from cosserat_fem.contact.tridist import triangle_distance_sq
+
+    shell, q, proxy = _wavy_fold()
+    b = cell_bounds(shell, q, proxy)
+    a1, a2 = proxy.A1[:, 0], proxy.A2[0, :]
+    x = proxy.points(q).reshape(proxy.shape + (3,))
+    s = np.linspace(0, 1, 41)
+    rows = []
+    for lower, upper in (((2, 5), (13, 5)), ((1, 8), (14, 8)), ((3, 3), (12, 3))):  # x = a1 and x = 1 - a1
+        refined = float(refined_self_clearance(shell, q, proxy, [lower], [upper])[0])
+
+        def dense(c):
+            A1, A2 = np.meshgrid(a1[c[0]] + (a1[c[0] + 1] - a1[c[0]]) * s, a2[c[1]] + (a2[c[1] + 1] - a2[c[1]]) * s, indexing="ij")
+            return shell.evaluate(q, A1, A2).reshape(-1, 3)
+
+        P, Q = dense(lower), dense(upper)
+        cloud = min(float(np.sqrt(((P[k : k + 400, None] - Q[None]) ** 2).sum(-1).min())) for k in range(0, len(P), 400))
+
+        def tris(c):
+            i, j = c
+            a, bb, cc, d = x[i, j], x[i + 1, j], x[i + 1, j + 1], x[i, j + 1]
+            return np.array([[a, bb, cc], [a, cc, d]])
+
+        coarse = float(np.sqrt(triangle_distance_sq(tris(lower)[:, None], tris(upper)[None]).min())) - b[lower] - b[upper]
+        rows.append((coarse, refined, cloud))
+        print(f"cells {lower} / {upper}: proxy certificate {coarse:.4g}, refined {refined:.4g}, sampled distance {cloud:.4g}")
+        assert coarse < refined <= cloud + 1e-12
+        assert cloud - refined <= 2 * (b[lower] + b[upper]) / 16 + 0.02 / 40
+    assert min(r[0] for r in rows) < 0 < min(r[1] for r in rows)
+
+
+def test_the_in_run_self_clearance_refines_its_failing_pairs(monkeypatch):
+    """At the wavy fold's state (layers about 0.018 apart, chord bounds of the proxy comparable
+    with that) the self-contact model's clearance at a commit is the refined certificate of its
+    failing pairs on their pairs of cells: with REFINED_CELLS above their count, positive and at
+    most the sampled distance of the layers; with REFINED_CELLS = 0 the proxy's own, below 0."""
+    from cosserat_fem.contact import selfcontact
+
+    shell, q, _ = _wavy_fold()
+    values = {}
+    for refined in (5000, 0):  # 5000: all of them (the wave's cells against the layer above)
+        monkeypatch.setattr(selfcontact, "REFINED_CELLS", refined)
+        contact = Contact([], dhat=0.03, stiffness=1.0, self_contact=True, guarantee=True, per_element=2)
+        Problem(shell, contact=contact)
+        contact.start(q, 0.0)
+        values[refined] = contact.models[0].clearance
+    print(f"self clearance at the commit: refined {values[5000]:.4g}, proxy's {values[0]:.4g}")
+    assert values[0] < 0 < values[5000] <= 0.0181

@@ -219,9 +219,10 @@ class ObstacleContact:
         (:func:`~cosserat_fem.contact.certify.refined_clearance`; the rest keep their coarse
         value, a lower bound too)."""
         low = float(coarse.min())
-        if low > 0 or self.c.bounds is None or not hasattr(self.c.shell, "derivatives"):
+        from .certify import at_anchor, refined_clearance
+
+        if low > 0 or self.c.bounds is None or not at_anchor(self.c, x):
             return low
-        from .certify import refined_clearance
 
         bad = np.flatnonzero(coarse <= 0)
         worst = bad[np.argsort(coarse[bad])[:REFINED]]

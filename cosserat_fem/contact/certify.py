@@ -24,10 +24,20 @@ import numpy as np
 
 from .chordbound import cell_bounds, obstacle_dip
 
-__all__ = ["refined_clearance", "REFINE"]
+__all__ = ["at_anchor", "cell_triangles", "refined_clearance", "refined_self_clearance", "REFINE", "REFINE_SELF"]
 
 #: sub-cells per proxy cell and direction: the bound's chord and dip parts fall 64-fold
 REFINE = 8
+#: the same for a self-contact pair's two patches (its cost goes as the fourth power: 4 x 4 sub-cells,
+#: the chord bounds 16 x smaller, about 30 ms per pair of 4-cell patches)
+REFINE_SELF = 4
+
+
+def at_anchor(contact, x):
+    """The proxy points x are those of the contact's accepted state (its dofs, which the refined
+    certificates sample) on a shell with exact derivatives."""
+    c = contact
+    return hasattr(c.shell, "derivatives") and c.anchor is not None and np.array_equal(c.proxy.points(c.anchor), x)
 
 
 class _SubGrid:
@@ -60,4 +70,71 @@ def refined_clearance(shell, dofs, proxy, cells, gap, obstacle, refine=REFINE):
         g = gap(x).reshape(sub.shape)
         corners = np.minimum.reduce([g[:-1, :-1], g[1:, :-1], g[:-1, 1:], g[1:, 1:]])
         out[n] = float((corners - cell_bounds(shell, dofs, sub) - dip).min())
+    return out
+
+
+def _patch(shell, dofs, proxy, cells, refine):
+    """The sub-triangles (k, 2 r^2, 3, 3) of proxy cells (k, 2) split r x r (two per sub-cell, as
+    the proxy's) and each one's chord bound (k, 2 r^2) [length], all cells in one evaluation."""
+    from .chordbound import rectangle_bounds
+    from .proxy import grid_triangles
+
+    cells = np.asarray(cells, dtype=int).reshape(-1, 2)
+    a1, a2 = proxy.A1[:, 0], proxy.A2[0, :]
+    i, j = cells[:, 0], cells[:, 1]
+    h1, h2 = (a1[i + 1] - a1[i]) / refine, (a2[j + 1] - a2[j]) / refine  # (k,)
+    s = np.arange(refine + 1)
+    G1 = a1[i, None, None] + h1[:, None, None] * s[None, :, None] + 0 * s[None, None, :]
+    G2 = a2[j, None, None] + h2[:, None, None] * s[None, None, :] + 0 * s[None, :, None]
+    x = shell.evaluate(dofs, G1, G2).reshape(len(cells), -1, 3)
+    faces = grid_triangles(refine + 1, refine + 1)
+    cell_of = np.arange(len(faces)) % (refine * refine)  # grid_triangles: lower, then upper halves
+    b = rectangle_bounds(shell, dofs, G1[:, :-1, :-1], G2[:, :-1, :-1], h1[:, None, None], h2[:, None, None])
+    return x[:, faces], b.reshape(len(cells), -1)[:, cell_of]
+
+
+def cell_triangles(points, cells):
+    """The proxy's two triangles of each cell (k, 2, 3, 3), as
+    :func:`~cosserat_fem.contact.proxy.grid_triangles` splits them; points (m1, m2, 3)."""
+    i, j = np.asarray(cells, dtype=int).reshape(-1, 2).T
+    a, b, c, d = points[i, j], points[i + 1, j], points[i + 1, j + 1], points[i, j + 1]
+    return np.stack([np.stack([a, b, c], axis=1), np.stack([a, c, d], axis=1)], axis=1)
+
+
+def refined_self_clearance(shell, dofs, proxy, cells_a, cells_b, refine=REFINE_SELF):
+    """Lower bounds [length] on the distance between the true surface over pairs of proxy cells
+    (two layers: cells far apart on the parameter grid): per pair (cells_a[k], cells_b[k]), min
+    over their sub-triangles (each cell split r x r) of (distance - the two sub-cells' chord
+    bounds). Each layer lies within its sub-cells' bounds of its sub-triangles, so this is the
+    proxy's certificate (distance - b_A - b_B) on sub-cells whose bounds are r^2 x smaller.
+    Per pair of cells, the sub-triangle pair of least centre distance - bounds is measured
+    first; the pairs whose bounding spheres say they cannot beat it are not measured, the others
+    are, in one batch. cells_a, cells_b: (k, 2)
+    cell indices. Returns (k,)."""
+    from .tridist import triangle_distance_sq
+
+    cells_a = np.asarray(cells_a, dtype=int).reshape(-1, 2)
+    cells_b = np.asarray(cells_b, dtype=int).reshape(-1, 2)
+    if len(cells_a) == 0:
+        return np.zeros(0)
+    unique, index = np.unique(np.concatenate([cells_a, cells_b]), axis=0, return_inverse=True)
+    index = index.ravel()
+    ia, ib = index[: len(cells_a)], index[len(cells_a) :]
+    n = 2 * refine * refine  # sub-triangles per cell
+    T, bt = _patch(shell, dofs, proxy, unique, refine)
+    centre = T.mean(axis=2)
+    radius = np.linalg.norm(T - centre[:, :, None], axis=3).max(axis=2)
+    apart = np.linalg.norm(centre[ia][:, :, None] - centre[ib][:, None, :], axis=3)  # (k, n, n)
+    spread = radius[ia][:, :, None] + radius[ib][:, None, :]
+    need = bt[ia][:, :, None] + bt[ib][:, None, :]
+    # an upper estimate per pair of cells: the exact certificate of its sub-triangles with the
+    # least centre distance - bounds; then only those whose lower estimate is below it
+    flat = (apart - need).reshape(len(ia), -1).argmin(axis=1)
+    s0, t0 = np.divmod(flat, n)
+    rows = np.arange(len(ia))
+    high = np.sqrt(triangle_distance_sq(T[ia, s0], T[ib, t0])) - need[rows, s0, t0]
+    k, s, t = np.nonzero(apart - spread - need <= high[:, None, None])
+    d = np.sqrt(triangle_distance_sq(T[ia[k], s], T[ib[k], t]))
+    out = np.full(len(ia), np.inf)
+    np.minimum.at(out, k, d - need[k, s, t])
     return out

@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 
-__all__ = ["cell_bounds", "point_bounds", "chord_bound", "obstacle_dip", "ratchet"]
+__all__ = ["cell_bounds", "rectangle_bounds", "point_bounds", "chord_bound", "obstacle_dip", "ratchet"]
 
 _OFFSETS = np.array([1e-9, 0.25, 0.5, 0.75, 1.0 - 1e-9])  # the 5 x 5 samples of a cell, in cell coordinates
 _K = _OFFSETS.size
@@ -77,6 +77,29 @@ def cell_bounds(shell, dofs, proxy):
     return (n[(2, 0)] * H1**2 + 2.0 * n[(1, 1)] * H1 * H2 + n[(0, 2)] * H2**2) / 8.0
 
 
+def rectangle_bounds(shell, dofs, lo1, lo2, h1, h2):
+    """The chord bound [length] of parametric rectangles [lo1, lo1 + h1] x [lo2, lo2 + h2] (arrays
+    of one shape, each inside one element), as :func:`cell_bounds` makes it for the proxy's cells,
+    from ``shell.derivatives`` at their 5 x 5 samples (no kept sampler: for rectangles met once)."""
+    lo1, lo2, h1, h2 = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (lo1, lo2, h1, h2)))
+    P1 = lo1[..., None, None] + h1[..., None, None] * _OFFSETS[:, None]
+    P2 = lo2[..., None, None] + h2[..., None, None] * _OFFSETS[None, :]
+    P1, P2 = np.broadcast_arrays(P1, P2)
+    D = shell.derivatives(dofs, P1, P2, order=3)
+    nu = np.cross(D[(1, 0)], D[(0, 1)])
+    nu /= np.maximum(np.linalg.norm(nu, axis=-1, keepdims=True), 1e-300)
+    delta = np.hypot(h1, h2) / (2 * (_K - 1))
+
+    def norm(k):
+        return np.abs(np.einsum("...i,...i->...", nu, D[k])).reshape(lo1.shape + (_K * _K,))
+
+    n = {}
+    for (i, j), third in (((2, 0), ((3, 0), (2, 1))), ((1, 1), ((2, 1), (1, 2))), ((0, 2), ((1, 2), (0, 3)))):
+        slope = np.hypot(norm(third[0]), norm(third[1])).max(axis=-1)
+        n[(i, j)] = norm((i, j)).max(axis=-1) + delta * slope
+    return (n[(2, 0)] * h1**2 + 2.0 * n[(1, 1)] * h1 * h2 + n[(0, 2)] * h2**2) / 8.0
+
+
 #: the derivatives the bound uses: the tangents (the normal), the second and the third
 _DERIVATIVES = ((1, 0), (0, 1), (2, 0), (1, 1), (0, 2), (3, 0), (2, 1), (1, 2), (0, 3))
 
@@ -113,9 +136,10 @@ def _sampler(shell, proxy, P1, P2):
     return sampler
 
 
-def point_bounds(shell, dofs, proxy):
-    """Per proxy point (n,): the largest chord bound of the cells it is a corner of [length]."""
-    c = cell_bounds(shell, dofs, proxy)
+def point_bounds(shell, dofs, proxy, cells=None):
+    """Per proxy point (n,): the largest chord bound of the cells it is a corner of [length]
+    (``cells``: the :func:`cell_bounds` of this state, if already made)."""
+    c = cell_bounds(shell, dofs, proxy) if cells is None else cells
     m1, m2 = proxy.shape
     b = np.zeros((m1, m2))
     for di in (0, 1):

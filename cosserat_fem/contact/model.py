@@ -113,6 +113,7 @@ class Contact:
         if self.safety < 1:
             raise ContactError(f"contact: safety must be >= 1 (a factor on the chord bound), got {safety!r}")
         self.bounds = None  # the chord bound of every proxy point at the last accepted state [length]
+        self.cell_bounds = None  # and of every proxy cell, (m1 - 1, m2 - 1)
         self.self_contact = bool(self_contact)
         self.self_friction = _positive("self_friction", self_friction, allow_zero=True)
         self.projected = bool(projected)
@@ -378,10 +379,11 @@ class Contact:
         x = self.proxy.points(dofs)
         relag = self.guarantee and hasattr(self.shell, "derivatives")
         if relag:  # the margins change here: the barrier's energy at this state jumps by the lag's work
-            from .chordbound import point_bounds
+            from .chordbound import cell_bounds, point_bounds
 
             before = self._margined_energy(x, t)
-            self.bounds = point_bounds(self.shell, self.anchor, self.proxy)
+            self.cell_bounds = cell_bounds(self.shell, self.anchor, self.proxy)
+            self.bounds = point_bounds(self.shell, self.anchor, self.proxy, self.cell_bounds)
         misses = 0
         for m in self.models:
             m.commit(x, self.time)

@@ -54,6 +54,7 @@ import math
 import numpy as np
 
 from ..errors import ContactError
+from .certify import at_anchor
 
 __all__ = ["SelfContact", "import_ipctk", "NEAR"]
 
@@ -75,6 +76,10 @@ ROUND = 1e-6
 #: with minimum distances the candidates are built for HEADROOM x the points' bounds, so that
 #: the bounds' slow growth (the ratchet) does not rebuild them at every commit
 HEADROOM = 1.25
+
+#: at most this many pairs of proxy cells per commit get the refined certificate of the pairs
+#: whose clearance is <= 0 (contact/certify.py, about 3 ms each; the others keep theirs)
+REFINED_CELLS = 400
 
 
 def import_ipctk():
@@ -472,7 +477,7 @@ class SelfContact:
         X = np.asfortranarray(x)
         col = self.ipc.NormalCollisions()
         within = max(2.0 * float(b.max(initial=0.0)), self.reach)
-        self.clearance = math.inf
+        self.clearance = near_value = math.inf
         if self._apart(x) > c.dhat + within:  # no pair within dhat + within: none to measure
             return
         if self.reach > 0:  # the pairs within dhat + their own bounds' sum (chord or dmin), per point
@@ -481,7 +486,7 @@ class SelfContact:
             near = self.ipc.NormalCollisions()  # one patch: need 0, the clearance is the distance
             near.build(near_cand, self.mesh, X, c.dhat, within)
             if len(near):
-                self.clearance = math.sqrt(near.compute_minimum_distance(self.mesh, X))
+                self.clearance = near_value = math.sqrt(near.compute_minimum_distance(self.mesh, X))
             col.build(far_cand, self.mesh, X, c.dhat, within)
         else:
             col.build(self.mesh, X, c.dhat, within, self.broad)
@@ -503,7 +508,10 @@ class SelfContact:
                 pick = np.union1d(pick, np.flatnonzero(self._need_all(A, B, self.vertex_bound) > 0))
             for i in pick.tolist():
                 e = exact[n, i] = self._exact_d(objs[i], X)
+                approx[n][i] = e - float(nb[i])
                 self.clearance = min(self.clearance, e - float(nb[i]))
+        if self.clearance <= 0 and at_anchor(c, x):
+            self.clearance = self._refined(rows, approx, near_value)
         if self.reach <= 0:
             return
         for n, (kind, objs, ids, A, B, nb, d) in enumerate(rows):
@@ -518,6 +526,68 @@ class SelfContact:
                 room = held + 0.9 * (d_i - held) if d_i > held else 0.9 * d_i  # d <= held: a state not solved with them
                 if float(new[i]) >= room:
                     self._caps[key] = room
+
+    def _refined(self, rows, values, near_value):
+        """The clearance with the pairs of (d - b_A - b_B) <= 0 certified again on their cells:
+        every pair of proxy cells around the two primitives' points, first by the cells' own
+        certificate (the distance of their triangles minus the two cells' chord bounds: a cell's
+        bound is at most its corners'), then, where that is <= 0, on sub-cells (at most
+        REFINED_CELLS pairs of cells, :func:`~cosserat_fem.contact.certify.refined_self_clearance`).
+        A pair of primitives whose cells were not all refined keeps its own value, as do the pairs
+        > 0 and the pairs of one patch (``near_value``: their distance). ``values`` per row of
+        ``rows``: the pairs' d - b_A - b_B (exact where ipctk was asked, else numpy's)."""
+        from .certify import cell_triangles, refined_self_clearance
+        from .chordbound import cell_bounds
+        from .tridist import triangle_distance_sq
+
+        c = self.c
+        bounds = c.cell_bounds if c.cell_bounds is not None else cell_bounds(c.shell, c.anchor, self.proxy)
+        low, groups, owners = near_value, [], []
+        for (_, _, _, A, B, _, _), v in zip(rows, values):
+            failing = np.flatnonzero(v <= 0)
+            low = min(low, float(np.delete(v, failing).min(initial=math.inf)))
+            if failing.size:
+                ca, cb = self._cells_around(A[failing]), self._cells_around(B[failing])  # (f, p, 2), (f, q, 2)
+                f, p, q = len(failing), ca.shape[1], cb.shape[1]
+                both = np.concatenate(
+                    [np.broadcast_to(ca[:, :, None], (f, p, q, 2)), np.broadcast_to(cb[:, None], (f, p, q, 2))], axis=3
+                )
+                owner = np.broadcast_to(np.arange(len(owners), len(owners) + f)[:, None, None], (f, p, q))
+                keep = (both >= 0).all(axis=3)
+                groups.append((both[keep], owner[keep]))
+                owners.extend(v[failing].tolist())
+        if not owners:
+            return low
+        every = np.concatenate([g[0] for g in groups])
+        swap = (every[:, 0] > every[:, 2]) | ((every[:, 0] == every[:, 2]) & (every[:, 1] > every[:, 3]))
+        every[swap] = every[swap][:, [2, 3, 0, 1]]  # (A, B) and (B, A) are one pair of cells
+        owner = np.concatenate([g[1] for g in groups])
+        unique, back = np.unique(every, axis=0, return_inverse=True)
+        X = self.proxy.points(c.anchor).reshape(self.proxy.shape + (3,))
+        Ta, Tb = cell_triangles(X, unique[:, :2]), cell_triangles(X, unique[:, 2:])
+        d = np.sqrt(triangle_distance_sq(Ta[:, :, None], Tb[:, None, :]).reshape(len(unique), -1).min(axis=1))
+        value = d - bounds[unique[:, 0], unique[:, 1]] - bounds[unique[:, 2], unique[:, 3]]
+        todo = np.flatnonzero(value <= 0)
+        if todo.size:
+            worst = todo[np.argsort(value[todo])]
+            refined, rest = worst[:REFINED_CELLS], worst[REFINED_CELLS:]
+            value[refined] = refined_self_clearance(c.shell, c.anchor, self.proxy, unique[refined, :2], unique[refined, 2:])
+            value[rest] = -np.inf  # not refined: their primitives' own values stand
+        per_pair = np.full(len(owners), np.inf)
+        np.minimum.at(per_pair, owner, value[back.ravel()])
+        per_pair = np.where(np.isneginf(per_pair), owners, per_pair)
+        return min(low, float(per_pair.min()))
+
+    def _cells_around(self, points):
+        """(f, 4 k, 2) the proxy cells that have any of the points (f, k) of each row as a corner;
+        (-1, -1) where a point has fewer than 4 (on the proxy's border)."""
+        m1, m2 = self.proxy.shape
+        i, j = np.divmod(np.asarray(points), m2)
+        di, dj = np.array([-1, -1, 0, 0]), np.array([-1, 0, -1, 0])
+        ci = (i[:, :, None] + di).reshape(len(i), -1)
+        cj = (j[:, :, None] + dj).reshape(len(j), -1)
+        inside = (ci >= 0) & (ci < m1 - 1) & (cj >= 0) & (cj < m2 - 1)
+        return np.where(inside[..., None], np.stack([ci, cj], axis=-1), -1)
 
     _KINDS = ("fv", "ee", "ev", "vv")
 
