@@ -323,3 +323,22 @@ def test_the_built_in_obstacle_scenarios_run_with_the_whole_guarantee_and_a_file
     path.write_text(src.replace("guarantee = true", "guarantee = true\nchord_margins = 1"))
     with pytest.raises(ScenarioError, match="chord_margins"):
         load_scenario(path)
+
+
+def test_the_validations_frame_clearance_is_below_the_true_gap():
+    """validation.contact_runs.surface_clearance (the surface sampled 4 x finer than the proxy,
+    minus that sampling's measured chord error and dip: the frames' obstacle check) on the
+    twisted sheet over the small sphere: below the true gap (the surface sampled 64 x per
+    element) and within the 4 x finer sampling's dip + chord error of it."""
+    from cosserat_fem.sampling import sample_grid
+    from validation.contact_runs import surface_clearance
+
+    shell, q, _, sphere, gap = _twisted_over_a_small_sphere()
+    contact = Contact([sphere], dhat=0.02, per_element=2)
+    Problem(shell, loads=[Gravity((0, 0, -G))], contact=contact)
+    got = surface_clearance(shell, q, contact, 0.0, 2)
+    A1, A2 = sample_grid(shell, 64)
+    true = float(gap(shell.evaluate(q, A1, A2).reshape(-1, 3)).min())
+    slack = obstacle_dip(sphere, contact.proxy.spacing / 4) + chord_error(shell, q, 8, fine=2)
+    print(f"frame clearance {got:.5g}, true gap {true:.5g}, slack {slack:.3g}")
+    assert true - slack - 1e-12 <= got <= true
