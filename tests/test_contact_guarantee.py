@@ -6,6 +6,7 @@ not (on), and the barrier with margins against finite differences."""
 import math
 
 import numpy as np
+import pytest
 from test_contact import G, _near_sphere
 
 from cosserat_fem import Gravity, Material, Pin, Problem, Shell, rectangle
@@ -133,7 +134,7 @@ def test_the_refined_certificate_is_a_lower_bound_of_the_true_gap_and_sharp():
     shell, q, proxy, sphere, gap = _twisted_over_a_small_sphere()
     m1, m2 = proxy.shape
     cells = np.array([(i, j) for i in range(m1 - 1) for j in range(m2 - 1)])
-    refined = refined_clearance(shell, q, proxy, cells, gap, sphere)
+    refined = refined_clearance(shell, q, proxy, cells, gap, sphere.radius)
     b = cell_bounds(shell, q, proxy)
     dip = obstacle_dip(sphere, proxy.spacing)
     g = gap(proxy.points(q)).reshape(m1, m2)
@@ -156,9 +157,11 @@ def test_the_refined_certificate_is_a_lower_bound_of_the_true_gap_and_sharp():
 
 def test_the_in_run_clearance_refines_the_cells_of_the_points_whose_certificate_fails(monkeypatch):
     """The obstacle model's clearance at a commit refines the (up to 4) cells around each point
-    whose coarse certificate is <= 0 (at most REFINED of them) and keeps the coarse value
-    elsewhere: with every point's certificate forced below 0 and REFINED above the point count it
-    is the refined certificate of the whole proxy; with REFINED = 0 it is the coarse minimum."""
+    whose coarse certificate is <= 0, when there are at most REFINED_POINTS of them, and keeps the
+    coarse value of every other point: with 10 points forced below 0, against a brute-force
+    recomputation (the refined cells' minimum, or the others' coarse minimum, whichever is less);
+    with REFINED_POINTS = 9 the coarse minimum; with every point forced below 0 and REFINED_POINTS
+    the point count, the refined certificate of the whole proxy."""
     from cosserat_fem.contact import analytic
     from cosserat_fem.contact.certify import refined_clearance
     from cosserat_fem.contact.chordbound import point_bounds
@@ -169,14 +172,60 @@ def test_the_in_run_clearance_refines_the_cells_of_the_points_whose_certificate_
     contact.anchor, contact.bounds = q, point_bounds(shell, q, contact.proxy)
     model, proxy = contact.models[0], contact.proxy
     x = proxy.points(q)
-    coarse = gap(x) - contact.bounds - model.dips[0] - 10.0  # every point below 0
     m1, m2 = proxy.shape
-    cells = np.array([(i, j) for i in range(m1 - 1) for j in range(m2 - 1)])
-    monkeypatch.setattr(analytic, "REFINED", proxy.count)
-    whole = refined_clearance(shell, q, proxy, cells, gap, sphere).min()
-    assert model._clearance(sphere, coarse, x, 0.0) == whole
-    monkeypatch.setattr(analytic, "REFINED", 0)
+    base = gap(x) - contact.bounds - model.dips[0]
+    rng = np.random.default_rng(3)
+    forced = rng.choice(proxy.count, 10, replace=False)
+    coarse = base + 1.0  # every point clear ...
+    coarse[forced] = -rng.uniform(0.1, 1.0, 10)  # ... but 10
+    monkeypatch.setattr(analytic, "REFINED_POINTS", 10)
+    cells = {(i + di, j + dj) for k in forced for i, j in [divmod(int(k), m2)] for di in (-1, 0) for dj in (-1, 0)}
+    cells = np.array(sorted(c for c in cells if 0 <= c[0] < m1 - 1 and 0 <= c[1] < m2 - 1))
+    expected = min(refined_clearance(shell, q, proxy, cells, gap, sphere.radius).min(), np.delete(coarse, forced).min())
+    assert model._clearance(sphere, coarse, x, 0.0) == pytest.approx(expected, rel=1e-12)
+    monkeypatch.setattr(analytic, "REFINED_POINTS", 9)
     assert model._clearance(sphere, coarse, x, 0.0) == coarse.min()
+    every = base - 10.0  # every point below 0
+    all_cells = np.array([(i, j) for i in range(m1 - 1) for j in range(m2 - 1)])
+    monkeypatch.setattr(analytic, "REFINED_POINTS", proxy.count)
+    whole = refined_clearance(shell, q, proxy, all_cells, gap, sphere.radius).min()
+    assert model._clearance(sphere, every, x, 0.0) == pytest.approx(whole, rel=1e-12)
+
+
+def test_the_refined_certificate_is_its_sub_triangles_corner_gaps_less_their_bounds_and_dips():
+    """refined_clearance of one cell is, recomputed here from its parts, the least over the 128
+    sub-triangles of (their least corner gap - the chord bound of their sub-cell - flat_dip of the
+    triangle); rectangle_bounds of the proxy's own cells equals cell_bounds; flat_dip is the cap
+    height of the enclosing radius (an equilateral triangle of side 0.1 under rho = 0.2:
+    0.2 - sqrt(0.04 - 0.1^2 / 3); half the longest edge for an obtuse one) and 0 on a plane."""
+    from cosserat_fem.contact.certify import flat_dip, refined_clearance
+    from cosserat_fem.contact.chordbound import rectangle_bounds
+    from cosserat_fem.contact.proxy import grid_triangles
+
+    shell, q, proxy, sphere, gap = _twisted_over_a_small_sphere()
+    a1, a2 = proxy.A1[:, 0], proxy.A2[0, :]
+    h1, h2 = np.diff(a1), np.diff(a2)
+    whole = cell_bounds(shell, q, proxy)
+    same = rectangle_bounds(shell, q, a1[:-1, None], a2[None, :-1], h1[:, None], h2[None, :])
+    assert np.allclose(same, whole, rtol=1e-12, atol=0)
+    i, j, r = 7, 1, 8
+    s = np.arange(r + 1) / r
+    G1, G2 = np.meshgrid(a1[i] + h1[i] * s, a2[j] + h2[j] * s, indexing="ij")
+    X = shell.evaluate(q, G1, G2).reshape(-1, 3)
+    faces = grid_triangles(r + 1, r + 1)
+    sub_b = np.array([[rectangle_bounds(shell, q, G1[u, v], G2[u, v], h1[i] / r, h2[j] / r) for v in range(r)] for u in range(r)])
+    expected = math.inf
+    for f, face in enumerate(faces):
+        u, v = divmod(f % (r * r), r)  # the sub-cell of the triangle (grid_triangles: lower halves, then upper)
+        tri = X[face]
+        expected = min(expected, gap(tri).min() - float(sub_b[u, v]) - float(flat_dip(sphere.radius, tri[None])[0]))
+    assert refined_clearance(shell, q, proxy, [(i, j)], gap, sphere.radius)[0] == pytest.approx(expected, rel=1e-12)
+    side = 0.1
+    equilateral = np.array([[[0, 0, 0], [side, 0, 0], [side / 2, side * math.sqrt(3) / 2, 0]]])
+    assert flat_dip(0.2, equilateral)[0] == pytest.approx(0.2 - math.sqrt(0.04 - side**2 / 3), rel=1e-12)
+    obtuse = np.array([[[0, 0, 0], [0.2, 0, 0], [0.1, 0.01, 0]]])
+    assert flat_dip(0.5, obtuse)[0] == pytest.approx(0.5 - math.sqrt(0.25 - 0.01), rel=1e-12)
+    assert flat_dip(math.inf, obtuse)[0] == 0.0 and flat_dip(0.05, obtuse)[0] == math.inf
 
 
 def test_the_barrier_with_margins_matches_finite_differences():
@@ -301,7 +350,7 @@ def test_the_built_in_obstacle_scenarios_run_with_the_whole_guarantee_and_a_file
     from cosserat_fem.errors import ScenarioError
     from cosserat_fem.scenarios import build, load_scenario
 
-    for name, gap in (("tablecloth", 0.4), ("square-tablecloth", 0.4), ("tablecloth-si", 0.004)):
+    for name, gap in (("tablecloth", 0.4), ("square-tablecloth", 0.4), ("tablecloth-si", 0.004)):  # tablecloth-si: 7.5 mm below since it has self-contact (2026-12-18)
         sc = load_scenario(name)
         assert sc.contact["guarantee"] and sc.contact["chord_margins"], name
         shell, problem, x0 = sc.build()

@@ -435,17 +435,24 @@ def test_the_refined_self_certificate_is_below_the_true_distance_of_two_layers_a
 def test_the_in_run_self_clearance_refines_its_failing_pairs(monkeypatch):
     """At the wavy fold's state (layers about 0.018 apart, chord bounds of the proxy comparable
     with that) the self-contact model's clearance at a commit is the refined certificate of its
-    failing pairs on their pairs of cells: with REFINED_CELLS above their count, positive and at
-    most the sampled distance of the layers; with REFINED_CELLS = 0 the proxy's own, below 0."""
+    failing pairs on their pairs of cells: with REFINED_CELL_PAIRS above their count, positive and at
+    most the sampled distance of the layers; with REFINED_CELL_PAIRS = 0 only the cells' own
+    certificate (their triangles' distance less their bounds), below 0 and at least the proxy's
+    per primitive (the commit without any refinement)."""
     from cosserat_fem.contact import selfcontact
 
     shell, q, _ = _wavy_fold()
     values = {}
     for refined in (5000, 0):  # 5000: all of them (the wave's cells against the layer above)
-        monkeypatch.setattr(selfcontact, "REFINED_CELLS", refined)
+        monkeypatch.setattr(selfcontact, "REFINED_CELL_PAIRS", refined)
         contact = Contact([], dhat=0.03, stiffness=1.0, self_contact=True, guarantee=True, per_element=2)
         Problem(shell, contact=contact)
         contact.start(q, 0.0)
         values[refined] = contact.models[0].clearance
-    print(f"self clearance at the commit: refined {values[5000]:.4g}, proxy's {values[0]:.4g}")
-    assert values[0] < 0 < values[5000] <= 0.0181
+    monkeypatch.setattr(selfcontact, "at_anchor", lambda c, x: False)  # no refinement at all
+    contact = Contact([], dhat=0.03, stiffness=1.0, self_contact=True, guarantee=True, per_element=2)
+    Problem(shell, contact=contact)
+    contact.start(q, 0.0)
+    coarse = contact.models[0].clearance
+    print(f"self clearance at the commit: refined {values[5000]:.4g}, proxy's {values[0]:.4g} ({coarse:.4g} unrefined)")
+    assert coarse <= values[0] < 0 < values[5000] <= 0.0181

@@ -28,8 +28,10 @@ SI_PINNED = {
     # 6.5 mm below the cloth, the proxy refined to 16 samples per element). Pinned on 9 x 9 since:
     # on 7 x 7 (before, -0.014735815857536009, 0.000863554212119103) even 16 samples leave a dip
     # margin of 5.3 mm, so the barrier sees a start gap of 1.2 mm against the 4 mm at which it
-    # carries the cloth, and the first step threw the cloth off its table (no active point after)
-    "tablecloth-si": ("9x9", 0.05, "lowest_point", -0.014296918779053387, 0.0007614981942005644),
+    # carries the cloth, and the first step threw the cloth off its table (no active point after).
+    # With self-contact and its table 7.5 mm below the cloth since 2026-12-18 (before:
+    # -0.014296918779053387, 0.0007614981942005644)
+    "tablecloth-si": ("9x9", 0.05, "lowest_point", -0.014118035787098158, 0.0007314210618589237),
     "curtain": ("7x7", 0.05, "centroid_z", 8.380824436653796e-05, 5.812877920800386e-06),
     # flag-si's gravity is along -x: since 2026-12-17 its lowest point is measured along gravity (the
     # height x; it was z, -0.00016590341741677542); the elastic energy, the physics, is unchanged

@@ -16,8 +16,8 @@ from .barrier import barrier, friction_mollifier
 from .chordbound import ratchet
 
 #: at most this many proxy points per obstacle and commit get their cells' refined certificate
-#: (about 6 ms per cell on the Hermite shell; the others keep the coarse one)
-REFINED = 16
+#: (the others keep the coarse one)
+REFINED_POINTS = 16
 
 __all__ = ["ObstacleContact"]
 
@@ -215,18 +215,19 @@ class ObstacleContact:
     def _clearance(self, o, coarse, x, t):
         """The true surface's clearance from ``o`` at an accepted state: min over the proxy
         points of ``coarse`` (gap - chord bound - dip, per point), where that is <= 0 at up to
-        REFINED points the refined certificate of their cells instead
+        REFINED_POINTS points (with more, none: the clearance stays <= 0 anyway) the refined
+        certificate of their cells instead
         (:func:`~cosserat_fem.contact.certify.refined_clearance`; the rest keep their coarse
         value, a lower bound too)."""
-        low = float(coarse.min())
         from .certify import at_anchor, refined_clearance
+        from .chordbound import obstacle_radius
 
-        if low > 0 or self.c.bounds is None or not at_anchor(self.c, x):
-            return low
-
-        bad = np.flatnonzero(coarse <= 0)
-        worst = bad[np.argsort(coarse[bad])[:REFINED]]
-        if worst.size == 0:
+        low = float(coarse.min())
+        rho = obstacle_radius(o)
+        if low > 0 or rho <= 0 or self.c.bounds is None or not at_anchor(self.c, x):
+            return low  # (rho 0: a sharp edge, whose dip is inf at any refinement)
+        worst = np.flatnonzero(coarse <= 0)
+        if worst.size > REFINED_POINTS:  # some would stay <= 0 whatever the others give
             return low
         m1, m2 = self.proxy.shape
         i, j = np.divmod(worst, m2)
@@ -236,7 +237,7 @@ class ObstacleContact:
         cells = np.unique(np.column_stack([ci[inside], cj[inside]]), axis=0)
         offset = self.c.offset
         refined = refined_clearance(
-            self.c.shell, self.c.anchor, self.proxy, cells, lambda y: o.distance(y, t, False)[0] - offset, o
+            self.c.shell, self.c.anchor, self.proxy, cells, lambda y: o.distance(y, t, False)[0] - offset, rho
         )
         rest = np.delete(coarse, worst)
         return float(min(refined.min(), rest.min() if rest.size else np.inf))

@@ -12,65 +12,90 @@ the cell was nowhere closer than 2.66 mm (the proxy corner itself).
 
 :func:`refined_clearance` applies the same certificate to the cell split into r x r sub-cells:
 their corners lie on the true surface (their gaps are exact), their chord bounds
-(:func:`~cosserat_fem.contact.chordbound.cell_bounds` of the sub-grid) fall as 1 / r^2 and their
-dip, h_p^2 / (8 rho), as 1 / r^2. The result is a lower bound on the surface's gap over the cell
-by the same argument as the proxy's (the chord bound's first-order estimate of the third
-derivatives included), never larger than the true gap, and within about (b + dip) / r^2 of it.
+(:func:`~cosserat_fem.contact.chordbound.rectangle_bounds` of the sub-cells) fall as 1 / r^2,
+and each sub-triangle's dip is taken from its own shape as it is (:func:`flat_dip`, the exact
+cap height of its enclosing radius; the proxy's dip is the leading-order h_p^2 / (8 rho) of the
+rest triangles). The result is a lower bound on the surface's gap over the cell by the same
+argument as the proxy's (the chord bound's first-order estimate of the third derivatives
+included), and within about (b + dip) / r^2 of the true gap. :func:`refined_self_clearance` does
+the same for two layers: distance of the sub-triangles (:mod:`~cosserat_fem.contact.tridist`)
+minus both sub-cells' bounds. Cells around a failing pair that touch on the parameter grid are
+at distance 0 and stay failing (a false miss, never a false pass).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .chordbound import cell_bounds, obstacle_dip
+__all__ = [
+    "at_anchor",
+    "cell_triangles",
+    "flat_dip",
+    "refined_clearance",
+    "refined_self_clearance",
+    "SUBCELLS",
+    "SUBCELLS_SELF",
+]
 
-__all__ = ["at_anchor", "cell_triangles", "refined_clearance", "refined_self_clearance", "REFINE", "REFINE_SELF"]
-
-#: sub-cells per proxy cell and direction: the bound's chord and dip parts fall 64-fold
-REFINE = 8
-#: the same for a self-contact pair's two patches (its cost goes as the fourth power: 4 x 4 sub-cells,
-#: the chord bounds 16 x smaller, about 30 ms per pair of 4-cell patches)
-REFINE_SELF = 4
+#: sub-cells per proxy cell and direction against an obstacle: the chord and dip parts fall 64-fold
+SUBCELLS = 8
+#: the same for self-contact's pairs of cells (the cost goes as the fourth power: 4 x 4 sub-cells,
+#: the chord bounds 16 x smaller)
+SUBCELLS_SELF = 4
 
 
 def at_anchor(contact, x):
-    """The proxy points x are those of the contact's accepted state (its dofs, which the refined
-    certificates sample) on a shell with exact derivatives."""
+    """True when the proxy points x are those of the contact's accepted state (its dofs, which
+    the refined certificates sample) on a shell with exact derivatives."""
     c = contact
     return hasattr(c.shell, "derivatives") and c.anchor is not None and np.array_equal(c.proxy.points(c.anchor), x)
 
 
-class _SubGrid:
-    """The parametric sample grid of one proxy cell split into r x r sub-cells (the attributes
-    :func:`~cosserat_fem.contact.chordbound.cell_bounds` reads from a proxy)."""
-
-    def __init__(self, a1, a2):
-        self.A1, self.A2 = np.meshgrid(a1, a2, indexing="ij")
-        self.shape = self.A1.shape
-
-
-def refined_clearance(shell, dofs, proxy, cells, gap, obstacle, refine=REFINE):
-    """Lower bounds [length] on the true surface's gap to ``obstacle`` over proxy cells.
+def refined_clearance(shell, dofs, proxy, cells, gap, rho, refine=SUBCELLS):
+    """Lower bounds [length] on the true surface's gap to an obstacle over proxy cells.
 
     shell: the Hermite shell (``derivatives``); dofs: its state; proxy: the collision proxy
-    (``A1``, ``A2`` of shape (m1, m2), ``spacing`` its longest rest edge); cells: (k, 2) integer
-    cell indices (i, j), the cell between proxy points (i, j) and (i + 1, j + 1); gap: a callable
-    points (p, 3) -> gaps (p,) [length] (phi - offset at the state's time); obstacle: for its dip
-    (:func:`~cosserat_fem.contact.chordbound.obstacle_dip`); refine: sub-cells per direction.
-    Returns (k,): per cell, min over its sub-cells of (min sub-corner gap - sub-cell chord bound
-    - sub-cell dip) (module docstring)."""
+    (``A1``, ``A2`` of shape (m1, m2)); cells: (k, 2) integer cell indices (i, j), the cell between
+    proxy points (i, j) and (i + 1, j + 1); gap: a callable points (p, 3) -> gaps (p,) [length]
+    (phi - offset at the state's time); rho: the obstacle's smallest radius of curvature [length]
+    (:func:`~cosserat_fem.contact.chordbound.obstacle_radius`; inf: a plane); refine: sub-cells
+    per direction. Returns (k,): per cell, min over the sub-triangles of its sub-cells of (their
+    least corner gap - their sub-cell's chord bound - their dip, :func:`flat_dip` of the
+    triangle as it is) (module docstring)."""
     cells = np.asarray(cells, dtype=int).reshape(-1, 2)
-    a1, a2 = proxy.A1[:, 0], proxy.A2[0, :]
-    dip = obstacle_dip(obstacle, proxy.spacing / refine)
-    s = np.linspace(0.0, 1.0, refine + 1)
-    out = np.empty(len(cells))
-    for n, (i, j) in enumerate(cells):
-        sub = _SubGrid(a1[i] + (a1[i + 1] - a1[i]) * s, a2[j] + (a2[j + 1] - a2[j]) * s)
-        x = shell.evaluate(dofs, sub.A1, sub.A2).reshape(-1, 3)
-        g = gap(x).reshape(sub.shape)
-        corners = np.minimum.reduce([g[:-1, :-1], g[1:, :-1], g[:-1, 1:], g[1:, 1:]])
-        out[n] = float((corners - cell_bounds(shell, dofs, sub) - dip).min())
-    return out
+    if len(cells) == 0:
+        return np.zeros(0)
+    T, b = _patch(shell, dofs, proxy, cells, refine)  # (k, n, 3, 3), (k, n)
+    k, n = b.shape
+    g = gap(T.reshape(-1, 3)).reshape(k, n, 3).min(axis=2)
+    dip = flat_dip(rho, T.reshape(-1, 3, 3)).reshape(k, n)
+    return (g - b - dip).min(axis=1)
+
+
+def _enclosing_radius(tris):
+    """(k,) the radius of the smallest circle around each triangle (k, 3, 3): the circumradius of
+    an acute triangle, half the longest edge otherwise; it is the farthest any point of the
+    triangle is from its nearest corner."""
+    a = np.linalg.norm(tris[:, 1] - tris[:, 2], axis=1)
+    b = np.linalg.norm(tris[:, 2] - tris[:, 0], axis=1)
+    c = np.linalg.norm(tris[:, 0] - tris[:, 1], axis=1)
+    e = np.sort(np.stack([a, b, c], axis=1), axis=1)
+    area = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
+    acute = e[:, 0] ** 2 + e[:, 1] ** 2 > e[:, 2] ** 2
+    circum = a * b * c / np.maximum(4.0 * area, 1e-300)
+    return np.where(acute, circum, 0.5 * e[:, 2])
+
+
+def flat_dip(rho, tris):
+    """(k,) how far the flat triangles (k, 3, 3), their corners outside a convex obstacle whose
+    smallest radius of curvature is ``rho`` [length], can reach into it: the height of the cap
+    that a disc of their enclosing radius R cuts off a ball of radius rho, rho - sqrt(rho^2 - R^2)
+    (inf where R >= rho; 0 for rho = inf, a plane). A disc centred in the triangle wider than R
+    holds a corner, so the obstacle's cut through the triangle's plane is at most R wide."""
+    if np.isinf(rho):
+        return np.zeros(len(tris))
+    R = _enclosing_radius(tris)
+    return np.where(R < rho, rho - np.sqrt(np.maximum(rho * rho - R * R, 0.0)), np.inf)
 
 
 def _patch(shell, dofs, proxy, cells, refine):
@@ -101,7 +126,7 @@ def cell_triangles(points, cells):
     return np.stack([np.stack([a, b, c], axis=1), np.stack([a, c, d], axis=1)], axis=1)
 
 
-def refined_self_clearance(shell, dofs, proxy, cells_a, cells_b, refine=REFINE_SELF):
+def refined_self_clearance(shell, dofs, proxy, cells_a, cells_b, refine=SUBCELLS_SELF):
     """Lower bounds [length] on the distance between the true surface over pairs of proxy cells
     (two layers: cells far apart on the parameter grid): per pair (cells_a[k], cells_b[k]), min
     over their sub-triangles (each cell split r x r) of (distance - the two sub-cells' chord
@@ -133,8 +158,9 @@ def refined_self_clearance(shell, dofs, proxy, cells_a, cells_b, refine=REFINE_S
     s0, t0 = np.divmod(flat, n)
     rows = np.arange(len(ia))
     high = np.sqrt(triangle_distance_sq(T[ia, s0], T[ib, t0])) - need[rows, s0, t0]
-    k, s, t = np.nonzero(apart - spread - need <= high[:, None, None])
+    slack = 1e-12 * (1.0 + np.abs(high) + apart.max(axis=(1, 2)))  # round-off of the estimates
+    k, s, t = np.nonzero(apart - spread - need <= (high + slack)[:, None, None])
     d = np.sqrt(triangle_distance_sq(T[ia[k], s], T[ib[k], t]))
-    out = np.full(len(ia), np.inf)
+    out = high.copy()  # a measured pair: every pair not measured is (up to round-off) above it
     np.minimum.at(out, k, d - need[k, s, t])
     return out

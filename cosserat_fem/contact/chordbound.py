@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 
-__all__ = ["cell_bounds", "rectangle_bounds", "point_bounds", "chord_bound", "obstacle_dip", "ratchet"]
+__all__ = ["cell_bounds", "rectangle_bounds", "point_bounds", "chord_bound", "obstacle_dip", "obstacle_radius", "ratchet"]
 
 _OFFSETS = np.array([1e-9, 0.25, 0.5, 0.75, 1.0 - 1e-9])  # the 5 x 5 samples of a cell, in cell coordinates
 _K = _OFFSETS.size
@@ -155,17 +155,26 @@ def chord_bound(shell, dofs, proxy):
     return float(cell_bounds(shell, dofs, proxy).max())
 
 
+def obstacle_radius(obstacle):
+    """The smallest radius of curvature [length] of an analytic obstacle's surface, the rho of
+    the dip: a sphere's radius, a table's rim rounding; inf for a plane and a triangulated
+    obstacle (no dip: its CCD keeps the proxy's triangles off its triangles); 0 for a table
+    without rounding (a sharp edge: any triangle may reach into it)."""
+    kind = getattr(obstacle, "kind", "")
+    if kind in ("plane", "mesh"):
+        return math.inf
+    rho = getattr(obstacle, "rounding", None) if kind in ("cylinder", "box") else getattr(obstacle, "radius", None)
+    return 0.0 if rho is None or rho <= 0 else float(rho)
+
+
 def obstacle_dip(obstacle, spacing):
     """h_p^2 / (8 rho) [length]: how far a flat proxy triangle (longest edge ``spacing``) whose
     corners are clear can reach into ``obstacle`` (rho: a sphere's radius, a table's rim
     rounding). 0 for a plane and for a triangulated obstacle (its CCD keeps the proxy's triangles
     off the obstacle's triangles); inf for a table without rounding (a sharp edge)."""
-    kind = getattr(obstacle, "kind", "")
-    if kind in ("plane", "mesh"):
+    rho = obstacle_radius(obstacle)
+    if math.isinf(rho):
         return 0.0
-    rho = getattr(obstacle, "rounding", None) if kind in ("cylinder", "box") else getattr(obstacle, "radius", None)
-    if rho is None:
-        return math.inf
     return math.inf if rho <= 0 else spacing * spacing / (8.0 * rho)
 
 

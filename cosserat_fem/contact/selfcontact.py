@@ -79,7 +79,7 @@ HEADROOM = 1.25
 
 #: at most this many pairs of proxy cells per commit get the refined certificate of the pairs
 #: whose clearance is <= 0 (contact/certify.py, about 3 ms each; the others keep theirs)
-REFINED_CELLS = 400
+REFINED_CELL_PAIRS = 400
 
 
 def import_ipctk():
@@ -531,10 +531,10 @@ class SelfContact:
         """The clearance with the pairs of (d - b_A - b_B) <= 0 certified again on their cells:
         every pair of proxy cells around the two primitives' points, first by the cells' own
         certificate (the distance of their triangles minus the two cells' chord bounds: a cell's
-        bound is at most its corners'), then, where that is <= 0, on sub-cells (at most
-        REFINED_CELLS pairs of cells, :func:`~cosserat_fem.contact.certify.refined_self_clearance`).
-        A pair of primitives whose cells were not all refined keeps its own value, as do the pairs
-        > 0 and the pairs of one patch (``near_value``: their distance). ``values`` per row of
+        bound is at most its corners'), then, where that is <= 0 at up to REFINED_CELL_PAIRS
+        pairs of cells, on sub-cells (:func:`~cosserat_fem.contact.certify.refined_self_clearance`;
+        with more, none: the clearance stays <= 0 anyway, and the cost is bounded). The pairs > 0
+        keep their value, and the pairs of one patch (``near_value``) their distance. ``values`` per row of
         ``rows``: the pairs' d - b_A - b_B (exact where ipctk was asked, else numpy's)."""
         from .certify import cell_triangles, refined_self_clearance
         from .chordbound import cell_bounds
@@ -568,14 +568,10 @@ class SelfContact:
         d = np.sqrt(triangle_distance_sq(Ta[:, :, None], Tb[:, None, :]).reshape(len(unique), -1).min(axis=1))
         value = d - bounds[unique[:, 0], unique[:, 1]] - bounds[unique[:, 2], unique[:, 3]]
         todo = np.flatnonzero(value <= 0)
-        if todo.size:
-            worst = todo[np.argsort(value[todo])]
-            refined, rest = worst[:REFINED_CELLS], worst[REFINED_CELLS:]
-            value[refined] = refined_self_clearance(c.shell, c.anchor, self.proxy, unique[refined, :2], unique[refined, 2:])
-            value[rest] = -np.inf  # not refined: their primitives' own values stand
+        if 0 < todo.size <= REFINED_CELL_PAIRS:  # more: some stay <= 0 whatever the others give
+            value[todo] = refined_self_clearance(c.shell, c.anchor, self.proxy, unique[todo, :2], unique[todo, 2:])
         per_pair = np.full(len(owners), np.inf)
         np.minimum.at(per_pair, owner, value[back.ravel()])
-        per_pair = np.where(np.isneginf(per_pair), owners, per_pair)
         return min(low, float(per_pair.min()))
 
     def _cells_around(self, points):

@@ -31,8 +31,10 @@ def _point_triangle_sq(p, a, b, c):
     """Squared distance of points p to triangles abc (all (..., 3)): the plane's where p's
     projection falls inside, else the nearest edge's."""
     n = np.cross(b - a, c - a)
-    nn = np.maximum(_dot(n, n), 1e-300)
-    inside = np.ones(p.shape[:-1], dtype=bool)
+    size = np.maximum.reduce([_dot(b - a, b - a), _dot(c - b, c - b), _dot(a - c, a - c)])
+    nn = _dot(n, n)
+    inside = nn > 1e-24 * size * size  # a degenerate (flat) triangle: its edges' distance only
+    nn = np.maximum(nn, 1e-300)
     for u, v in ((a, b), (b, c), (c, a)):
         inside &= _dot(np.cross(v - u, p - u), n) >= 0
     plane = _dot(p - a, n) ** 2 / nn
