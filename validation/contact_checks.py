@@ -68,6 +68,16 @@ def crossings(sec, runs, guarantee=None, memo=None):
         chord = max(r["chord"], default=float("nan"))
         gself = s.get("min_distance_self")
         surface = [v for v in r.get("surface", []) if v is not None]
+        gap = s.get("min_distance_obstacles")
+        if r.get("mesh") and gap is not None:  # a triangulated obstacle: the proxy's triangles
+            sec.checks.append(  # against its triangles (ipctk's distance), within the proxy's chord error of the surface
+                bound(
+                    f"clearance {name} {grid if n is None else f'{n}x{n}'} t={until}: proxy gap - chord - dip",
+                    gap - chord,
+                    above=0.0,
+                    source="docs/contact.md, the guarantee: the surface is within the chord error of the proxy",
+                )
+            )
         if surface:  # the true surface's clearance from the obstacles, on every frame
             sec.checks.append(
                 bound(
@@ -121,7 +131,7 @@ def crossings(sec, runs, guarantee=None, memo=None):
         "4 x per element (the proxy: 2 x). Grids and end times as listed (\"file's\": the scenario's own). "
         "The obstacle clearance of the frames: the surface sampled 4 x finer than the proxy, its smallest gap minus "
         "that sampling's chord error (measured on a grid twice finer) and its dip into a curved obstacle, on every "
-        "frame (it replaced, on 2026-12-18, the proxy's smallest gap of the run minus the largest chord error of the "
+        "frame; against a triangulated obstacle (no closed-form distance) the proxy's smallest gap of the run (its triangles against the obstacle's, ipctk's distance) minus the frames' largest chord error (it replaced, on 2026-12-18, the proxy's smallest gap of the run minus the largest chord error of the "
         "frames, which paired a gap and a chord error from different places and times: tablecloth-si's frames had "
         "chord errors of 7.9 mm in the folds of the hanging cloth, far from the table). The self clearance still "
         "pairs the run's smallest proxy self distance with twice the frames' largest chord error.",

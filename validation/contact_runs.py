@@ -71,6 +71,7 @@ def crossing_run(
     out["iterations"] = 0
     per = problem.contact.proxy.per_element if problem.contact is not None else 2
     out["dip"] = _dip(problem.contact)
+    out["mesh"] = problem.contact is not None and any(o.kind == "mesh" for o in problem.contact.obstacles)
     gen = problem.simulate(
         t_end,
         tc["dt"],
@@ -113,7 +114,9 @@ def surface_clearance(shell, dofs, contact, t, per_element, fine=4):
     its CCD keeps the proxy's triangles off its triangles)."""
     if contact is None:
         return None
-    analytic = [o for o in contact.obstacles if hasattr(o, "distance")]
+    from cosserat_fem.contact.chordbound import obstacle_radius
+
+    analytic = [o for o in contact.obstacles if hasattr(o, "distance") and o.kind != "mesh"]
     if not analytic:
         return None
     per = per_element * fine
@@ -121,9 +124,8 @@ def surface_clearance(shell, dofs, contact, t, per_element, fine=4):
     chord = chord_error(shell, dofs, per, fine=2)
     low = np.inf
     for o in analytic:
-        rho = getattr(o, "rounding", None) if o.kind in ("cylinder", "box") else getattr(o, "radius", None)
-        h = contact.proxy.spacing / fine
-        dip = 0.0 if o.kind == "plane" else (np.inf if not rho else h * h / (8 * rho))
+        rho, h = obstacle_radius(o), contact.proxy.spacing / fine
+        dip = 0.0 if np.isinf(rho) else (np.inf if rho <= 0 else h * h / (8 * rho))
         gap = o.distance(pts, t, False)[0] - contact.offset
         low = min(low, float(gap.min()) - chord - dip)
     return low
