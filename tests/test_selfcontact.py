@@ -456,3 +456,22 @@ def test_the_in_run_self_clearance_refines_its_failing_pairs(monkeypatch):
     coarse = contact.models[0].clearance
     print(f"self clearance at the commit: refined {values[5000]:.4g}, proxy's {values[0]:.4g} ({coarse:.4g} unrefined)")
     assert coarse <= values[0] < 0 < values[5000] <= 0.0181
+
+
+def test_the_validations_frame_self_clearance_is_below_the_layers_distance_and_fails_when_they_touch():
+    """validation.contact_runs.self_clearance (pairs of a 4 x finer sampling more than 3 proxy
+    cells apart, distance - 2 x its chord error): on the wavy fold, positive and below the layers'
+    sampled distance 0.018; with the upper layer pushed 0.019 down (the layers about 0.001 apart,
+    less than twice the sampling's chord error), <= 0. (Layers that cross are the crossing
+    count's to find: crossing triangles have positive vertex-face and edge-edge distances.)"""
+    from validation.contact_runs import self_clearance
+
+    shell, q, _ = _wavy_fold()
+    clear = self_clearance(shell, q, 2, probe=0.03)  # the probe reaches the other layer
+    z = shell.dof_index(np.arange(shell.node_count), (0,), (2,))
+    upper = shell.grid.nodes()[:, 0] > 0.6 + 1e-9  # the upper layer's nodes (a1 > 0.6, above x < 0.4)
+    close = q.copy()
+    close[z[upper]] -= 0.019
+    touching = self_clearance(shell, close, 2)
+    print(f"self clearance of the frames' check: layers 0.018 apart {clear:.4g}, 0.001 apart {touching:.4g}")
+    assert 0 < clear < 0.0181 and touching <= 0

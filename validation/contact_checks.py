@@ -66,7 +66,6 @@ def crossings(sec, runs, guarantee=None, memo=None):
                 bound(label, max(r["crossings"]), below=0.5, source="issue 14: every frame free of intersections")
             )
         chord = max(r["chord"], default=float("nan"))
-        gself = s.get("min_distance_self")
         surface = [v for v in r.get("surface", []) if v is not None]
         gap = s.get("min_distance_obstacles")
         if r.get("mesh") and gap is not None:  # a triangulated obstacle: the proxy's triangles
@@ -98,13 +97,16 @@ def crossings(sec, runs, guarantee=None, memo=None):
                         source="docs/contact.md, the guarantee: proxy distance - chord bound (- dip), every accepted state",
                     )
                 )
-        if gself is not None:
+        selves = [v for v in r.get("self", []) if v is not None]
+        if selves:  # the true surface's clearance from itself, on every frame
             sec.checks.append(
                 bound(
-                    f"clearance {name} {grid if n is None else f'{n}x{n}'} t={until}: self distance - 2 chord",
-                    gself - 2 * chord,
+                    f"clearance {name} {grid if n is None else f'{n}x{n}'} t={until}: self distance - 2 chord, 4 x finer",
+                    min(selves),
                     above=0.0,
-                    source="docs/contact.md, the guarantee: each layer is within the chord error of its proxy",
+                    source="docs/contact.md, the guarantee: the surface sampled 4 x finer than the proxy, its pairs "
+                    "more than 3 proxy cells apart, minus twice that sampling's chord error "
+                    "(validation.contact_runs.self_clearance), every frame",
                 )
             )
         rows.append(
@@ -133,8 +135,11 @@ def crossings(sec, runs, guarantee=None, memo=None):
         "that sampling's chord error (measured on a grid twice finer) and its dip into a curved obstacle, on every "
         "frame; against a triangulated obstacle (no closed-form distance) the proxy's smallest gap of the run (its triangles against the obstacle's, ipctk's distance) minus the frames' largest chord error (it replaced, on 2026-12-18, the proxy's smallest gap of the run minus the largest chord error of the "
         "frames, which paired a gap and a chord error from different places and times: tablecloth-si's frames had "
-        "chord errors of 7.9 mm in the folds of the hanging cloth, far from the table). The self clearance still "
-        "pairs the run's smallest proxy self distance with twice the frames' largest chord error.",
+        "chord errors of 7.9 mm in the folds of the hanging cloth, far from the table). The self clearance of the frames "
+        "likewise: the pairs of the 4 x finer sampling more than 3 proxy cells apart on the parameter grid, their "
+        "distance less twice that sampling's chord error (it replaced the run's smallest proxy self distance less "
+        "twice the frames' largest chord error: -0.19 on the 16 x 16 handkerchief, whose in-run refined certificate "
+        "held at every accepted state).",
         "",
     )
     sec.table(

@@ -19,7 +19,7 @@ import numpy as np
 from cosserat_fem.contact.intersections import chord_error, crossing_pairs, sampled_surface
 from cosserat_fem.scenarios import load_scenario
 
-__all__ = ["crossing_run", "surface_clearance", "CONTACT_SCENARIOS"]
+__all__ = ["crossing_run", "surface_clearance", "self_clearance", "CONTACT_SCENARIOS"]
 
 #: the built-in scenarios with contact (obstacles or self-contact)
 CONTACT_SCENARIOS = (
@@ -54,7 +54,7 @@ def crossing_run(
     every: frame interval (None: the file's); guarantee: None (the file's) or True / False (the
     chord bound and the dip folded into the obstacles' gaps, the proxy refined); self_margin:
     None (off) or True (self-contact's pairs get the chord bounds as minimum distances). Returns a dict: ``times``, ``crossings`` (per frame),
-    ``surface`` (per frame, :func:`surface_clearance`), ``seconds`` (the integration alone, without the counting), ``summary`` (the contact entry),
+    ``surface`` and ``self`` (per frame, :func:`surface_clearance`, :func:`self_clearance`), ``seconds`` (the integration alone, without the counting), ``summary`` (the contact entry),
     ``steps``, ``iterations``, ``error`` (None or the message of a run that stopped)."""
     sc = scenario if scenario is not None else load_scenario(name)
     if self_contact is not None and sc.contact is not None:
@@ -67,7 +67,7 @@ def crossing_run(
     tc = sc.time
     t_end = tc["t_end"] if t_end is None else t_end
     every = tc.get("every") if every is None else every
-    out = {"times": [], "crossings": [], "chord": [], "surface": [], "seconds": 0.0, "error": None, "summary": None, "steps": 0}
+    out = {"times": [], "crossings": [], "chord": [], "surface": [], "self": [], "seconds": 0.0, "error": None, "summary": None, "steps": 0}
     out["iterations"] = 0
     per = problem.contact.proxy.per_element if problem.contact is not None else 2
     out["dip"] = _dip(problem.contact)
@@ -90,6 +90,8 @@ def crossing_run(
             out["crossings"].append(crossing_pairs(pts, faces))
             out["chord"].append(chord_error(shell, state.dofs, per, fine=4))
             out["surface"].append(surface_clearance(shell, state.dofs, problem.contact, state.t, per))
+            if problem.contact is not None and problem.contact.self_contact:
+                out["self"].append(self_clearance(shell, state.dofs, per))
             last = state
             start = time.perf_counter()
     except Exception as exc:  # reported, not raised: the section turns it into a failed check
@@ -128,6 +130,49 @@ def surface_clearance(shell, dofs, contact, t, per_element, fine=4):
         dip = 0.0 if np.isinf(rho) else (np.inf if rho <= 0 else h * h / (8 * rho))
         gap = o.distance(pts, t, False)[0] - contact.offset
         low = min(low, float(gap.min()) - chord - dip)
+    return low
+
+
+def self_clearance(shell, dofs, per_element, fine=4, near=3, probe=0.0):
+    """A lower estimate [length] of the true surface's clearance from itself at one state,
+    independent of the run's chord bound and proxy: the surface sampled ``fine`` times finer than
+    the proxy (``per_element`` samples per element), and every pair of its primitives (ipctk's
+    collisions within the larger of ``probe`` and 3 x that sampling's chord error c) that lies
+    more than ``near`` proxy cells apart on the parameter grid (two layers, not one patch): min of
+    (distance - 2 c), or (that probe distance - 2 c) when no such pair is that close: a lower
+    bound, not the distance itself (the probe is small by default: within one patch of the
+    surface nearly every pair of a fine sampling is within the run's dhat, and reading them from
+    ipctk took 18 s on one frame of the 16 x 16 handkerchief). The chord error c is measured on a grid twice
+    finer (:func:`~cosserat_fem.contact.intersections.chord_error`); each layer lies within c of
+    the sampling's triangles."""
+    import ipctk
+
+    per = per_element * fine
+    pts, faces = sampled_surface(shell, dofs, per)
+    chord = chord_error(shell, dofs, per, fine=2)
+    probe = max(3.0 * chord, float(probe))
+    m2 = shell.grid.refined(per)[1].size
+    F = np.asarray(faces, dtype=np.int32)
+    E = np.asfortranarray(ipctk.edges(F), dtype=np.int32)
+    X = np.asfortranarray(pts)
+    mesh = ipctk.CollisionMesh(X, E, np.asfortranarray(F))
+    col = ipctk.NormalCollisions()
+    col.build(mesh, X, probe)
+    low = probe - 2.0 * chord
+    apart = near * fine
+    for kind, ids in (
+        ("fv", lambda c: (np.array([c.vertex_id]), F[c.face_id])),
+        ("ee", lambda c: (E[c.edge0_id], E[c.edge1_id])),
+        ("ev", lambda c: (E[c.edge_id], np.array([c.vertex_id]))),
+        ("vv", lambda c: (np.array([c.vertex0_id]), np.array([c.vertex1_id]))),
+    ):
+        for c in getattr(col, f"{kind}_collisions"):
+            a, b = ids(c)
+            (ai, aj), (bi, bj) = np.divmod(a[0], m2), np.divmod(b[0], m2)
+            if max(abs(ai - bi), abs(aj - bj)) <= apart:
+                continue  # one patch of the surface
+            d = np.sqrt(c.compute_distance(c.dof(X, E, F)))
+            low = min(low, float(d) - 2.0 * chord)
     return low
 
 
