@@ -137,7 +137,8 @@ def self_clearance(shell, dofs, per_element, fine=4, near=3, probe=0.0):
     """A lower estimate [length] of the true surface's clearance from itself at one state,
     independent of the run's chord bound and proxy: the surface sampled ``fine`` times finer than
     the proxy (``per_element`` samples per element), and every pair of its primitives (ipctk's
-    collisions within the larger of ``probe`` and 3 x that sampling's chord error c) that lies
+    collisions within the largest of ``probe``, 3 x that sampling's chord error c and a tenth of its
+    median edge) that lies
     more than ``near`` proxy cells apart on the parameter grid (two layers, not one patch): min of
     (distance - 2 c), or (that probe distance - 2 c) when no such pair is that close: a lower
     bound, not the distance itself (the probe is small by default: within one patch of the
@@ -150,7 +151,8 @@ def self_clearance(shell, dofs, per_element, fine=4, near=3, probe=0.0):
     per = per_element * fine
     pts, faces = sampled_surface(shell, dofs, per)
     chord = chord_error(shell, dofs, per, fine=2)
-    probe = max(3.0 * chord, float(probe))
+    edge = np.linalg.norm(pts[faces[:, 1]] - pts[faces[:, 0]], axis=1)
+    probe = max(3.0 * chord, float(probe), 0.1 * float(np.median(edge)))  # > 0 on a flat sampling (c = 0)
     m2 = shell.grid.refined(per)[1].size
     F = np.asarray(faces, dtype=np.int32)
     E = np.asfortranarray(ipctk.edges(F), dtype=np.int32)
