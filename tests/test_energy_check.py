@@ -132,14 +132,17 @@ dt = 0.01
 
 
 def test_the_cli_warns_of_a_run_whose_contact_guarantee_missed(tmp_path, capsys):
-    """A stiff sheet whose proxy (2 samples per element, fixed) starts 0.005 above a small sphere:
-    the dip of a flat proxy triangle into it, h_p^2 / (8 rho) = 0.039, exceeds the starting gap,
-    so the true surface's clearance is negative and the CLI says so, naming what to change; the
-    same sheet 0.1 above the sphere (clear of dhat and the dip) gets no warning."""
-    for top, warned in ((-0.1 - 0.005, True), (-0.1 - 0.1, False)):
-        path = tmp_path / f"s{warned}.toml"
+    """A stiff sheet whose proxy (2 samples per element, fixed) starts 0.0003 above a small sphere
+    whose top is under a cell's centre: the dip of a flat proxy triangle into it, h_p^2 / (8 rho)
+    = 0.039, exceeds the starting gap, and so does the dip of the refined certificate's sub-cells
+    (their enclosing radius 0.011: 6.1e-4), so the true surface's clearance is not certified and
+    the CLI says so, naming what to change; the same sheet 0.1 above the sphere (clear of dhat and
+    the dip) gets no warning. (At 0.005 above, as before 2026-12-18, the refined certificate
+    proves the surface clear: no warning.)"""
+    for n, (top, warned) in enumerate(((-0.1 - 0.0003, True), (-0.1 - 0.1, False), (-0.1 - 0.005, False))):
+        path = tmp_path / f"s{n}.toml"
         path.write_text(GUARANTEE.replace("TOP", repr(top)))
-        out_dir = tmp_path / f"run{warned}"
+        out_dir = tmp_path / f"run{n}"
         assert main(["run", str(path), "--out", str(out_dir), "--no-render"]) == 0
         out = capsys.readouterr().out
         contact = json.loads((out_dir / "summary.json").read_text())["contact"]

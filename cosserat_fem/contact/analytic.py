@@ -16,8 +16,8 @@ from .barrier import barrier, friction_mollifier
 from .chordbound import ratchet
 
 #: at most this many proxy points per obstacle and commit get their cells' refined certificate
-#: (the others keep the coarse one)
-REFINED_POINTS = 16
+#: (with more, none; about 1 ms per cell)
+REFINED_POINTS = 256
 
 __all__ = ["ObstacleContact"]
 

@@ -42,6 +42,8 @@ SUBCELLS = 8
 #: the same for self-contact's pairs of cells (the cost goes as the fourth power: 4 x 4 sub-cells,
 #: the chord bounds 16 x smaller)
 SUBCELLS_SELF = 4
+#: cells refined in one evaluation (bounds the memory of the derivative samples)
+CHUNK = 64
 
 
 def at_anchor(contact, x):
@@ -63,13 +65,14 @@ def refined_clearance(shell, dofs, proxy, cells, gap, rho, refine=SUBCELLS):
     least corner gap - their sub-cell's chord bound - their dip, :func:`flat_dip` of the
     triangle as it is) (module docstring)."""
     cells = np.asarray(cells, dtype=int).reshape(-1, 2)
-    if len(cells) == 0:
-        return np.zeros(0)
-    T, b = _patch(shell, dofs, proxy, cells, refine)  # (k, n, 3, 3), (k, n)
-    k, n = b.shape
-    g = gap(T.reshape(-1, 3)).reshape(k, n, 3).min(axis=2)
-    dip = flat_dip(rho, T.reshape(-1, 3, 3)).reshape(k, n)
-    return (g - b - dip).min(axis=1)
+    out = np.zeros(len(cells))
+    for start in range(0, len(cells), CHUNK):  # CHUNK cells at a time: 64 x 1,600 derivative samples
+        T, b = _patch(shell, dofs, proxy, cells[start : start + CHUNK], refine)  # (k, n, 3, 3), (k, n)
+        k, n = b.shape
+        g = gap(T.reshape(-1, 3)).reshape(k, n, 3).min(axis=2)
+        dip = flat_dip(rho, T.reshape(-1, 3, 3)).reshape(k, n)
+        out[start : start + k] = (g - b - dip).min(axis=1)
+    return out
 
 
 def _enclosing_radius(tris):
