@@ -116,7 +116,7 @@ def surface_clearance(shell, dofs, contact, t, per_element, fine=4):
     its CCD keeps the proxy's triangles off its triangles)."""
     if contact is None:
         return None
-    from cosserat_fem.contact.chordbound import obstacle_radius
+    from cosserat_fem.contact.chordbound import obstacle_dip
 
     analytic = [o for o in contact.obstacles if hasattr(o, "distance") and o.kind != "mesh"]
     if not analytic:
@@ -126,8 +126,7 @@ def surface_clearance(shell, dofs, contact, t, per_element, fine=4):
     chord = chord_error(shell, dofs, per, fine=2)
     low = np.inf
     for o in analytic:
-        rho, h = obstacle_radius(o), contact.proxy.spacing / fine
-        dip = 0.0 if np.isinf(rho) else (np.inf if rho <= 0 else h * h / (8 * rho))
+        dip = obstacle_dip(o, contact.proxy.spacing / fine)
         gap = o.distance(pts, t, False)[0] - contact.offset
         low = min(low, float(gap.min()) - chord - dip)
     return low
@@ -183,16 +182,11 @@ def _dip(contact):
     most curved analytic obstacle (rho its smallest radius of curvature: a sphere's radius, a
     table's rounding; a plane: 0 dip; a mesh: 0, its CCD keeps the proxy's triangles off its
     triangles). None without obstacles; inf for a sharp (unrounded) box or cylinder."""
+    from cosserat_fem.contact.chordbound import obstacle_dip
+
     if contact is None or not contact.obstacles:
         return None
-    h = contact.proxy.spacing
-    dip = 0.0
-    for o in contact.obstacles:
-        rho = getattr(o, "rounding", None) if o.kind in ("cylinder", "box") else getattr(o, "radius", None)
-        if o.kind in ("plane", "mesh"):
-            continue
-        dip = max(dip, float("inf") if not rho else h * h / (8 * rho))
-    return dip
+    return max(obstacle_dip(o, contact.proxy.spacing) for o in contact.obstacles)
 
 
 def main(argv=None):

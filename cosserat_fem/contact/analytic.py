@@ -219,7 +219,7 @@ class ObstacleContact:
         certificate of their cells instead
         (:func:`~cosserat_fem.contact.certify.refined_clearance`; the rest keep their coarse
         value, a lower bound too)."""
-        from .certify import at_anchor, refined_clearance
+        from .certify import at_anchor, cells_around, refined_clearance
         from .chordbound import obstacle_radius
 
         low = float(coarse.min())
@@ -229,12 +229,8 @@ class ObstacleContact:
         worst = np.flatnonzero(coarse <= 0)
         if worst.size > REFINED_POINTS:  # some would stay <= 0 whatever the others give
             return low
-        m1, m2 = self.proxy.shape
-        i, j = np.divmod(worst, m2)
-        di, dj = np.meshgrid([-1, 0], [-1, 0], indexing="ij")
-        ci, cj = i[:, None] + di.ravel(), j[:, None] + dj.ravel()
-        inside = (ci >= 0) & (ci < m1 - 1) & (cj >= 0) & (cj < m2 - 1)
-        cells = np.unique(np.column_stack([ci[inside], cj[inside]]), axis=0)
+        around = cells_around(worst, self.proxy.shape).reshape(-1, 2)
+        cells = np.unique(around[around[:, 0] >= 0], axis=0)
         offset = self.c.offset
         refined = refined_clearance(
             self.c.shell, self.c.anchor, self.proxy, cells, lambda y: o.distance(y, t, False)[0] - offset, rho

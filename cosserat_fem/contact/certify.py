@@ -30,6 +30,7 @@ import numpy as np
 __all__ = [
     "at_anchor",
     "cell_triangles",
+    "cells_around",
     "flat_dip",
     "refined_clearance",
     "refined_self_clearance",
@@ -44,6 +45,18 @@ SUBCELLS = 8
 SUBCELLS_SELF = 4
 #: cells refined in one evaluation (bounds the memory of the derivative samples)
 CHUNK = 64
+
+
+def cells_around(points, shape):
+    """(..., 4, 2) the proxy cells (i, j) that have each proxy point (index, any shape ...) as a
+    corner, on a proxy of ``shape`` (m1, m2) points; (-1, -1) where a point on the proxy's border
+    has fewer than 4."""
+    m1, m2 = shape
+    i, j = np.divmod(np.asarray(points), m2)
+    ci = i[..., None] + np.array([-1, -1, 0, 0])
+    cj = j[..., None] + np.array([-1, 0, -1, 0])
+    inside = (ci >= 0) & (ci < m1 - 1) & (cj >= 0) & (cj < m2 - 1)
+    return np.where(inside[..., None], np.stack([ci, cj], axis=-1), -1)
 
 
 def at_anchor(contact, x):

@@ -62,19 +62,25 @@ def cell_bounds(shell, dofs, proxy):
         cells1, cells2 = (np.ascontiguousarray(np.broadcast_to(H, delta.shape)).ravel() for H in (H1, H2))
         loops.cell_bounds(values, rows, *sampler.inv_h, _K * _K, cells1, cells2, delta.ravel(), out)
         return out.reshape(h1.size, h2.size)
-    D = sampler(dofs)
+    return _bounds_of(sampler(dofs), H1, H2, delta, (h1.size, h2.size))
 
+
+def _bounds_of(D, h1, h2, delta, shape):
+    """The bound h^T N h / 8 of rectangles of sizes h1 x h2 from the derivatives D at their
+    _K x _K samples (each D[k] of shape ``shape`` + (_K, _K, 3)): N from the largest normal parts
+    of the second derivatives, each plus delta x the largest normal part of the third (module
+    docstring)."""
     nu = np.cross(D[(1, 0)], D[(0, 1)])
     nu /= np.maximum(np.linalg.norm(nu, axis=-1, keepdims=True), 1e-300)
 
     def norm(k):  # |nu . d r|: the normal part (the second fundamental form for k of order 2)
-        return np.abs(np.einsum("...i,...i->...", nu, D[k])).reshape(h1.size, h2.size, _K * _K)
+        return np.abs(np.einsum("...i,...i->...", nu, D[k])).reshape(shape + (_K * _K,))
 
     n = {}
     for (i, j), third in (((2, 0), ((3, 0), (2, 1))), ((1, 1), ((2, 1), (1, 2))), ((0, 2), ((1, 2), (0, 3)))):
         slope = np.hypot(norm(third[0]), norm(third[1])).max(axis=-1)
         n[(i, j)] = norm((i, j)).max(axis=-1) + delta * slope
-    return (n[(2, 0)] * H1**2 + 2.0 * n[(1, 1)] * H1 * H2 + n[(0, 2)] * H2**2) / 8.0
+    return (n[(2, 0)] * h1**2 + 2.0 * n[(1, 1)] * h1 * h2 + n[(0, 2)] * h2**2) / 8.0
 
 
 def rectangle_bounds(shell, dofs, lo1, lo2, h1, h2):
@@ -85,19 +91,8 @@ def rectangle_bounds(shell, dofs, lo1, lo2, h1, h2):
     P1 = lo1[..., None, None] + h1[..., None, None] * _OFFSETS[:, None]
     P2 = lo2[..., None, None] + h2[..., None, None] * _OFFSETS[None, :]
     P1, P2 = np.broadcast_arrays(P1, P2)
-    D = shell.derivatives(dofs, P1, P2, order=3)
-    nu = np.cross(D[(1, 0)], D[(0, 1)])
-    nu /= np.maximum(np.linalg.norm(nu, axis=-1, keepdims=True), 1e-300)
     delta = np.hypot(h1, h2) / (2 * (_K - 1))
-
-    def norm(k):
-        return np.abs(np.einsum("...i,...i->...", nu, D[k])).reshape(lo1.shape + (_K * _K,))
-
-    n = {}
-    for (i, j), third in (((2, 0), ((3, 0), (2, 1))), ((1, 1), ((2, 1), (1, 2))), ((0, 2), ((1, 2), (0, 3)))):
-        slope = np.hypot(norm(third[0]), norm(third[1])).max(axis=-1)
-        n[(i, j)] = norm((i, j)).max(axis=-1) + delta * slope
-    return (n[(2, 0)] * h1**2 + 2.0 * n[(1, 1)] * h1 * h2 + n[(0, 2)] * h2**2) / 8.0
+    return _bounds_of(shell.derivatives(dofs, P1, P2, order=3), h1, h2, delta, lo1.shape)
 
 
 #: the derivatives the bound uses: the tangents (the normal), the second and the third

@@ -536,7 +536,7 @@ class SelfContact:
         with more, none: the clearance stays <= 0 anyway, and the cost is bounded). The pairs > 0
         keep their value, and the pairs of one patch (``near_value``) their distance. ``values`` per row of
         ``rows``: the pairs' d - b_A - b_B (exact where ipctk was asked, else numpy's)."""
-        from .certify import cell_triangles, refined_self_clearance
+        from .certify import cell_triangles, cells_around, refined_self_clearance
         from .chordbound import cell_bounds
         from .tridist import triangle_distance_sq
 
@@ -547,7 +547,9 @@ class SelfContact:
             failing = np.flatnonzero(v <= 0)
             low = min(low, float(np.delete(v, failing).min(initial=math.inf)))
             if failing.size:
-                ca, cb = self._cells_around(A[failing]), self._cells_around(B[failing])  # (f, p, 2), (f, q, 2)
+                shape = self.proxy.shape
+                ca = cells_around(A[failing], shape).reshape(len(failing), -1, 2)  # (f, p, 2)
+                cb = cells_around(B[failing], shape).reshape(len(failing), -1, 2)  # (f, q, 2)
                 f, p, q = len(failing), ca.shape[1], cb.shape[1]
                 both = np.concatenate(
                     [np.broadcast_to(ca[:, :, None], (f, p, q, 2)), np.broadcast_to(cb[:, None], (f, p, q, 2))], axis=3
@@ -573,17 +575,6 @@ class SelfContact:
         per_pair = np.full(len(owners), np.inf)
         np.minimum.at(per_pair, owner, value[back.ravel()])
         return min(low, float(per_pair.min()))
-
-    def _cells_around(self, points):
-        """(f, 4 k, 2) the proxy cells that have any of the points (f, k) of each row as a corner;
-        (-1, -1) where a point has fewer than 4 (on the proxy's border)."""
-        m1, m2 = self.proxy.shape
-        i, j = np.divmod(np.asarray(points), m2)
-        di, dj = np.array([-1, -1, 0, 0]), np.array([-1, 0, -1, 0])
-        ci = (i[:, :, None] + di).reshape(len(i), -1)
-        cj = (j[:, :, None] + dj).reshape(len(j), -1)
-        inside = (ci >= 0) & (ci < m1 - 1) & (cj >= 0) & (cj < m2 - 1)
-        return np.where(inside[..., None], np.stack([ci, cj], axis=-1), -1)
 
     _KINDS = ("fv", "ee", "ev", "vv")
 
