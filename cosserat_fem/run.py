@@ -221,7 +221,6 @@ def run_scenario(
                 writer.write(shell, state)
                 last = state
                 latest.update(checkpoint=state.checkpoint, steps=0)
-                save(state.checkpoint)
                 history["frames"].append({"t": state.t, "energies": state.energies})
                 _write_history(out, history)
                 summary.update(
@@ -237,6 +236,9 @@ def run_scenario(
                     wall_seconds=time.perf_counter() - start,
                 )
                 write_summary(out, summary)
+                # the checkpoint last: a run killed before it redoes this frame, so that the
+                # summary and the history never lag behind the checkpoint a resume starts from
+                save(state.checkpoint)
     except BaseException as exc:
         _write_history(out, history)
         _save_failure(out, shell, writer, summary, exc, latest["checkpoint"], save, start)
@@ -245,7 +247,9 @@ def run_scenario(
         if progress is True:
             bar.close()
     if last is None:  # resumed a run that had already finished
-        last = State.of(shell, previous[0].x, t=previous[0].t, velocity=previous[0].v)
+        done = previous[0]
+        last = State.of(shell, done.x, t=done.t, velocity=done.v)
+        summary.update(t=done.t, energies=dict(done.energies), steps=done.steps, newton_iterations=done.iterations)
     summary.update(
         status="finished",
         frames=len(writer.entries),

@@ -120,6 +120,46 @@ def test_resuming_a_finished_run_keeps_its_summary_and_refuses_an_earlier_end(tm
     assert _summary(out)["time"]["t_end"] == 1.0
 
 
+def test_the_checkpoint_is_written_after_the_summary_and_history_of_its_frame(tmp_path, monkeypatch):
+    """A run killed between two of its files resumes from the checkpoint: every frame the
+    checkpoint has passed is already in the summary and the history (a point of a sweep killed
+    after its last checkpoint once finished with the summary of the frame before)."""
+    import cosserat_fem.run as run_module
+    from cosserat_fem.plots import read_history
+
+    out = tmp_path / "run"
+    saved = run_module.save_checkpoint
+    seen = []
+
+    def checked(folder, checkpoint, *, entries, settings):
+        if (folder / "summary.json").exists() and entries:
+            summary, history = _summary(folder), read_history(folder)
+            seen.append((checkpoint.t, summary.get("t", 0.0), len(entries), summary["frames"]))
+            assert summary["frames"] == len(entries) == len(history["frames"])
+            assert summary.get("t", 0.0) <= checkpoint.t
+        saved(folder, checkpoint, entries=entries, settings=settings)
+
+    monkeypatch.setattr(run_module, "save_checkpoint", checked)
+    scenario = _scenario(tmp_path, extra="every = 0.1\n")
+    assert _run(scenario, "--out", out, "--checkpoint-every", "1", "--dt", "0.05") == 0
+    at_frames = [s for s in seen if s[0] == s[1]]
+    assert len(at_frames) == 11 and len(seen) == 21  # t = 0, 0.1, ..., 1 and the steps between
+
+
+def test_resuming_a_run_killed_after_its_last_checkpoint_gives_the_checkpoints_summary(tmp_path, capsys):
+    out = tmp_path / "run"
+    scenario = _scenario(tmp_path)
+    assert _run(scenario, "--out", out) == 0
+    done = _summary(out)
+    stale = dict(done, status="running", t=0.9, steps=done["steps"] - 1, newton_iterations=1)
+    (out / "summary.json").write_text(json.dumps(stale))  # as if killed before its last summary
+    assert _run(scenario, "--out", out, "--resume") == 0
+    after = _summary(out)
+    assert after["status"] == "finished" and after["t"] == pytest.approx(1.0)
+    assert after["steps"] == done["steps"] and after["newton_iterations"] == done["newton_iterations"]
+    assert after["energies"] == pytest.approx(done["energies"], rel=1e-12)
+
+
 def test_bad_settings_leave_the_folder_as_it_was(tmp_path, capsys):
     out = tmp_path / "run"
     scenario = _scenario(tmp_path)
