@@ -26,14 +26,21 @@ PINNED = {
     # -0.4542095563266372, 3.250755205635286; sphere-drape -0.43084996797273756, 0.572369380846074;
     # mesh-drape -0.45956652039098295, 0.6400406813719461; sliding -0.4371331921129685,
     # 2.831160206463147e-06
-    "tablecloth": ("9x9", -0.44530918514749535, 3.065470919953041),
-    "square-tablecloth": ("9x9", -0.44496711086168106, 3.711492534347012),
-    "sphere-drape": ("9x9", -0.4185430255997841, 1.2207541957371468),
+    # Self-contact is on by default in dynamic runs since 2026-12-18; none of these five has a
+    # pair within dhat to t = 1, but the proxy the guarantee picks is then the finest that keeps
+    # self-contact's room (tablecloth 9 x 9: 8 samples per element instead of 7), and the finer
+    # proxy's smaller dip margins move the cloth. Before (self = false gives them again):
+    # tablecloth -0.44530918514749535, 3.065470919953041; square-tablecloth -0.44496711086168106,
+    # 3.711492534347012; sphere-drape -0.4185430255997841, 1.2207541957371468; mesh-drape
+    # -0.4654614471449017, 0.7910080210989365; sliding -0.4370705565202488, 3.252123412324919e-06
+    "tablecloth": ("9x9", -0.43470095308226336, 2.392348151243536),
+    "square-tablecloth": ("9x9", -0.4348254936611603, 2.93481121332116),
+    "sphere-drape": ("9x9", -0.42999983399722697, 0.7761578749025888),
     # a triangulated obstacle (meshes/ball.obj through ipctk), written 2026-12-17
-    "mesh-drape": ("5x5", -0.4654614471449017, 0.7910080210989365),
+    "mesh-drape": ("5x5", -0.429307100152941, 0.25789791398149886),
     # the incline's gravity is tilted from -z: since 2026-12-17 the lowest point is measured along
     # gravity (it was z, 0.00021560962614465909)
-    "sliding": ("5x5", -0.4370705565202488, 3.252123412324919e-06),
+    "sliding": ("5x5", -0.43712053392397443, 1.4085145158171622e-08),
     # the flag's gravity is along -x: since 2026-12-17 its lowest point is measured along gravity
     # (the height x; it was z, -0.006185351960307291); the elastic energy, the physics, is unchanged
     "flag": ("8x8", -0.04374766784499797, 0.0011410959908744768),

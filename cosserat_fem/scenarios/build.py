@@ -219,7 +219,7 @@ class Scenario:
         from .contact import contact_entry, obstacle_entry
 
         obstacles = [obstacle_entry(f"obstacles[{i}]", o, origin) for i, o in enumerate(top.tables("obstacles"))]
-        contact = contact_entry(top, dynamic=False)  # self-contact by default: see selfcontact.py
+        contact = contact_entry(top, dynamic=not time["static"])  # dynamic cloth: self-contact on by default
         if obstacles and contact is None:
             raise ScenarioError(
                 "obstacles need a [contact] table with dhat (the activation distance); add [contact] dhat = ..."
