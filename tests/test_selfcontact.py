@@ -475,3 +475,141 @@ def test_the_validations_frame_self_clearance_is_below_the_layers_distance_and_f
     touching = self_clearance(shell, close, 2)
     print(f"self clearance of the frames' check: layers 0.018 apart {clear:.4g}, 0.001 apart {touching:.4g}")
     assert 0 < clear < 0.0181 and touching <= 0
+
+
+def _fold_dofs(shell, gap):
+    """The dofs of the folded sheet with its upper layer ``gap`` above the lower one."""
+
+    def squeezed(a1, a2):
+        x, y, z = folded(a1, a2)
+        return x, y, z * gap / (2 * R)
+
+    return shell.interpolate(squeezed)
+
+
+def test_self_friction_gradient_and_hessian_match_finite_differences():
+    """Self-friction (ipctk's lagged smoothed Coulomb potential) on the folded sheet whose layers
+    are 0.02 apart (dhat 0.035): lagged at that state, the contact's energy (barrier + friction)
+    at a state slid along a2 has the gradient and Hessian of its finite differences, the friction
+    energy grows with the slide and has no force at the lagged state; without self-friction it is 0."""
+    shell = Shell(rectangle((0, 1), (0, 1), nodes=(9, 9)), Material(10.0, 1e-4), mass=1.0, rest=folded)
+    q0 = _fold_dofs(shell, 0.02)
+    upper = shell.positions(q0)[:, 0] < 0.35  # the nodes of the upper layer lie at x < 0.4 - 0.05
+    dt = 0.01
+
+    def contact_at(mu):
+        contact = Contact([], dhat=0.035, stiffness=1.0, eps_v=0.05, self_contact=True, self_friction=mu)
+        Problem(shell, contact=contact)
+        contact.start(q0, 0.0)
+        return contact
+
+    contact = contact_at(0.4)
+    slide = np.zeros_like(q0)
+    slide[shell.dof_index(np.flatnonzero(upper), components=(1,))] = 1.0  # the upper layer along a2 (y)
+    q = q0 + 2e-4 * slide  # a slide within the mollifier's eps_u = eps_v dt = 5e-4
+    B, D, g, H = contact.terms(q, 0.0, dt, tangent=True)
+    assert D > 0 and contact_at(0.0).terms(q, 0.0, dt, tangent=False)[1] == 0.0
+    # at the lagged state: ipctk's f0(0) = eps_u / 3 per unit normal force, and no friction force
+    B0, D0, g0, _ = contact.terms(q0, 0.0, dt, tangent=False)
+    _, _, g_plain, _ = contact_at(0.0).terms(q0, 0.0, dt, tangent=False)
+    assert 0 < D0 < D and np.allclose(g0, g_plain, rtol=0, atol=1e-12 * np.abs(g_plain).max())
+    plain = contact_at(0.0)  # the barrier alone (its Hessian is ipctk's PSD projection: not compared)
+
+    def friction(s, tangent=False):
+        b, d, gf, Hf = contact.terms(q + s * p, 0.0, dt, tangent=tangent)
+        b0, d0, g0, H0 = plain.terms(q + s * p, 0.0, dt, tangent=tangent)
+        return b + d, gf - g0, (Hf - H0) if tangent else None
+
+    # the mollified friction is C^{1,1} where a pair's slide is 0 (its gradient has a |u| u term):
+    # there the central differences of the gradient err by O(h), so their convergence is asserted
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        p = rng.standard_normal(q0.shape) * shell.dof_scale * 1e-3
+        h = 1e-3
+        _, _, H_f = friction(0.0, tangent=True)
+        fd = (friction(h)[0] - friction(-h)[0]) / (2 * h)
+        assert g @ p == pytest.approx(fd, rel=1e-5, abs=1e-12 * abs(B + D))
+        errors = []
+        for h in (1e-2, 1e-3, 1e-4):
+            fd_H = (friction(h)[1] - friction(-h)[1]) / (2 * h)
+            errors.append(float(np.abs(H_f @ p - fd_H).max() / np.abs(fd_H).max()))
+        print(f"friction Hessian against differences of the gradient, h = 1e-2, 1e-3, 1e-4: {errors}")
+        assert errors[2] < 1e-3 and errors[0] > 5 * errors[1] > 25 * errors[2]
+
+
+@pytest.mark.slow  # about 30 s on a quiet machine
+def test_self_friction_holds_back_a_layer_sliding_on_the_layer_below_and_dissipates():
+    """A sheet folded flat (its rest shape: the upper layer 0.02 above the lower, dhat 0.018),
+    the lower layer clamped, gravity tilted along the fold (tan theta = 0.5): the upper layer
+    slides down the slope on the lower one. Self-friction holds it back, the more the larger mu,
+    and its work is > 0 exactly when mu > 0. (It does not show Coulomb's sticking threshold: the
+    layer bounces on the barrier from the start, the fold's inner pairs being within dhat, and
+    slides while it is lifted.)"""
+    from cosserat_fem import Clamp
+
+    theta = math.atan(0.5)
+    g = 9.81 * np.array([0.0, math.sin(theta), -math.cos(theta)])
+
+    def flat_fold(a1, a2):
+        x, y, z = folded(a1, a2)
+        return x, y, z * 0.02 / (2 * R)
+
+    slid, work = {}, {}
+    for mu in (0.0, 0.25, 1.0):
+        shell = Shell(rectangle((0, 1), (0, 1), nodes=(9, 9)), Material(10.0, 1e-4), mass=1.0, rest=flat_fold)
+        contact = Contact([], dhat=0.018, eps_v=0.01, self_contact=True, self_friction=mu)
+        lower = Clamp(lambda a1, a2: a1 < 0.35)
+        problem = Problem(shell, loads=[Gravity(g)], constraints=[lower], contact=contact)
+        start = shell.positions(shell.rest_dofs)
+        upper = (start[:, 0] < 0.3) & (start[:, 2] > 0.01)  # the upper layer, away from the fold
+        last = list(problem.simulate(0.1, 0.02, every=0.1))[-1]
+        slid[mu] = float((shell.positions(last.dofs) - start)[upper, 1].mean())
+        work[mu] = contact.history["friction_work"]
+        assert contact.history["min_self"] > 0
+    print(f"the upper layer's slide along the slope in 0.1 time units: {slid}; friction's work {work}")
+    assert slid[0.0] > 0.01  # without friction, it slides
+    assert 0.0 < slid[1.0] < slid[0.25] < slid[0.0]
+    assert slid[1.0] < 0.6 * slid[0.0]
+    assert work[0.0] == 0.0 and 0 < work[0.25] and 0 < work[1.0]
+
+
+def test_a_run_with_self_friction_resumes_from_its_checkpoint_file_as_if_uninterrupted(tmp_path):
+    """The flat fold sliding on itself with self-friction and the guarantee with minimum
+    distances (self_margin): 6 steps in one run, against 3, a checkpoint file written and read
+    back, and 3 more in a fresh problem. The lag is made again at the checkpoint's state with the
+    minimum distances it was solved with: the final dofs agree to round-off (1e-12 of their
+    size, as without friction: 1.2e-12 measured, the order of ipctk's parallel broad phase's pairs
+    changing the sums; without the lag made again at the resume they differ by 0.24)."""
+    from cosserat_fem import Clamp
+    from cosserat_fem.output import load_checkpoint, save_checkpoint
+
+    theta = math.atan(0.5)
+    g = 9.81 * np.array([0.0, math.sin(theta), -math.cos(theta)])
+
+    def flat_fold(a1, a2):
+        x, y, z = folded(a1, a2)
+        return x, y, z * 0.02 / (2 * R)
+
+    def problem():
+        shell = Shell(rectangle((0, 1), (0, 1), nodes=(9, 9)), Material(10.0, 1e-4), mass=1.0, rest=flat_fold)
+        contact = Contact(
+            [], dhat=0.018, eps_v=0.01, self_contact=True, self_friction=0.5, guarantee=True, self_margin=True,
+            per_element=2,
+        )
+        return Problem(shell, loads=[Gravity(g)], constraints=[Clamp(lambda a1, a2: a1 < 0.35)], contact=contact)
+
+    whole = problem()
+    end = list(whole.simulate(0.06, 0.01, every=0.03))[-1]
+    first = problem()
+    middle = list(first.simulate(0.03, 0.01, every=0.03))[-1]
+    model = first.contact.models[0]
+    assert model._lag is not None and len(model._lag[1]) and len(model._lag[1][0]) > 0  # friction lagged
+    save_checkpoint(tmp_path, middle.checkpoint, entries=[], settings={})
+    checkpoint, _, _ = load_checkpoint(tmp_path)
+    second = problem()
+    resumed = list(second.simulate(0.06, 0.01, every=0.03, resume=checkpoint))[-1]
+    difference = float(np.abs(resumed.dofs - end.dofs).max())
+    print(f"resumed against uninterrupted: dofs differ by {difference:.3g}")
+    assert resumed.t == end.t and difference <= 1e-10
+    assert second.contact.history["friction_work"] == pytest.approx(whole.contact.history["friction_work"], rel=1e-9)
+    assert whole.contact.history["friction_work"] > 0

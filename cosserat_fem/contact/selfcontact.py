@@ -6,8 +6,11 @@ W^T g and W^T H W (:class:`~cosserat_fem.contact.proxy.Proxy`). The barrier is i
 ``BarrierPotential`` with the physical barrier and area weighting, so its stiffness is the
 contact's kappa [pressure] as for the obstacles; the step bound is ipctk's
 ``compute_collision_free_stepsize`` with ``AdditiveCCD`` (its default tight-inclusion CCD can
-take minutes on flat-on-flat contact, TOOLCHAIN.md), and an LBVH broad phase. Self-friction is
-not modelled (the ``friction`` key is refused when > 0).
+take minutes on flat-on-flat contact, TOOLCHAIN.md), and an LBVH broad phase. Self-friction
+(``self_friction`` mu, the ``friction`` key of ``[contact]``) is ipctk's ``FrictionPotential``:
+the pairs within dhat at the last accepted state, each with its normal force and tangent basis
+lagged there, and the smoothed Coulomb potential mu lambda f0(|T^T (x - x^n)|) of the step's
+relative motion (eps_u = eps_v dt, as the obstacles').
 
 Neighbouring proxy triangles are excluded by ipctk (they share vertices); a grid's proxy at
 rest must keep dhat < h_proxy / sqrt(2), or non-adjacent neighbours start inside each other's
@@ -103,11 +106,6 @@ class SelfContact:
         self.ipc = ipctk
         self.c = contact
         self.proxy = contact.proxy
-        if contact.self_friction > 0:
-            raise ContactError(
-                f"contact: self friction = {contact.self_friction:g} is not modelled yet; give friction = 0 "
-                "(the obstacles' mu apply)"
-            )
         rest = self.proxy.points(problem.shell.rest_dofs)
         spacing = self._shortest_spacing(rest)
         if contact.dhat >= spacing / math.sqrt(2):
@@ -120,6 +118,10 @@ class SelfContact:
         E = np.asfortranarray(ipctk.edges(F), dtype=np.int32)
         self.mesh = ipctk.CollisionMesh(np.asfortranarray(rest), E, F)
         self.potential = ipctk.BarrierPotential(contact.dhat, contact.stiffness, True)
+        self.mu = contact.self_friction
+        self.friction = ipctk.FrictionPotential(1.0) if self.mu > 0 else None  # its eps set per evaluation
+        self._lag = None  # self-friction's lag: (proxy points, [tangential collisions]) of the last commit
+        self._lag_solved = None  # (vertex bounds, caps) the lag's state was solved with (a checkpoint's)
         self.broad = ipctk.LBVH()
         self.ccd = ipctk.AdditiveCCD()
         self._collisions = None  # (state, its collision set) of the last terms()
@@ -412,20 +414,76 @@ class SelfContact:
         X = np.asfortranarray(x)
         col = self._build(X)
         self._collisions = (np.array(x, dtype=float), col)
-        if len(col) == 0:
+        B, gp, Hp = 0.0, None, None
+        if len(col):
+            if col.compute_minimum_distance(self.mesh, X) <= 0.0:
+                return math.inf, math.inf, None, None
+            parts = [p for p in _parts_of(col) if len(p)]
+            B = sum(float(self.potential(p, self.mesh, X)) for p in parts)
+            if not math.isfinite(B):  # a pair inside its minimum distance (the lagged chord bound)
+                return math.inf, math.inf, None, None
+            gp = sum(self.potential.gradient(p, self.mesh, X) for p in parts)
+            if tangent:
+                Hp = sum(self.potential.hessian(p, self.mesh, X, self.ipc.PSDProjectionMethod.CLAMP) for p in parts)
+        D, friction = self._friction_terms(x, eps_u, tangent)
+        if friction is not None:
+            gp = friction[0] if gp is None else gp + friction[0]
+            if tangent:
+                Hp = friction[1] if Hp is None else Hp + friction[1]
+        if gp is None:
             return 0.0, 0.0, np.zeros(self.proxy.W.shape[1]), None
-        if col.compute_minimum_distance(self.mesh, X) <= 0.0:
-            return math.inf, math.inf, None, None
-        parts = [p for p in _parts_of(col) if len(p)]
-        B = sum(float(self.potential(p, self.mesh, X)) for p in parts)
-        if not math.isfinite(B):  # a pair inside its minimum distance (the lagged chord bound)
-            return math.inf, math.inf, None, None
-        g = self.proxy.WT @ sum(self.potential.gradient(p, self.mesh, X) for p in parts)
+        H = None if Hp is None else (self.proxy.WT @ (Hp.tocsr() @ self.proxy.W)).tocsr()
+        return B, D, self.proxy.WT @ gp, H
+
+    # -- self-friction: ipctk's lagged, smoothed Coulomb potential of the pairs within dhat at the
+    # last commit, mu lambda_k f0(|T_k^T (x - x^n)|), eps_u = eps_v dt (statics: the contact's eps_u)
+    def _friction_terms(self, x, eps_u, tangent):
+        """(friction energy [energy], (gradient (3 n,), Hessian (3 n, 3 n) or None) in the proxy's
+        point coordinates, or None without self-friction or a lagged pair)."""
+        if self._lag is None or not self._lag[1] or eps_u is None:
+            return 0.0, None
+        self.friction.eps_v = eps_u  # the mollifier's length: ipctk's f0 of |T^T u| / eps
+        U = np.asfortranarray(x - self._lag[0])
+        D = sum(float(self.friction(tc, self.mesh, U)) for tc in self._lag[1])
+        g = sum(self.friction.gradient(tc, self.mesh, U) for tc in self._lag[1])
         H = None
-        if tangent:
-            Hp = sum(self.potential.hessian(p, self.mesh, X, self.ipc.PSDProjectionMethod.CLAMP) for p in parts)
-            H = (self.proxy.WT @ (Hp.tocsr() @ self.proxy.W)).tocsr()
-        return B, 0.0, g, H
+        if tangent:  # positive semi-definite as it is (f1 and f1' >= 0 on a fixed tangent basis)
+            none = self.ipc.PSDProjectionMethod.NONE
+            H = sum(self.friction.hessian(tc, self.mesh, U, none) for tc in self._lag[1])
+        return D, (g, H)
+
+    def _lag_friction(self, x):
+        """Lag self-friction at an accepted state x: the pairs within dhat (with the minimum
+        distances x was solved with), each with its normal force and tangent basis there."""
+        if self.friction is None:
+            return
+        X = np.asfortranarray(x)
+        col = self._build(X)
+        lagged = []
+        for part in _parts_of(col):
+            if len(part):
+                tc = self.ipc.TangentialCollisions()
+                tc.build(self.mesh, X, part, self.potential, self.mu)
+                lagged.append(tc)
+        self._lag = (np.array(x, dtype=float), lagged)
+        self._lag_solved = (self.vertex_bound, dict(self._caps))
+
+    def _step_friction(self, x, t):
+        """Friction over the step from the last commit to x: (total force on the cloth (3,), 0
+        to round-off, the pairs' forces being equal and opposite; the force as a dofs gradient)."""
+        D, friction = self._friction_terms(x, self.c.last_eps, False)
+        if friction is None:
+            return np.zeros(3), np.zeros(self.proxy.W.shape[1])
+        return -friction[0].reshape(-1, 3).sum(axis=0), self.proxy.WT @ friction[0]
+
+    def sliding_force(self, x, v, t):
+        """The friction force (a dofs gradient) of proxy velocities v (n, 3) at the start: the
+        velocity form of the smoothed law, eps_v the contact's."""
+        if self._lag is None or not self._lag[1]:
+            return np.zeros(self.proxy.W.shape[1])
+        self.friction.eps_v = self.c.eps_v
+        V = np.asfortranarray(v)
+        return self.proxy.WT @ sum(self.friction.gradient(tc, self.mesh, V) for tc in self._lag[1])
 
     def _clear_along(self, x0, x1):
         """Whether no two primitives can meet along x0 -> x1, without a CCD: every pair of the
@@ -463,6 +521,7 @@ class SelfContact:
         ``self_margin``, lag the pairs' minimum distances from the chord bounds here."""
         c = self.c
         self._committed = np.array(x, dtype=float)
+        self._lag_friction(x)  # before the minimum distances move: those x was solved with
         if not c.guarantee:
             return
         b = c.bounds if c.bounds is not None else np.zeros(len(x))
@@ -581,33 +640,57 @@ class SelfContact:
     def save_state(self):
         """{name: value} of what the commits carry from step to step (a checkpoint): the lagged
         vertex bounds and the pairs' dmin caps, as rows (kind, id, id, cap)."""
-        caps = [(self._KINDS.index(k[0]), k[1], k[2], v) for k, v in self._caps.items()]
-        return {
+        out = {
             "vertex_bound": self.vertex_bound,
             "reach": self.reach,
             "clearance": self.clearance,
             "started": float(self._started),
-            "caps": np.array(caps, dtype=float).reshape(-1, 4),
+            "caps": self._cap_rows(self._caps),
         }
+        if self._lag_solved is not None:  # self-friction's lag is made again from these at a resume
+            out["lag_bound"], out["lag_caps"] = self._lag_solved[0], self._cap_rows(self._lag_solved[1])
+        return out
+
+    def _cap_rows(self, caps):
+        rows = [(self._KINDS.index(k[0]), k[1], k[2], v) for k, v in caps.items()]
+        return np.array(rows, dtype=float).reshape(-1, 4)
+
+    def _caps_of(self, rows):
+        rows = np.asarray(rows, dtype=float).reshape(-1, 4)
+        return {(self._KINDS[int(k)], int(a), int(b)): float(v) for k, a, b, v in rows}
 
     def read_state(self, s, points):
         """The attributes :meth:`save_state`'s values give back ({name: value}; ValueError,
         KeyError or IndexError if they do not fit: ``points`` is the proxy's point count)."""
-        if np.shape(s["vertex_bound"]) != (points,):
-            raise ValueError(f"vertex bounds of shape {np.shape(s['vertex_bound'])} for {points} proxy points")
-        rows = np.asarray(s["caps"], dtype=float).reshape(-1, 4)
+        for key in ("vertex_bound", "lag_bound"):
+            if key in s and np.shape(s[key]) != (points,):
+                raise ValueError(f"vertex bounds of shape {np.shape(s[key])} for {points} proxy points")
+        if ("lag_bound" in s) != (self.friction is not None):
+            raise ValueError("self-friction's lag is " + ("missing" if self.friction is not None else "not expected"))
+        lag = None
+        if "lag_bound" in s:
+            lag = (np.asarray(s["lag_bound"], dtype=float).copy(), self._caps_of(s["lag_caps"]))
         return {
             "vertex_bound": np.asarray(s["vertex_bound"], dtype=float).copy(),
             "reach": float(s["reach"]),
             "clearance": float(s["clearance"]),
             "_started": bool(s["started"]),
-            "_caps": {(self._KINDS[int(k)], int(a), int(b)): float(v) for k, a, b, v in rows},
+            "_caps": self._caps_of(s["caps"]),
+            "_lag_solved": lag,
         }
 
     def resume(self, x, t):
         """At a checkpoint's state (an accepted one, free of intersections): nothing is lagged
-        but what :meth:`read_state` gave back."""
+        but what :meth:`read_state` gave back, and self-friction's lag made again there with the
+        minimum distances its commit made it with."""
         self._committed = np.array(x, dtype=float)
+        if self.friction is not None:
+            now = self.vertex_bound, self._caps
+            self.vertex_bound, self._caps = self._lag_solved
+            try:
+                self._lag_friction(x)
+            finally:
+                self.vertex_bound, self._caps = now
 
     def report(self, x, t):
         X = np.asfortranarray(x)
