@@ -250,6 +250,9 @@ def run_scenario(
         done = previous[0]
         last = State.of(shell, done.x, t=done.t, velocity=done.v)
         summary.update(t=done.t, energies=dict(done.energies), steps=done.steps, newton_iterations=done.iterations)
+        if history["frames"]:
+            floor = energy_floor(shell, tcfg["t_end"])
+            summary["energy_check"] = energy_drift(history["frames"], floor=floor, driven=driven)
     summary.update(
         status="finished",
         frames=len(writer.entries),

@@ -196,6 +196,8 @@ def test_bad_contact_input_gets_one_line_errors():
         Sphere((0, 0, 0), 1.0, mu=float("nan"))
     with pytest.raises(ContactError, match="is not an obstacle"):
         Contact(["table"], dhat=0.1)
+    with pytest.raises(ContactError, match=r"friction = 0.3 is self-contact's friction, but self-contact is off"):
+        Contact([Plane()], dhat=0.1, self_friction=0.3)  # silently unused before
     shell = sheet()
     # the sphere reaches 0.05 above the sheet at its centre: named, with the depth
     problem = Problem(

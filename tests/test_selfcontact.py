@@ -487,54 +487,128 @@ def _fold_dofs(shell, gap):
     return shell.interpolate(squeezed)
 
 
-def test_self_friction_gradient_and_hessian_match_finite_differences():
-    """Self-friction (ipctk's lagged smoothed Coulomb potential) on the folded sheet whose layers
-    are 0.02 apart (dhat 0.035): lagged at that state, the contact's energy (barrier + friction)
-    at a state slid along a2 has the gradient and Hessian of its finite differences, the friction
-    energy grows with the slide and has no force at the lagged state; without self-friction it is 0."""
+def _friction_setup(mu=0.4, dt=0.01, **kw):
+    """The folded sheet with its layers 0.02 apart (dhat 0.035), self-contact lagged there:
+    (shell, lagged dofs q0, the upper layer's sliding direction along a2, contact)."""
     shell = Shell(rectangle((0, 1), (0, 1), nodes=(9, 9)), Material(10.0, 1e-4), mass=1.0, rest=folded)
     q0 = _fold_dofs(shell, 0.02)
-    upper = shell.positions(q0)[:, 0] < 0.35  # the nodes of the upper layer lie at x < 0.4 - 0.05
-    dt = 0.01
-
-    def contact_at(mu):
-        contact = Contact([], dhat=0.035, stiffness=1.0, eps_v=0.05, self_contact=True, self_friction=mu)
-        Problem(shell, contact=contact)
-        contact.start(q0, 0.0)
-        return contact
-
-    contact = contact_at(0.4)
+    X0 = shell.positions(q0)
+    upper = (X0[:, 0] < 0.35) & (X0[:, 2] > 0.01)  # the upper layer, away from the fold
     slide = np.zeros_like(q0)
-    slide[shell.dof_index(np.flatnonzero(upper), components=(1,))] = 1.0  # the upper layer along a2 (y)
-    q = q0 + 2e-4 * slide  # a slide within the mollifier's eps_u = eps_v dt = 5e-4
-    B, D, g, H = contact.terms(q, 0.0, dt, tangent=True)
-    assert D > 0 and contact_at(0.0).terms(q, 0.0, dt, tangent=False)[1] == 0.0
+    slide[shell.dof_index(np.flatnonzero(upper), components=(1,))] = 1.0  # along a2 (y)
+    contact = Contact([], dhat=0.035, stiffness=1.0, eps_v=0.05, self_contact=True, self_friction=mu, **kw)
+    Problem(shell, contact=contact)
+    contact.start(q0, 0.0)
+    return shell, q0, slide, contact
+
+
+def test_self_friction_gradient_and_hessian_match_finite_differences():
+    """Self-friction (ipctk's lagged smoothed Coulomb potential) on the folded sheet whose layers
+    are 0.02 apart (dhat 0.035): lagged there, with the upper layer slid along a2 by 2e-4 (within
+    eps_u = eps_v dt = 5e-4), the friction part of the contact's gradient (the contact with mu
+    less the one without) matches central differences of the friction energy, and its Hessian
+    differences of that gradient; the friction energy grows with the slide and has no force at
+    the lagged state; without self-friction it is 0."""
+    dt = 0.01
+    shell, q0, slide, contact = _friction_setup(0.4, dt)
+    plain = _friction_setup(0.0, dt)[3]  # the barrier alone (its Hessian is ipctk's PSD projection: not compared)
+    q = q0 + 2e-4 * slide
+    D = contact.terms(q, 0.0, dt, tangent=False)[1]
+    D0, g0 = contact.terms(q0, 0.0, dt, tangent=False)[1:3]
+    assert plain.terms(q, 0.0, dt, tangent=False)[1] == 0.0
     # at the lagged state: ipctk's f0(0) = eps_u / 3 per unit normal force, and no friction force
-    B0, D0, g0, _ = contact.terms(q0, 0.0, dt, tangent=False)
-    _, _, g_plain, _ = contact_at(0.0).terms(q0, 0.0, dt, tangent=False)
+    g_plain = plain.terms(q0, 0.0, dt, tangent=False)[2]
     assert 0 < D0 < D and np.allclose(g0, g_plain, rtol=0, atol=1e-12 * np.abs(g_plain).max())
-    plain = contact_at(0.0)  # the barrier alone (its Hessian is ipctk's PSD projection: not compared)
 
-    def friction(s, tangent=False):
-        b, d, gf, Hf = contact.terms(q + s * p, 0.0, dt, tangent=tangent)
-        b0, d0, g0, H0 = plain.terms(q + s * p, 0.0, dt, tangent=tangent)
-        return b + d, gf - g0, (Hf - H0) if tangent else None
+    def friction(y, tangent=False):
+        _, d, gf, Hf = contact.terms(y, 0.0, dt, tangent=tangent)
+        _, _, gb, Hb = plain.terms(y, 0.0, dt, tangent=tangent)
+        return d, gf - gb, (Hf - Hb) if tangent else None
 
-    # the mollified friction is C^{1,1} where a pair's slide is 0 (its gradient has a |u| u term):
-    # there the central differences of the gradient err by O(h), so their convergence is asserted
+    _, g_f, H_f = friction(q, tangent=True)
+    total = contact.terms(q, 0.0, dt, tangent=False)[2]
     rng = np.random.default_rng(7)
     for _ in range(3):
         p = rng.standard_normal(q0.shape) * shell.dof_scale * 1e-3
-        h = 1e-3
-        _, _, H_f = friction(0.0, tangent=True)
-        fd = (friction(h)[0] - friction(-h)[0]) / (2 * h)
-        assert g @ p == pytest.approx(fd, rel=1e-5, abs=1e-12 * abs(B + D))
+        h = 1e-4
+        fd = (friction(q + h * p)[0] - friction(q - h * p)[0]) / (2 * h)
+        assert abs(g_f @ p) > 0.05 * abs(total @ p)  # the friction is a real part of the force here
+        assert g_f @ p == pytest.approx(fd, rel=1e-5)
+        # the mollified friction is C^{1,1} where a pair's slide is 0 (the fold's pairs, its
+        # gradient has a |u| u term): there central differences of the gradient err by O(h), so
+        # their convergence is asserted
         errors = []
         for h in (1e-2, 1e-3, 1e-4):
-            fd_H = (friction(h)[1] - friction(-h)[1]) / (2 * h)
+            fd_H = (friction(q + h * p)[1] - friction(q - h * p)[1]) / (2 * h)
             errors.append(float(np.abs(H_f @ p - fd_H).max() / np.abs(fd_H).max()))
         print(f"friction Hessian against differences of the gradient, h = 1e-2, 1e-3, 1e-4: {errors}")
         assert errors[2] < 1e-3 and errors[0] > 5 * errors[1] > 25 * errors[2]
+
+
+def test_self_frictions_sliding_force_is_the_step_friction_of_that_velocity():
+    """The friction force of a sliding start (velocity v, the contact's eps_v) equals the step
+    friction's gradient at the displacement v dt with eps_u = eps_v dt (the smoothed law depends
+    on |u| / eps only), for any dt; and it opposes the slide."""
+    shell, q0, slide, contact = _friction_setup(0.4, 0.01)
+    model = contact.models[0]
+    x0 = contact.proxy.points(q0)
+    v = contact.proxy.points(q0 + 0.03 * slide) - x0  # a velocity of 0.03 along a2 of the upper layer
+    force = model.sliding_force(x0, v, 0.0)
+    for dt in (0.01, 0.002):
+        contact.last_eps = contact.eps_v * dt
+        step = model._step_friction(x0 + v * dt, 0.0)[1]
+        assert np.allclose(force, step, rtol=1e-10, atol=1e-12 * np.abs(step).max())
+    assert float(force @ slide) > 0  # a gradient: the force -force pulls the layer back
+
+
+def test_self_friction_is_lagged_with_the_minimum_distances_the_state_was_solved_with():
+    """With self_margin a commit raises the pairs' minimum distances (the chord bounds, lagged):
+    the wavy fold (its layers' chord bounds comparable with their gap) started with the wave
+    of amplitude 0.02 and committed with 0.026. The friction lagged at that commit takes each
+    pair's normal force with the distances the state was solved with, not the new ones (those
+    would change the pairs' lambda)."""
+    shell = Shell(rectangle((0, 1), (0, 1), nodes=(9, 9)), Material(10.0, 1e-4), mass=1.0, rest=folded)
+
+    def wavy(amplitude):
+        def shape(a1, a2):
+            x, y, z = folded(a1, a2)
+            u = np.clip((0.35 - x) / 0.1, 0.0, 1.0)
+            wave = amplitude * np.cos(2 * np.pi * x / 0.25) * np.cos(2 * np.pi * y / 0.25) * u * u * (3 - 2 * u)
+            return x, y, z * 0.02 / (2 * R) + wave
+
+        return shell.interpolate(shape)
+
+    contact = Contact(
+        [], dhat=0.035, stiffness=1.0, eps_v=0.05, self_contact=True, self_friction=0.4, guarantee=True,
+        self_margin=True, per_element=2,
+    )
+    Problem(shell, contact=contact)
+    contact.start(wavy(0.02), 0.0)
+    model = contact.models[0]
+    solved = model.vertex_bound
+    q = wavy(0.026)
+    contact.commit(q, 0.1)
+    assert np.any(model.vertex_bound > solved + 1e-4)  # the commit moved minimum distances
+    x = contact.proxy.points(q)
+
+    def lagged_normal_force(lag):
+        return sum(tc[i].normal_force_magnitude * tc[i].weight for tc in lag[1] for i in range(len(tc)))
+
+    def lag_with(bounds, caps):
+        now = model.vertex_bound, model._caps, model._lag, model._lag_solved
+        model.vertex_bound, model._caps = bounds, caps
+        try:
+            model._lag_friction(x)
+            return lagged_normal_force(model._lag)
+        finally:
+            model.vertex_bound, model._caps, model._lag, model._lag_solved = now
+
+    kept = lagged_normal_force(model._lag)
+    with_solved = lag_with(*model._lag_solved)
+    with_new = lag_with(model.vertex_bound, model._caps)
+    print(f"lagged normal force {kept:.6g}; with the solved distances {with_solved:.6g}, with the new {with_new:.6g}")
+    assert model._lag_solved[0] is solved and kept == pytest.approx(with_solved, rel=1e-12)
+    assert abs(with_new - kept) > 1e-3 * kept
 
 
 @pytest.mark.slow  # about 30 s on a quiet machine

@@ -116,6 +116,12 @@ class Contact:
         self.cell_bounds = None  # and of every proxy cell, (m1 - 1, m2 - 1)
         self.self_contact = bool(self_contact)
         self.self_friction = _positive("self_friction", self_friction, allow_zero=True)
+        if self.self_friction > 0 and not self.self_contact:
+            raise ContactError(
+                f"contact: friction = {self.self_friction:g} is self-contact's friction, but self-contact is off "
+                "(a static run's default); turn it on ([contact] self = true, Contact(self_contact=True)) or give "
+                "friction = 0 (each obstacle's own mu applies to it)"
+            )
         self.projected = bool(projected)
         self.models = []
         self.proxy = None

@@ -382,7 +382,8 @@ def _in_entry(path, make, *args, **kwargs):
     try:
         return make(*args, **kwargs)
     except CosseratError as exc:
-        raise type(exc)(f"{path}: {exc}") from None
+        message = str(exc)
+        raise type(exc)(message if message.startswith(f"{path}:") else f"{path}: {message}") from None
 
 
 # ----------------------------------------------------------------------------------------------
