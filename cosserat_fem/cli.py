@@ -141,6 +141,15 @@ def _run(args):
             print(_energy_warning(drift, q, summary.get("scenario")))
     if (summary.get("contact") or {}).get("guarantee_misses"):
         print(_guarantee_warning(summary["contact"], q))
+    if (summary.get("contact") or {}).get("start_squeezed"):
+        c = summary["contact"]
+        print(
+            f"  warning: the cloth started too close to an obstacle for the guarantee's margins: at "
+            f"{c['start_squeezed']} proxy points the barrier saw a gap down to {q(c['start_gap_seen'], 'length')}, "
+            f"less than dhat / 2 = {q(0.5 * c['dhat'], 'length')}, so it pushed the cloth off at the start; start "
+            "the cloth farther away (the gap at least dhat plus the dip of docs/contact.md), or set "
+            "[contact] guarantee = false"
+        )
     along = "height along -g" if m.get("height_along") == "-gravity" else "z"
     print(
         f"  lowest point ({along}) {q(m['lowest_point'], 'length')}, sag along gravity {q(m['sag'], 'length')}; "

@@ -360,7 +360,12 @@ def test_the_built_in_obstacle_scenarios_run_with_the_whole_guarantee_and_a_file
         assert raw - c.models[0].dips[0] > gap, name  # the gap the barrier sees at the start
     for name in ("sphere-drape", "sliding", "mesh-drape"):
         assert load_scenario(name).contact["guarantee"], name
-    assert not load_scenario("handkerchief").contact["guarantee"]  # self-contact only: measured, off
+    # on by default in files since 2026-12-18: the self-contact scenarios measure their clearance too,
+    # and a file turns it off
+    assert load_scenario("handkerchief").contact["guarantee"]
+    off = tmp_path / "off.toml"
+    off.write_text((Path(build.__file__).parent / "handkerchief.toml").read_text().replace("self = true", "self = true\nguarantee = false"))
+    assert not load_scenario(off).contact["guarantee"]
     src = (Path(build.__file__).parent / "sphere-drape.toml").read_text()
     assert "guarantee = true" in src
     for extra, margins in (("", True), ("chord_margins = false\n", False)):

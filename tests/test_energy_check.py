@@ -150,3 +150,22 @@ def test_the_cli_warns_of_a_run_whose_contact_guarantee_missed(tmp_path, capsys)
         assert ("warning: the guarantee missed at" in out) is warned
         if warned:
             assert "from the obstacles -" in out and "per_element" in out and "self_margin = true" in out
+
+
+def test_the_cli_warns_of_a_start_too_close_for_the_guarantees_margins(tmp_path, capsys):
+    """The same sheet 0.015 above the small sphere (dhat 0.02): outside the barrier's steep half,
+    but the guarantee's dip margin (0.039, capped at 0.9 of the gap) leaves the barrier a gap of
+    0.0015 at the start, so it throws the sheet off; the CLI says so and what to change. Without
+    the guarantee, and 0.1 above, no such warning."""
+    cases = ((-0.1 - 0.015, "true", True), (-0.1 - 0.015, "false", False), (-0.1 - 0.1, "true", False))
+    for n, (top, guarantee, warned) in enumerate(cases):
+        path = tmp_path / f"s{n}.toml"
+        path.write_text(GUARANTEE.replace("TOP", repr(top)).replace("guarantee = true", f"guarantee = {guarantee}"))
+        out_dir = tmp_path / f"run{n}"
+        assert main(["run", str(path), "--out", str(out_dir), "--no-render"]) == 0
+        out = capsys.readouterr().out
+        contact = json.loads((out_dir / "summary.json").read_text())["contact"]
+        assert (contact["start_squeezed"] > 0) is warned, (top, guarantee)
+        assert ("started too close to an obstacle for the guarantee's margins" in out) is warned
+        if warned:
+            assert 0 < contact["start_gap_seen"] < 0.01 and "guarantee = false" in out

@@ -210,6 +210,12 @@ class ObstacleContact:
                 # within them: there the cap is 0.9 x the gap, as at the first commit
                 cap = np.where(raw > held, held + 0.9 * (raw - held), 0.9 * np.maximum(raw, 0.0))
                 self.margins[i] = np.minimum(ratchet(previous, chord + self.dips[i], c.growth), cap)
+                if previous is None:  # the start: where the margins alone put a point deep into the barrier
+                    seen = raw - self.margins[i]
+                    squeezed = (seen < 0.5 * c.dhat) & (raw >= 0.5 * c.dhat)
+                    if squeezed.any():
+                        c.history["start_squeezed"] += int(np.count_nonzero(squeezed))
+                        c.history["start_gap_seen"] = min(c.history["start_gap_seen"], float(seen[squeezed].min()))
         self.started = True
 
     def _clearance(self, o, coarse, x, t):

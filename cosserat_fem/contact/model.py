@@ -132,6 +132,9 @@ class Contact:
         # the true surface's clearance (proxy distance - chord bound (- dip)) over the accepted
         # states, and the number of accepted states where it was not positive
         self.history.update({"clearance_obstacles": math.inf, "clearance_self": math.inf, "misses": 0})
+        # points the guarantee's first margins put deeper than dhat / 2 into the barrier (see
+        # ObstacleContact._margins): a start too close to an obstacle for its margins
+        self.history.update({"start_squeezed": 0, "start_gap_seen": math.inf})
         self.history["margin_work"] = 0.0  # the barrier energy the margins' updates put in (commit)
         self._lag_work = 0.0  # that of the last commit
         self._dt = None  # the time step of the last evaluation (None: statics)
@@ -529,6 +532,8 @@ class Contact:
             "clearance_obstacles": _finite(self.history["clearance_obstacles"]),
             "clearance_self": _finite(self.history["clearance_self"]),
             "guarantee_misses": int(self.history["misses"]),
+            "start_squeezed": int(self.history.get("start_squeezed", 0)),
+            "start_gap_seen": _finite(self.history.get("start_gap_seen", math.inf)),
         }
 
 

@@ -122,7 +122,7 @@ def contact_entry(top, dynamic):
     if f.has("dhat") and f.has("distance"):
         raise ScenarioError("contact: give dhat or distance (the same thing), not both")
     key = "dhat" if f.has("dhat") else "distance"
-    guarantee = bool(f.choice("guarantee", (True, False), default=False))
+    guarantee = bool(f.choice("guarantee", (True, False), default=True))
     return {
         "dhat": f.number(key, required=True, low=0.0, low_open=True),
         "self_friction": f.number("friction", default=0.0, low=0.0),
