@@ -687,3 +687,25 @@ def test_a_run_with_self_friction_resumes_from_its_checkpoint_file_as_if_uninter
     assert resumed.t == end.t and difference <= 1e-10
     assert second.contact.history["friction_work"] == pytest.approx(whole.contact.history["friction_work"], rel=1e-9)
     assert whole.contact.history["friction_work"] > 0
+
+
+def test_two_collinear_edges_are_as_far_apart_as_their_segments_in_the_certificate():
+    """ipctk gives two nearly parallel edges of the lines' distance type (EA_EB) the distance of
+    their lines: two collinear diagonals of a flat proxy, one diagonal apart, at about 0 (it made
+    the 30 x 30 handkerchief's certified clearance 5e-15). The certificate's distance of such a
+    pair is its segments': the gap between them along the line; a pair of skew edges keeps ipctk's."""
+    shell = Shell(rectangle((0, 1), (0, 1), nodes=(9, 9)), Material(10.0, 1e-4), mass=1.0)
+    contact = Contact([], dhat=0.02, stiffness=1.0, self_contact=True)
+    Problem(shell, contact=contact)
+    model = contact.models[0]
+    X = np.asfortranarray(contact.proxy.points(shell.rest_dofs))
+    n = contact.proxy.shape[1]
+    index = {tuple(sorted(e)): k for k, e in enumerate(model.E.tolist())}
+    first, second = index[(0, n + 1)], index[(2 * n + 2, 3 * n + 3)]  # diagonals (0,0)-(1,1) and (2,2)-(3,3)
+    X[n + 1, 2] += 1e-9  # nearly collinear (exactly: ipctk's lines' distance is NaN, 0 / 0)
+    pair = model.ipc.EdgeEdgeNormalCollision(first, second, 0.0, model.ipc.EdgeEdgeDistanceType.EA_EB)
+    lines = math.sqrt(pair.compute_distance(pair.dof(X, model.E, model.F)))
+    gap = float(np.linalg.norm(X[2 * n + 2] - X[n + 1]))  # from (1,1) to (2,2)
+    assert lines < 1e-8 * gap and model._exact_d(pair, X) == pytest.approx(gap, rel=1e-12)
+    skew = model.ipc.EdgeEdgeNormalCollision(first, index[(3 * n, 3 * n + 1)], 0.0)  # not parallel
+    assert model._exact_d(skew, X) == pytest.approx(math.sqrt(skew.compute_distance(skew.dof(X, model.E, model.F))))

@@ -357,7 +357,19 @@ class SelfContact:
         return d2
 
     def _exact_d(self, pair, X):
-        return math.sqrt(pair.compute_distance(pair.dof(X, self.E, self.F)))
+        """A collision's distance by ipctk, but the segments' own for two nearly parallel edges
+        whose type is the lines' (EA_EB): ipctk keeps the distance of the lines there (measured
+        on the 30 x 30 handkerchief: two collinear proxy diagonals one edge apart, the sine of
+        their angle 1.7e-8, at 5e-15 instead of 1.46, which made the certificate's clearance
+        5e-15); the segments' distance of parallel edges is at an endpoint of one of them."""
+        d2 = pair.compute_distance(pair.dof(X, self.E, self.F))
+        if isinstance(pair, self.ipc.EdgeEdgeNormalCollision) and int(pair.dtype) == 8:
+            a0, a1 = X[self.E[pair.edge0_id]]
+            b0, b1 = X[self.E[pair.edge1_id]]
+            u, v = a1 - a0, b1 - b0
+            if float(np.cross(u, v) @ np.cross(u, v)) < 1e-8 * float(u @ u) * float(v @ v):  # as _line_line's NaN
+                d2 = min(_segment_point_sq(p, q0, q1) for p, q0, q1 in ((a0, b0, b1), (a1, b0, b1), (b0, a0, a1), (b1, a0, a1)))
+        return math.sqrt(d2)
 
     def _pairs(self, col, bound):
         """(key, collision, bound_A + bound_B) of every collision: bound per proxy point, a
@@ -711,6 +723,14 @@ class SelfContact:
 
 def _sq(v):
     return np.einsum("ij,ij->i", v, v)
+
+
+def _segment_point_sq(p, a, b):
+    """Squared distance of point p (3,) from the segment a-b."""
+    e = b - a
+    s = min(max(float((p - a) @ e) / max(float(e @ e), 1e-300), 0.0), 1.0)
+    w = p - a - s * e
+    return float(w @ w)
 
 
 def _point_line(p, a, b):
