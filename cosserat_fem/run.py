@@ -180,6 +180,9 @@ def run_scenario(
     last = None
     latest = {"checkpoint": None, "steps": 0}
 
+    def energy_check():  # the whole run's energy balance, from the frames so far
+        return energy_drift(history["frames"], floor=energy_floor(shell, tcfg["t_end"]), driven=driven)
+
     def save(checkpoint):
         save_checkpoint(out, checkpoint, entries=writer.entries, settings=settings)
 
@@ -227,9 +230,7 @@ def run_scenario(
                     frames=len(writer.entries),
                     t=state.t,
                     energies=state.energies,
-                    energy_check=energy_drift(
-                        history["frames"], floor=energy_floor(shell, tcfg["t_end"]), driven=driven
-                    ),
+                    energy_check=energy_check(),
                     metrics=_metrics(shell, state, gravity, getattr(scenario, "drape_disc", None)),
                     steps=state.checkpoint.steps,
                     newton_iterations=state.checkpoint.iterations,
@@ -251,8 +252,7 @@ def run_scenario(
         last = State.of(shell, done.x, t=done.t, velocity=done.v)
         summary.update(t=done.t, energies=dict(done.energies), steps=done.steps, newton_iterations=done.iterations)
         if history["frames"]:
-            floor = energy_floor(shell, tcfg["t_end"])
-            summary["energy_check"] = energy_drift(history["frames"], floor=floor, driven=driven)
+            summary["energy_check"] = energy_check()
     summary.update(
         status="finished",
         frames=len(writer.entries),

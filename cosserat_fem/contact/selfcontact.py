@@ -58,6 +58,7 @@ import numpy as np
 
 from ..errors import ContactError
 from .certify import at_anchor
+from .tridist import _point_segment_sq
 
 __all__ = ["SelfContact", "import_ipctk", "NEAR"]
 
@@ -75,6 +76,10 @@ NEAR = 3
 #: types are better conditioned. A pair misjudged within ROUND is at its barrier's end, where its
 #: value and derivatives vanish.
 ROUND = 1e-6
+
+#: two edges whose squared sine of angle is below this are parallel: the numpy distances leave
+#: them to ipctk, and the certificate takes their segments' distance (ipctk gives the lines')
+PARALLEL = 1e-8
 
 #: with minimum distances the candidates are built for HEADROOM x the points' bounds, so that
 #: the bounds' slow growth (the ratchet) does not rebuild them at every commit
@@ -367,8 +372,9 @@ class SelfContact:
             a0, a1 = X[self.E[pair.edge0_id]]
             b0, b1 = X[self.E[pair.edge1_id]]
             u, v = a1 - a0, b1 - b0
-            if float(np.cross(u, v) @ np.cross(u, v)) < 1e-8 * float(u @ u) * float(v @ v):  # as _line_line's NaN
-                d2 = min(_segment_point_sq(p, q0, q1) for p, q0, q1 in ((a0, b0, b1), (a1, b0, b1), (b0, a0, a1), (b1, a0, a1)))
+            if float(np.cross(u, v) @ np.cross(u, v)) < PARALLEL * float(u @ u) * float(v @ v):
+                ends, starts, stops = np.array([a0, a1, b0, b1]), np.array([b0, b0, a0, a0]), np.array([b1, b1, a1, a1])
+                d2 = float(_point_segment_sq(ends, starts, stops).min())
         return math.sqrt(d2)
 
     def _pairs(self, col, bound):
@@ -449,14 +455,14 @@ class SelfContact:
 
     # -- self-friction: ipctk's lagged, smoothed Coulomb potential of the pairs within dhat at the
     # last commit, mu lambda_k f0(|T_k^T (x - x^n)|), eps_u = eps_v dt (statics: the contact's eps_u)
-    def _friction_terms(self, x, eps_u, tangent):
-        """(friction energy [energy], (gradient (3 n,), Hessian (3 n, 3 n) or None) in the proxy's
-        point coordinates, or None without self-friction or a lagged pair)."""
+    def _friction_terms(self, x, eps_u, tangent, energy=True):
+        """(friction energy [energy] (0 unless ``energy``), (gradient (3 n,), Hessian (3 n, 3 n)
+        or None) in the proxy's point coordinates, or None without self-friction or a lagged pair)."""
         if self._lag is None or not self._lag[1] or eps_u is None:
             return 0.0, None
         self.friction.eps_v = eps_u  # the mollifier's length: ipctk's f0 of |T^T u| / eps
         U = np.asfortranarray(x - self._lag[0])
-        D = sum(float(self.friction(tc, self.mesh, U)) for tc in self._lag[1])
+        D = sum(float(self.friction(tc, self.mesh, U)) for tc in self._lag[1]) if energy else 0.0
         g = sum(self.friction.gradient(tc, self.mesh, U) for tc in self._lag[1])
         H = None
         if tangent:  # positive semi-definite as it is (f1 and f1' >= 0 on a fixed tangent basis)
@@ -470,9 +476,8 @@ class SelfContact:
         if self.friction is None:
             return
         X = np.asfortranarray(x)
-        col = self._build(X)
         lagged = []
-        for part in _parts_of(col):
+        for part in _parts_of(self._build(X)):
             if len(part):
                 tc = self.ipc.TangentialCollisions()
                 tc.build(self.mesh, X, part, self.potential, self.mu)
@@ -483,7 +488,7 @@ class SelfContact:
     def _step_friction(self, x, t):
         """Friction over the step from the last commit to x: (total force on the cloth (3,), 0
         to round-off, the pairs' forces being equal and opposite; the force as a dofs gradient)."""
-        D, friction = self._friction_terms(x, self.c.last_eps, False)
+        _, friction = self._friction_terms(x, self.c.last_eps, False, energy=False)
         if friction is None:
             return np.zeros(3), np.zeros(self.proxy.W.shape[1])
         return -friction[0].reshape(-1, 3).sum(axis=0), self.proxy.WT @ friction[0]
@@ -725,14 +730,6 @@ def _sq(v):
     return np.einsum("ij,ij->i", v, v)
 
 
-def _segment_point_sq(p, a, b):
-    """Squared distance of point p (3,) from the segment a-b."""
-    e = b - a
-    s = min(max(float((p - a) @ e) / max(float(e @ e), 1e-300), 0.0), 1.0)
-    w = p - a - s * e
-    return float(w @ w)
-
-
 def _point_line(p, a, b):
     e = b - a
     return _sq(np.cross(e, p - a)) / _sq(e)
@@ -750,7 +747,7 @@ def _line_line(a0, a1, b0, b1):
     n = np.cross(u, v)
     nn = _sq(n)
     out = np.einsum("ij,ij->i", b0 - a0, n) ** 2 / np.where(nn > 0, nn, 1.0)
-    out[nn < 1e-8 * _sq(u) * _sq(v)] = np.nan
+    out[nn < PARALLEL * _sq(u) * _sq(v)] = np.nan
     return out
 
 
