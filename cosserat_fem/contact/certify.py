@@ -45,6 +45,8 @@ SUBCELLS = 8
 SUBCELLS_SELF = 4
 #: cells refined in one evaluation (bounds the memory of the derivative samples)
 CHUNK = 64
+#: pairs of cells whose sub-triangle pairs are estimated in one batch (256 x 32 x 32 per array)
+PAIR_CHUNK = 256
 
 
 def cells_around(points, shape):
@@ -117,10 +119,27 @@ def flat_dip(rho, tris):
 def _patch(shell, dofs, proxy, cells, refine):
     """The sub-triangles (k, 2 r^2, 3, 3) of proxy cells (k, 2) split r x r (two per sub-cell, as
     the proxy's) and each one's chord bound (k, 2 r^2) [length], all cells in one evaluation."""
-    from .chordbound import rectangle_bounds
     from .proxy import grid_triangles
 
     cells = np.asarray(cells, dtype=int).reshape(-1, 2)
+    faces = grid_triangles(refine + 1, refine + 1)
+    cell_of = np.arange(len(faces)) % (refine * refine)  # grid_triangles: lower, then upper halves
+    T = np.empty((len(cells), len(faces), 3, 3))
+    b = np.empty((len(cells), len(faces)))
+    for start in range(0, len(cells), CHUNK):  # the derivative samples of CHUNK cells at a time (5 MB)
+        part = cells[start : start + CHUNK]
+        xb = _grouped_samples(shell, dofs, proxy, part, refine)
+        x, bounds = _sampled(shell, dofs, proxy, part, refine) if xb is None else xb
+        T[start : start + len(part)] = x[:, faces]
+        b[start : start + len(part)] = bounds.reshape(len(part), -1)[:, cell_of]
+    return T, b
+
+
+def _sampled(shell, dofs, proxy, cells, refine):
+    """The sub-cells' corners (k, (r + 1)^2, 3) and chord bounds (k, r, r) from
+    ``shell.derivatives`` at every sample (any shell with exact derivatives)."""
+    from .chordbound import rectangle_bounds
+
     a1, a2 = proxy.A1[:, 0], proxy.A2[0, :]
     i, j = cells[:, 0], cells[:, 1]
     h1, h2 = (a1[i + 1] - a1[i]) / refine, (a2[j + 1] - a2[j]) / refine  # (k,)
@@ -128,10 +147,75 @@ def _patch(shell, dofs, proxy, cells, refine):
     G1 = a1[i, None, None] + h1[:, None, None] * s[None, :, None] + 0 * s[None, None, :]
     G2 = a2[j, None, None] + h2[:, None, None] * s[None, None, :] + 0 * s[None, :, None]
     x = shell.evaluate(dofs, G1, G2).reshape(len(cells), -1, 3)
-    faces = grid_triangles(refine + 1, refine + 1)
-    cell_of = np.arange(len(faces)) % (refine * refine)  # grid_triangles: lower, then upper halves
     b = rectangle_bounds(shell, dofs, G1[:, :-1, :-1], G2[:, :-1, :-1], h1[:, None, None], h2[:, None, None])
-    return x[:, faces], b.reshape(len(cells), -1)[:, cell_of]
+    return x, b
+
+
+def _grouped_samples(shell, dofs, proxy, cells, refine):
+    """What :func:`_sampled` gives, for a rectangle-grid Hermite shell, from the cells' element
+    polynomials: cells at the same place in their elements (the proxy's per_element^2 kinds on
+    any grid, graded or not) share their samples' local coordinates, so the basis values are
+    made once per kind (kept on the proxy) and each cell's samples are one product with its
+    element's 16 coefficients (16 x 3). None for other shells. The chord bound's samples are
+    each cell's own element's polynomial (as the nudged samples of
+    :func:`~cosserat_fem.contact.chordbound.rectangle_bounds` see it); the corners are the
+    surface's to round-off (it is C1 across elements)."""
+    from ..fem.hermite import basis_2d
+    from ..fem.shell import Shell
+    from .chordbound import _DERIVATIVES, _K, _OFFSETS, _bounds_of
+
+    if not isinstance(shell, Shell) or not hasattr(shell.grid, "element_origins"):
+        return None
+    a1, a2 = proxy.A1[:, 0], proxy.A2[0, :]
+    i, j = cells[:, 0], cells[:, 1]
+    H1, H2 = a1[i + 1] - a1[i], a2[j + 1] - a2[j]  # (k,) the cells' parametric sizes
+    e, _, _ = shell.grid.locate(a1[i] + 0.5 * H1, a2[j] + 0.5 * H2)  # each cell's element (its centre's)
+    origin = shell.grid.element_origins()[e]
+    hx, hy = shell.element_sizes[e, 0], shell.element_sizes[e, 1]
+    local = np.column_stack([(a1[i] - origin[:, 0]) / hx, (a2[j] - origin[:, 1]) / hy, H1 / hx, H2 / hy])
+    keys, first, kind = np.unique(np.round(local, 9), axis=0, return_index=True, return_inverse=True)
+    kind = kind.ravel()  # the cells' kinds: equal to 9 decimals; each kind's table from its first cell's values
+    c = shell.kernel.local_coefficients(shell._vector(dofs), e)  # (k, 16, 3)
+    r = refine
+    x = np.empty((len(cells), (r + 1) ** 2, 3))
+    D = {d: np.empty((len(cells), r, r, _K, _K, 3)) for d in _DERIVATIVES}
+    tables = proxy.__dict__.setdefault("_certify_tables", {})
+    u = np.arange(r + 1) / r
+    v = (np.arange(r)[:, None] + _OFFSETS[None, :]) / r  # (r, _K): sub-cell a's samples in cell units
+    for n, (s0, t0, hs, ht) in enumerate(local[first]):
+        table = tables.get((r,) + tuple(keys[n]))
+        if table is None:
+            S, T = np.meshgrid(s0 + hs * u, t0 + ht * u, indexing="ij")
+            S2 = np.broadcast_to((s0 + hs * v)[:, None, :, None], (r, r, _K, _K))
+            T2 = np.broadcast_to((t0 + ht * v)[None, :, None, :], (r, r, _K, _K))
+            table = (basis_2d(S.ravel(), T.ravel()).T.copy(), {d: basis_2d(S2.ravel(), T2.ravel(), *d).T.copy() for d in _DERIVATIVES})
+            tables[(r,) + tuple(keys[n])] = table
+        rows = np.flatnonzero(kind == n)
+        cg = np.ascontiguousarray(c[rows].transpose(1, 0, 2)).reshape(16, -1)  # (16, cells * 3): one product each
+
+        def at(B):
+            return (B @ cg).reshape(len(B), len(rows), 3).transpose(1, 0, 2)
+
+        x[rows] = at(table[0])
+        for (p, q), B in table[1].items():
+            scale = (1.0 / (hx[rows] ** p * hy[rows] ** q))[:, None, None]
+            D[(p, q)][rows] = (at(B) * scale).reshape(len(rows), r, r, _K, _K, 3)
+    h1, h2 = (H1 / r)[:, None, None], (H2 / r)[:, None, None]
+    delta = np.hypot(h1, h2) / (2 * (_K - 1))
+    return x, _bounds_of(D, h1, h2, delta, (len(cells), r, r))
+
+
+def _loops():
+    """:mod:`cosserat_fem.contact.tridistloops` where the compiled kernels are in use, else None."""
+    from ..fem import compiled
+
+    if compiled.backend() != "numba":
+        return None
+    try:
+        from . import tridistloops
+    except Exception:  # numba missing or broken: the numpy path (the element kernels warn)
+        return None
+    return tridistloops
 
 
 def cell_triangles(points, cells):
@@ -144,14 +228,19 @@ def cell_triangles(points, cells):
 
 def refined_self_clearance(shell, dofs, proxy, cells_a, cells_b, refine=SUBCELLS_SELF):
     """Lower bounds [length] on the distance between the true surface over pairs of proxy cells
-    (two layers: cells far apart on the parameter grid): per pair (cells_a[k], cells_b[k]), min
-    over their sub-triangles (each cell split r x r) of (distance - the two sub-cells' chord
-    bounds). Each layer lies within its sub-cells' bounds of its sub-triangles, so this is the
-    proxy's certificate (distance - b_A - b_B) on sub-cells whose bounds are r^2 x smaller.
+    (two layers: cells far apart on the parameter grid), the least of them exact: per pair
+    (cells_a[k], cells_b[k]), a lower bound of min over their sub-triangles (each cell split
+    r x r) of (distance - the two sub-cells' chord bounds). Each layer lies within its
+    sub-cells' bounds of its sub-triangles, so this is the proxy's certificate (distance - b_A -
+    b_B) on sub-cells whose bounds are r^2 x smaller.
+
     Per pair of cells, the sub-triangle pair of least centre distance - bounds is measured
-    first; the pairs whose bounding spheres say they cannot beat it are not measured, the others
-    are, in one batch. cells_a, cells_b: (k, 2)
-    cell indices. Returns (k,)."""
+    first; the least of those values, G, bounds the answer's least from above. Then only the
+    sub-triangle pairs whose bounding spheres leave them below G (to round-off) are measured:
+    every other one is above G by its spheres' lower estimate, which stands in for it. So each
+    pair's value is a lower bound of its sub-cells' certificate (the certificate itself where a
+    pair has the least one), and the least over the pairs is the exact least. cells_a, cells_b:
+    (k, 2) cell indices. Returns (k,)."""
     from .tridist import triangle_distance_sq
 
     cells_a = np.asarray(cells_a, dtype=int).reshape(-1, 2)
@@ -165,18 +254,33 @@ def refined_self_clearance(shell, dofs, proxy, cells_a, cells_b, refine=SUBCELLS
     T, bt = _patch(shell, dofs, proxy, unique, refine)
     centre = T.mean(axis=2)
     radius = np.linalg.norm(T - centre[:, :, None], axis=3).max(axis=2)
-    apart = np.linalg.norm(centre[ia][:, :, None] - centre[ib][:, None, :], axis=3)  # (k, n, n)
-    spread = radius[ia][:, :, None] + radius[ib][:, None, :]
-    need = bt[ia][:, :, None] + bt[ib][:, None, :]
-    # an upper estimate per pair of cells: the exact certificate of its sub-triangles with the
-    # least centre distance - bounds; then only those whose lower estimate is below it
-    flat = (apart - need).reshape(len(ia), -1).argmin(axis=1)
-    s0, t0 = np.divmod(flat, n)
-    rows = np.arange(len(ia))
-    high = np.sqrt(triangle_distance_sq(T[ia, s0], T[ib, t0])) - need[rows, s0, t0]
-    slack = 1e-12 * (1.0 + np.abs(high) + apart.max(axis=(1, 2)))  # round-off of the estimates
-    k, s, t = np.nonzero(apart - spread - need <= (high + slack)[:, None, None])
-    d = np.sqrt(triangle_distance_sq(T[ia[k], s], T[ib[k], t]))
-    out = high.copy()  # a measured pair: every pair not measured is (up to round-off) above it
-    np.minimum.at(out, k, d - need[k, s, t])
+    loops = _loops()
+    if loops is not None:  # the same two passes, compiled (contact/tridistloops.py)
+        out = np.empty(len(ia))
+        loops.pair_clearances(np.ascontiguousarray(T), centre, radius, np.ascontiguousarray(bt), ia, ib, out)
+        return out
+
+    def estimates(rows):  # per sub-triangle pair of the pairs ``rows``: centre distance, spheres' sum, bounds' sum
+        A, B = ia[rows], ib[rows]
+        apart = np.linalg.norm(centre[A][:, :, None] - centre[B][:, None, :], axis=3)  # (k, n, n)
+        return apart, radius[A][:, :, None] + radius[B][:, None, :], bt[A][:, :, None] + bt[B][:, None, :]
+
+    chunks = [np.arange(k, min(k + PAIR_CHUNK, len(ia))) for k in range(0, len(ia), PAIR_CHUNK)]
+    high, slack = np.empty(len(ia)), np.empty(len(ia))
+    for rows in chunks:  # an upper estimate per pair: the sub-triangles of least centre distance - bounds
+        apart, _, need = estimates(rows)
+        s0, t0 = np.divmod((apart - need).reshape(len(rows), -1).argmin(axis=1), n)
+        r = np.arange(len(rows))
+        high[rows] = np.sqrt(triangle_distance_sq(T[ia[rows], s0], T[ib[rows], t0])) - need[r, s0, t0]
+        slack[rows] = 1e-12 * (1.0 + np.abs(high[rows]) + apart.max(axis=(1, 2)))  # round-off of the estimates
+    G = float(high.min())
+    out = high.copy()
+    for rows in chunks:
+        apart, spread, need = estimates(rows)
+        low = apart - spread - need  # a lower bound of each sub-triangle pair's certificate
+        measure = low <= (G + slack[rows])[:, None, None]
+        out[rows] = np.minimum(out[rows], np.where(measure, np.inf, low).reshape(len(rows), -1).min(axis=1))
+        k, s, t = np.nonzero(measure)
+        d = np.sqrt(triangle_distance_sq(T[ia[rows[k]], s], T[ib[rows[k]], t]))
+        np.minimum.at(out, rows[k], d - need[k, s, t])
     return out

@@ -86,8 +86,12 @@ PARALLEL = 1e-8
 HEADROOM = 1.25
 
 #: at most this many pairs of proxy cells per commit get the refined certificate of the pairs
-#: whose clearance is <= 0 (contact/certify.py, about 3 ms each; the others keep theirs)
-REFINED_CELL_PAIRS = 400
+#: whose clearance is <= 0 (contact/certify.py, about 0.25 ms each compiled; with more, none
+#: does: the others keep theirs, and the clearance stays <= 0)
+REFINED_CELL_PAIRS = 20_000
+#: the refined pairs are certified in batches of this many, the least first, and a batch with a
+#: pair still <= 0 ends the refinement (the clearance is <= 0 whatever the rest give)
+REFINED_BATCH = 1024
 
 
 def import_ipctk():
@@ -647,7 +651,12 @@ class SelfContact:
         value = d - bounds[unique[:, 0], unique[:, 1]] - bounds[unique[:, 2], unique[:, 3]]
         todo = np.flatnonzero(value <= 0)
         if 0 < todo.size <= REFINED_CELL_PAIRS:  # more: some stay <= 0 whatever the others give
-            value[todo] = refined_self_clearance(c.shell, c.anchor, self.proxy, unique[todo, :2], unique[todo, 2:])
+            todo = todo[np.argsort(value[todo], kind="stable")]  # the least first: a miss shows soonest
+            for start in range(0, todo.size, REFINED_BATCH):
+                part = todo[start : start + REFINED_BATCH]
+                value[part] = refined_self_clearance(c.shell, c.anchor, self.proxy, unique[part, :2], unique[part, 2:])
+                if value[part].min() <= 0:  # a miss whatever the rest give: the rest keep their values <= 0
+                    break
         per_pair = np.full(len(owners), np.inf)
         np.minimum.at(per_pair, owner, value[back.ravel()])
         return min(low, float(per_pair.min()))
