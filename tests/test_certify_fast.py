@@ -150,3 +150,51 @@ def test_a_commit_refines_the_least_first_and_stops_at_the_first_batch_with_a_mi
           f"a miss: {len(calls_missed)} batch, clearance {missed:.3g}")
     assert calls_one == [1] * pairs and 0 < clear_one == clear
     assert calls_missed == [1] and missed == -0.5
+
+
+def test_the_layers_mesh_collects_every_pair_of_two_layers_and_few_of_one_patch():
+    """The commit's collision mesh (ipctk's sparse filter on the vertex pairs within NEAR proxy
+    cells): at the wavy fold's state, within dhat + 2 x the largest chord bound, its pairs with a
+    corner pair more than NEAR cells apart are exactly those of the unfiltered mesh, kind by
+    kind, and it collects far fewer pairs of one patch."""
+    import ipctk
+    from test_selfcontact import _wavy_fold
+
+    from cosserat_fem import Problem
+    from cosserat_fem.contact import Contact
+    from cosserat_fem.contact.chordbound import point_bounds
+    from cosserat_fem.contact.selfcontact import NEAR
+
+    shell, q, _ = _wavy_fold()
+    contact = Contact([], dhat=0.03, stiffness=1.0, self_contact=True, per_element=2)
+    Problem(shell, contact=contact)
+    model = contact.models[0]
+    X = np.asfortranarray(contact.proxy.points(q))
+    within = 2 * float(point_bounds(shell, q, contact.proxy).max())
+    found = {}
+    for label, mesh in (("full", model.mesh), ("layers", model._layers_mesh())):
+        col = ipctk.NormalCollisions()
+        col.build(mesh, X, contact.dhat, within, model.broad)
+        found[label] = {}
+        for kind, objs, ids, A, B in model._table(col):
+            far = model._cells_apart(A, B).max(axis=(1, 2)) > NEAR
+            found[label][kind] = (len(objs), {model._key(kind, r) for r in ids[far].tolist()})  # (a, b) in either order
+    counts = {label: sum(n for n, _ in kinds.values()) for label, kinds in found.items()}
+    far = {label: sum(len(s) for _, s in kinds.values()) for label, kinds in found.items()}
+    print(f"pairs within dhat + 2 max b: {counts['full']} unfiltered, {counts['layers']} filtered; of two layers {far}")
+    for kind in set(found["full"]) | set(found["layers"]):
+        assert found["full"].get(kind, (0, set()))[1] == found["layers"].get(kind, (0, set()))[1]
+    assert far["full"] > 0 and counts["layers"] < counts["full"] / 2
+
+
+def test_the_cells_triangle_distances_are_the_same_compiled_and_in_numpy(monkeypatch, rng):
+    """The commit's distances of two cells' triangles (2 x 2 per pair of cells), compiled and in
+    numpy, on random cells: equal to round-off."""
+    from cosserat_fem.contact.selfcontact import _cell_pair_distances_sq
+
+    Ta, Tb = rng.standard_normal((300, 2, 3, 3)), rng.standard_normal((300, 2, 3, 3)) + 0.3
+    compiled = _cell_pair_distances_sq(Ta, Tb)
+    monkeypatch.setenv("COSSERAT_KERNEL", "numpy")
+    reference = _cell_pair_distances_sq(Ta, Tb)
+    assert compiled.shape == (300, 4) and (reference == 0).any()
+    np.testing.assert_allclose(compiled, reference, rtol=1e-12, atol=1e-14)

@@ -247,7 +247,10 @@ def refined_self_clearance(shell, dofs, proxy, cells_a, cells_b, refine=SUBCELLS
     cells_b = np.asarray(cells_b, dtype=int).reshape(-1, 2)
     if len(cells_a) == 0:
         return np.zeros(0)
-    unique, index = np.unique(np.concatenate([cells_a, cells_b]), axis=0, return_inverse=True)
+    both = np.concatenate([cells_a, cells_b])
+    width = int(both[:, 1].max()) + 1  # a cell as one integer key (faster than unique rows)
+    keys, index = np.unique(both[:, 0].astype(np.int64) * width + both[:, 1], return_inverse=True)
+    unique = np.column_stack(np.divmod(keys, width))
     index = index.ravel()
     ia, ib = index[: len(cells_a)], index[len(cells_a) :]
     n = 2 * refine * refine  # sub-triangles per cell

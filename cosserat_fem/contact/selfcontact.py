@@ -154,6 +154,29 @@ class SelfContact:
         self.clearance = math.inf
         self._started = False
 
+    def _layers_mesh(self):
+        """The collision mesh whose broad phase pairs only primitives of two layers: any two of
+        their corners more than NEAR proxy cells apart on the parameter grid (ipctk's sparse
+        filter blocks the vertex pairs within NEAR cells, and a pair of primitives is a candidate
+        when any pair of their corners may collide). The commit's clearance measures two layers
+        (one patch has no chord-bound certificate, NEAR); on the 30 x 30 handkerchief at t = 3 its
+        collision set within dhat + 2 max b went from 135,764 pairs, all of one patch, to 14,342
+        (the 7,820 edge pairs of two layers the same)."""
+        if getattr(self, "_layers", None) is None:
+            m1, m2 = self.proxy.shape
+            i, j = np.divmod(np.arange(m1 * m2), m2)
+            blocked = {}
+            for di in range(-NEAR, NEAR + 1):
+                for dj in range(-NEAR, NEAR + 1):
+                    a = np.flatnonzero((i + di >= 0) & (i + di < m1) & (j + dj >= 0) & (j + dj < m2))
+                    b = (i[a] + di) * m2 + (j[a] + dj)
+                    keep = a < b
+                    blocked.update(dict.fromkeys(zip(a[keep].tolist(), b[keep].tolist()), False))
+            rest = np.asfortranarray(self.mesh.rest_positions)
+            self._layers = self.ipc.CollisionMesh(rest, self.E, self.F)
+            self._layers.can_collide = self.ipc.make_sparse_filter(blocked, True)
+        return self._layers
+
     def _shortest_spacing(self, rest):
         e = self.proxy.edges
         return float(np.linalg.norm(rest[e[:, 0]] - rest[e[:, 1]], axis=1).min())
@@ -568,14 +591,20 @@ class SelfContact:
             if len(near):
                 self.clearance = near_value = math.sqrt(near.compute_minimum_distance(self.mesh, X))
             col.build(far_cand, self.mesh, X, c.dhat, within)
-        else:
-            col.build(self.mesh, X, c.dhat, within, self.broad)
+        else:  # two layers only: the pairs of one patch are left out in ipctk's broad phase
+            col.build(self._layers_mesh(), X, c.dhat, within, self.broad)
         # by kind, vectorized: the clearance's candidates by numpy distances (to round-off), then
         # ipctk's own distance of every pair within TOL of the least, and of every pair that can get
         # a cap (need > 0 with the new bounds; a pair of need 0 never does: every room is > 0), as before
         TOL = ROUND
         rows = []
         for kind, objs, ids, A, B in self._table(col):
+            if self.reach <= 0:  # pairs whose every corner is within NEAR cells of the other's: one patch
+                far = np.flatnonzero(self._cells_apart(A, B).max(axis=(1, 2)) > NEAR)
+                if far.size < len(objs):
+                    objs, ids, A, B = [objs[i] for i in far.tolist()], ids[far], A[far], B[far]
+                if not far.size:
+                    continue
             nb = self._need_all(A, B, b)
             d = np.sqrt(self._approx_d2(kind, ids, A, B, X))
             rows.append((kind, objs, ids, A, B, nb, d))
@@ -618,7 +647,6 @@ class SelfContact:
         ``rows``: the pairs' d - b_A - b_B (exact where ipctk was asked, else numpy's)."""
         from .certify import cell_triangles, cells_around, refined_self_clearance
         from .chordbound import cell_bounds
-        from .tridist import triangle_distance_sq
 
         c = self.c
         bounds = c.cell_bounds if c.cell_bounds is not None else cell_bounds(c.shell, c.anchor, self.proxy)
@@ -644,10 +672,14 @@ class SelfContact:
         swap = (every[:, 0] > every[:, 2]) | ((every[:, 0] == every[:, 2]) & (every[:, 1] > every[:, 3]))
         every[swap] = every[swap][:, [2, 3, 0, 1]]  # (A, B) and (B, A) are one pair of cells
         owner = np.concatenate([g[1] for g in groups])
-        unique, back = np.unique(every, axis=0, return_inverse=True)
+        n = (self.proxy.shape[0] - 1) * (self.proxy.shape[1] - 1)  # cells; a pair of cells as one integer key
+        cell = every[:, ::2] * (self.proxy.shape[1] - 1) + every[:, 1::2]
+        keys, back = np.unique(cell[:, 0].astype(np.int64) * n + cell[:, 1], return_inverse=True)
+        a, b = np.divmod(keys, n)
+        unique = np.column_stack([*np.divmod(a, self.proxy.shape[1] - 1), *np.divmod(b, self.proxy.shape[1] - 1)])
         X = self.proxy.points(c.anchor).reshape(self.proxy.shape + (3,))
         Ta, Tb = cell_triangles(X, unique[:, :2]), cell_triangles(X, unique[:, 2:])
-        d = np.sqrt(triangle_distance_sq(Ta[:, :, None], Tb[:, None, :]).reshape(len(unique), -1).min(axis=1))
+        d = np.sqrt(_cell_pair_distances_sq(Ta, Tb).min(axis=1))
         value = d - bounds[unique[:, 0], unique[:, 1]] - bounds[unique[:, 2], unique[:, 3]]
         todo = np.flatnonzero(value <= 0)
         if 0 < todo.size <= REFINED_CELL_PAIRS:  # more: some stay <= 0 whatever the others give
@@ -733,6 +765,22 @@ class SelfContact:
                 active += int(np.count_nonzero((d < lim) & ~unsure))
                 active += sum(self._exact_d(objs[i], X) < lim[i] for i in np.flatnonzero(unsure).tolist())
         return {"self": True, "min_distance": math.sqrt(d2) if math.isfinite(d2) else math.inf, "active": active}
+
+
+def _cell_pair_distances_sq(Ta, Tb):
+    """(k, 4) squared distances of the two triangles of cells Ta (k, 2, 3, 3) against those of
+    Tb: compiled where the compiled kernels are in use (contact/tridistloops.py), else numpy."""
+    from .certify import _loops
+    from .tridist import triangle_distance_sq
+
+    loops = _loops()
+    if loops is None:
+        return triangle_distance_sq(Ta[:, :, None], Tb[:, None, :]).reshape(len(Ta), -1)
+    A = np.ascontiguousarray(np.broadcast_to(Ta[:, :, None], (len(Ta), 2, 2, 3, 3))).reshape(-1, 3, 3)
+    B = np.ascontiguousarray(np.broadcast_to(Tb[:, None, :], (len(Tb), 2, 2, 3, 3))).reshape(-1, 3, 3)
+    out = np.empty(len(A))
+    loops.distances_sq(A, B, out)
+    return out.reshape(len(Ta), 4)
 
 
 def _sq(v):
