@@ -2,7 +2,7 @@
 # Installs cosserat-fem into ./.venv (and, on Debian/Ubuntu as root, the EGL libraries that
 # off-screen rendering needs). Idempotent: a second run only checks.
 #   bash scripts/install.sh        # the package
-#   bash scripts/install.sh test   # the package, the test tools, the study (Dask) and contact (ipctk) extras
+#   bash scripts/install.sh test   # the package, the test tools and the study (Dask) extra
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -21,6 +21,6 @@ if [ ! -x .venv/bin/python ]; then
   "$PY" -m venv .venv
 fi
 extra=""
-[ "${1:-}" = "test" ] && extra="[test,study,contact]"  # the tests cover the sweeps (tests/test_study.py) and self-contact
+[ "${1:-}" = "test" ] && extra="[test,study]"  # the tests cover the sweeps (tests/test_study.py)
 .venv/bin/python -m pip install -q --disable-pip-version-check -e ".${extra}" 2>&1 | grep -v "^WARNING: Location" || true
 .venv/bin/python -c "import cosserat_fem" 

@@ -49,7 +49,7 @@ CASES = {
     "curtain": (str(HERE / "scenarios" / "curtain-breeze.toml"), None, 2.0, 0.2),
     # the paper's held nodes (the built-in tablecloth drapes by contact by default)
     "tablecloth-31": ("tablecloth", (31, 31), 3.0, 1.0, {"support": "held"}),
-    "flag-20": ("flag-20", None, 10.0, 2.0),
+    "flag-20": ("flag-20", None, 10.0, 2.0, {"support": "held"}),  # the paper's: no contact (its file has self-contact)
     "tablecloth-101": ("tablecloth", (101, 101), 3.0, 0.15, {"support": "held"}),
 }
 

@@ -99,7 +99,7 @@ def import_ipctk():
         import ipctk
     except ImportError:
         raise ContactError(
-            "self-contact needs ipctk (the IPC toolkit): pip install ipctk (or pip install 'cosserat-fem[contact]'), "
+            "self-contact needs ipctk (the IPC toolkit, a dependency of cosserat-fem): pip install ipctk, "
             "or switch it off ([contact] self = false, Contact(self_contact=False))"
         ) from None
     return ipctk
@@ -204,18 +204,19 @@ class SelfContact:
             self._ring = (self.vertex_bound, self._ring_max(self.vertex_bound))
         return self._ring[1]
 
-    def _candidate_set(self, X, radius, inflation):
+    def _candidate_set(self, X, radius, inflation, mesh=None):
         """ipctk's candidates at X of the pairs whose boxes, each corner's inflated by its
         ``radius`` (n,) or None and every box by ``inflation``, overlap: with radius = ring max
         of r, every pair within 2 inflation + r_A + r_B (r of a primitive: the largest of its
         corners'). The per-corner boxes are made through ipctk's continuous broad phase, whose
         box of a corner spans its two positions, given as X - radius and X + radius."""
         cand = self.ipc.Candidates()
+        mesh = self.mesh if mesh is None else mesh
         if radius is None or not radius.any():
-            cand.build(self.mesh, X, inflation, self.broad)
+            cand.build(mesh, X, inflation, self.broad)
         else:
             R = radius[:, None]
-            cand.build(self.mesh, np.asfortranarray(X - R), np.asfortranarray(X + R), inflation, self.broad)
+            cand.build(mesh, np.asfortranarray(X - R), np.asfortranarray(X + R), inflation, self.broad)
         return cand
 
     def _split(self, cand):
@@ -560,8 +561,9 @@ class SelfContact:
         return float(self.ipc.compute_collision_free_stepsize(self.mesh, X0, X1, 0.0, self.broad, self.ccd))
 
     def commit(self, x, t):
-        """Measure this accepted state's clearance min (d - b_A - b_B) over the pairs within
-        dhat + the larger of 2 max b and the reach (a fresh broad phase), and, with
+        """Measure this accepted state's clearance min (d - b_A - b_B) over the pairs of two layers
+        within dhat + b_A + b_B (a fresh broad phase; with ``self_margin``, over the pairs within
+        dhat + the larger of 2 max b and the reach), so exactly where it is <= dhat, and, with
         ``self_margin``, lag the pairs' minimum distances from the chord bounds here."""
         c = self.c
         self._committed = np.array(x, dtype=float)
@@ -591,8 +593,9 @@ class SelfContact:
             if len(near):
                 self.clearance = near_value = math.sqrt(near.compute_minimum_distance(self.mesh, X))
             col.build(far_cand, self.mesh, X, c.dhat, within)
-        else:  # two layers only: the pairs of one patch are left out in ipctk's broad phase
-            col.build(self._layers_mesh(), X, c.dhat, within, self.broad)
+        else:  # two layers only (one patch is left out in ipctk's broad phase), each pair within dhat + its bounds
+            layers = self._layers_mesh()
+            col.build(self._candidate_set(X, self._ring_max(b), 0.5 * c.dhat, layers), layers, X, c.dhat, within)
         # by kind, vectorized: the clearance's candidates by numpy distances (to round-off), then
         # ipctk's own distance of every pair within TOL of the least, and of every pair that can get
         # a cap (need > 0 with the new bounds; a pair of need 0 never does: every room is > 0), as before
