@@ -120,6 +120,8 @@ CONFIG = {
                 ("handkerchief", 16, 20.0),
                 ("folds", None, None),
                 ("creases", None, None),
+                ("flag", None, None),
+                ("flag-20", None, None),
             ],
             "refinement": ((11, 16, 21, 31), 1.0),
             # the chord bound and the dip folded into the obstacles' gaps, the proxy refined
