@@ -11,6 +11,7 @@ from cosserat_fem import Material, Shell, rectangle
 from cosserat_fem.contact import certify, tridist, tridistloops
 from cosserat_fem.contact.proxy import Proxy
 
+
 def _wavy(a1, a2):
     a1, a2 = np.asarray(a1, dtype=float), np.asarray(a2, dtype=float)
     return a1, a2 + 0.1 * a1 * a1, 0.05 * np.sin(7.0 * a1) * np.cos(5.0 * a2)

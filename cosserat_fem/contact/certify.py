@@ -193,16 +193,18 @@ def _grouped_samples(shell, dofs, proxy, cells, refine):
         rows = np.flatnonzero(kind == n)
         cg = np.ascontiguousarray(c[rows].transpose(1, 0, 2)).reshape(16, -1)  # (16, cells * 3): one product each
 
-        def at(B):
-            return (B @ cg).reshape(len(B), len(rows), 3).transpose(1, 0, 2)
-
-        x[rows] = at(table[0])
+        x[rows] = _at(table[0], cg, len(rows))
         for (p, q), B in table[1].items():
             scale = (1.0 / (hx[rows] ** p * hy[rows] ** q))[:, None, None]
-            D[(p, q)][rows] = (at(B) * scale).reshape(len(rows), r, r, _K, _K, 3)
+            D[(p, q)][rows] = (_at(B, cg, len(rows)) * scale).reshape(len(rows), r, r, _K, _K, 3)
     h1, h2 = (H1 / r)[:, None, None], (H2 / r)[:, None, None]
     delta = np.hypot(h1, h2) / (2 * (_K - 1))
     return x, _bounds_of(D, h1, h2, delta, (len(cells), r, r))
+
+
+def _at(B, c, k):
+    """(k, samples, 3): the basis table B (samples, 16) against k cells' coefficients c (16, k * 3)."""
+    return (B @ c).reshape(len(B), k, 3).transpose(1, 0, 2)
 
 
 def _loops():

@@ -614,7 +614,7 @@ class SelfContact:
         approx = [r[6] - r[5] for r in rows]
         low = min((float(np.nanmin(a)) for a in approx if np.isfinite(a).any()), default=math.inf)
         exact = {}  # (kind index, row) -> exact distance
-        for n, (kind, objs, ids, A, B, nb, d) in enumerate(rows):
+        for n, (_kind, objs, _ids, A, B, nb, d) in enumerate(rows):
             pick = np.flatnonzero(~np.isfinite(d) | (approx[n] <= low + TOL * (1.0 + abs(low))))
             if self.reach > 0:
                 pick = np.union1d(pick, np.flatnonzero(self._need_all(A, B, self.vertex_bound) > 0))
@@ -626,7 +626,7 @@ class SelfContact:
             self.clearance = self._refined(rows, approx, near_value)
         if self.reach <= 0:
             return
-        for n, (kind, objs, ids, A, B, nb, d) in enumerate(rows):
+        for n, (kind, _objs, ids, A, B, _nb, _d) in enumerate(rows):
             new = self._need_all(A, B, self.vertex_bound)
             old = self._need_all(A, B, solved)
             for i in np.flatnonzero(new > 0).tolist():
