@@ -82,10 +82,16 @@ def _triangulate(loops, holes, size, name, tangents=None):
     data = {"vertices": np.concatenate(vertices), "segments": np.concatenate(segments)}
     if holes:
         data["holes"] = np.asarray(holes, dtype=float)
-    area = np.sqrt(3.0) / 4.0 * size**2
-    out = triangle.triangulate(
-        data, "pq30Ya" + np.format_float_positional(area, trim="-")
-    )  # no exponent: Triangle reads digits only
+    area = np.sqrt(3.0) / 4.0 * min(size, 1e150) ** 2
+    try:
+        out = triangle.triangulate(
+            data, "pq30Ya" + np.format_float_positional(area, trim="-")
+        )  # no exponent: Triangle reads digits only
+    except RuntimeError as exc:  # Triangle's own "Triangulation failed ... invalid geometry"
+        raise MeshError(
+            f"{name}: Triangle could not mesh it ({exc}); check that its boundary curves do not cross "
+            f"and that every feature (a hole, a gap between curves) is larger than size = {size:g}"
+        ) from None
     if "triangles" not in out or out["triangles"].shape[0] == 0:
         raise MeshError(f"{name}: Triangle produced no triangles (check the boundary and the size)")
     points, tris = out["vertices"], out["triangles"]

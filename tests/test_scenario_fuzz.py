@@ -8,6 +8,7 @@ import tomllib
 from pathlib import Path
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -117,3 +118,21 @@ def test_mutated_toml_text_raises_only_documented_errors(name, data):
             load_scenario(path).build(nodes=(3, 3))
         except CosseratError:
             pass
+
+
+@pytest.mark.parametrize(
+    "annulus, size, says",
+    [
+        ({"inner": 0.09, "outer": 0.15}, 6.864452411907917e-221, "use a larger size"),  # divided by 0 once
+        ({"inner": 0.09, "outer": 1.3407807929942597e154}, 0.015, "use a larger size"),  # overflowed once
+        ({"inner": 6.864452411907917e-221, "outer": 0.15}, 0.015, "Triangle could not mesh it"),  # Triangle's RuntimeError
+    ],
+)
+def test_the_shapes_hypothesis_found_raise_a_scenario_error(annulus, size, says):
+    """Examples found by the fuzz test above (CI, 2026-12-18): a mesh size of 1e-221, an annulus
+    of radius 1e154 and one with a hole of radius 1e-221 were a ZeroDivisionError, an OverflowError
+    and Triangle's RuntimeError; each is now a ScenarioError that names the fix."""
+    data = tomllib.loads(builtin_text("cusick"))
+    data["mesh"] = {"shape": {"annulus": annulus, "size": size}}
+    with pytest.raises(CosseratError, match=says):
+        Scenario.from_dict(data, origin="fuzz.toml").build()

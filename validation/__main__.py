@@ -122,6 +122,10 @@ CONFIG = {
                 ("creases", None, None),
                 ("flag", None, None),
                 ("flag-20", None, None),
+                # the SI flag and the curtain at their own grids over their first motion (their whole
+                # runs, 3 and 4 s, take hours): flag-si crossed itself from 0.4 s without self-contact
+                ("flag-si", None, 0.5),
+                ("curtain", None, 1.0),
             ],
             "refinement": ((11, 16, 21, 31), 1.0),
             # the chord bound and the dip folded into the obstacles' gaps, the proxy refined

@@ -112,13 +112,16 @@ def _check_triangle_count(path, kind, args, size):
     import math
 
     if kind in ("disk", "annulus"):
-        area = math.pi * args["radius" if kind == "disk" else "outer"] ** 2
+        r = args["radius" if kind == "disk" else "outer"]
+        sides = (2.0 * r, 2.0 * r)
     elif kind == "polygon":
         xs, ys = zip(*args["vertices"])
-        area = (max(xs) - min(xs)) * (max(ys) - min(ys))
+        sides = (max(xs) - min(xs), max(ys) - min(ys))
     else:
-        area = (args["a1_range"][1] - args["a1_range"][0]) * (args["a2_range"][1] - args["a2_range"][0])
-    count = area / (math.sqrt(3) / 4 * size**2)
+        sides = (args["a1_range"][1] - args["a1_range"][0], args["a2_range"][1] - args["a2_range"][0])
+    # by logarithms: a size of 1e-221 or a shape of 1e154 must not overflow or divide by zero
+    logs = [math.log(v) for v in sides if v > 0]
+    count = math.exp(min(700.0, sum(logs) - math.log(math.sqrt(3) / 4) - 2 * math.log(size))) if len(logs) == 2 else 0.0
     if count > MAX_TRIANGLES:
         raise ScenarioError(
             f"mesh.shape.size = {size:g} asks for about {count:.2g} triangles on {path}; at most "
