@@ -111,17 +111,17 @@ def _check_triangle_count(path, kind, args, size):
     from the shape's bounding area and the largest triangle, sqrt(3)/4 size^2)."""
     import math
 
-    if kind in ("disk", "annulus"):
+    if kind in ("disk", "annulus"):  # area pi r^2
         r = args["radius" if kind == "disk" else "outer"]
-        sides = (2.0 * r, 2.0 * r)
+        factors = (math.pi, r, r)
     elif kind == "polygon":
         xs, ys = zip(*args["vertices"])
-        sides = (max(xs) - min(xs), max(ys) - min(ys))
+        factors = (1.0, max(xs) - min(xs), max(ys) - min(ys))
     else:
-        sides = (args["a1_range"][1] - args["a1_range"][0], args["a2_range"][1] - args["a2_range"][0])
+        factors = (1.0, args["a1_range"][1] - args["a1_range"][0], args["a2_range"][1] - args["a2_range"][0])
     # by logarithms: a size of 1e-221 or a shape of 1e154 must not overflow or divide by zero
-    logs = [math.log(v) for v in sides if v > 0]
-    count = math.exp(min(700.0, sum(logs) - math.log(math.sqrt(3) / 4) - 2 * math.log(size))) if len(logs) == 2 else 0.0
+    logs = [math.log(v) for v in factors if v > 0]
+    count = math.exp(min(700.0, sum(logs) - math.log(math.sqrt(3) / 4) - 2 * math.log(size))) if len(logs) == 3 else 0.0
     if count > MAX_TRIANGLES:
         raise ScenarioError(
             f"mesh.shape.size = {size:g} asks for about {count:.2g} triangles on {path}; at most "
