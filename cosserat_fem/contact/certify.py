@@ -209,15 +209,9 @@ def _at(B, c, k):
 
 def _loops():
     """:mod:`cosserat_fem.contact.tridistloops` where the compiled kernels are in use, else None."""
-    from ..fem import compiled
+    from .chordbound import _loops as compiled_module
 
-    if compiled.backend() != "numba":
-        return None
-    try:
-        from . import tridistloops
-    except Exception:  # numba missing or broken: the numpy path (the element kernels warn)
-        return None
-    return tridistloops
+    return compiled_module("tridistloops")
 
 
 def cell_triangles(points, cells):

@@ -99,18 +99,20 @@ def rectangle_bounds(shell, dofs, lo1, lo2, h1, h2):
 _DERIVATIVES = ((1, 0), (0, 1), (2, 0), (1, 1), (0, 2), (3, 0), (2, 1), (1, 2), (0, 3))
 
 
-def _loops():
-    """:mod:`cosserat_fem.contact.chordloops` where the compiled kernels are in use
-    (``COSSERAT_KERNEL``, :func:`cosserat_fem.fem.compiled.backend`), else None (numpy)."""
+def _loops(name="chordloops"):
+    """The compiled module ``cosserat_fem.contact.<name>`` (chordloops, tridistloops) where the
+    compiled kernels are in use (``COSSERAT_KERNEL``, :func:`cosserat_fem.fem.compiled.backend`),
+    else None (numpy)."""
+    import importlib
+
     from ..fem import compiled
 
     if compiled.backend() != "numba":
         return None
     try:
-        from . import chordloops
+        return importlib.import_module(f"{__package__}.{name}")
     except Exception:  # numba missing or broken: the numpy path (the element kernels warn)
         return None
-    return chordloops
 
 
 def _sampler(shell, proxy, P1, P2):

@@ -142,6 +142,7 @@ class SelfContact:
         self._base = None  # positions the candidates were built at
         self._candidates = None
         self._parts = None  # with minimum distances: the kept candidates split (near, far), see _split
+        self._layers = None  # the commit's collision mesh of two layers (made at its first use)
         self._floor = -math.inf  # the candidates' smallest pair distance where they were built
         self._committed = None  # the last accepted state's proxy points (free of intersections)
         self.stats = {"builds": 0, "reuses": 0, "ccd_reuses": 0, "ccd_full": 0, "ccd_skipped": 0, "floor_skips": 0}
@@ -162,7 +163,7 @@ class SelfContact:
         (one patch has no chord-bound certificate, NEAR); on the 30 x 30 handkerchief at t = 3 its
         collision set within dhat + 2 max b went from 135,764 pairs, all of one patch, to 14,342
         (the 7,820 edge pairs of two layers the same)."""
-        if getattr(self, "_layers", None) is None:
+        if self._layers is None:
             m1, m2 = self.proxy.shape
             i, j = np.divmod(np.arange(m1 * m2), m2)
             blocked = {}
