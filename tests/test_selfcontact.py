@@ -309,8 +309,9 @@ def _against_global(contact, model, X):
 
 def test_with_a_reach_the_kept_pairs_give_the_energy_and_gradient_of_the_global_set():
     """Self-contact with minimum distances (self_margin, bounds up to 0.02 put in by hand) collects
-    its pairs from candidates inflated per point (the ring max of the bounds), split once into one
-    patch's (minimum distance 0, within dhat) and the others (within dhat + their own dmin, by
+    its pairs from candidates inflated per point (the ring max of the bounds), built twice by ipctk:
+    every pair, of which one patch's are kept (minimum distance 0, within dhat), and two layers'
+    through the sparse filter (within dhat + their own dmin, by
     numpy distances over ipctk's distance types): on the squeezed fold made uneven by 1e-3 of
     noise (the layers' edges not exactly parallel), for bounds smooth along a2, on every second
     point only (where a point's own bound would miss its neighbours'), and grown at a second
@@ -329,7 +330,7 @@ def test_with_a_reach_the_kept_pairs_give_the_energy_and_gradient_of_the_global_
         model.commit(x0, 0.0)  # (a second commit at the same state keeps the larger vertex bounds)
         contact.bounds = bounds
         model.commit(x0, 0.0)
-        kept = _against_global(contact, model, X)
+        _against_global(contact, model, X)
     contact2, model2, _ = _squeezed_fold(guarantee=True, self_margin=True)
     contact2.growth = math.inf
     contact2.bounds = np.full(len(x0), 0.004)

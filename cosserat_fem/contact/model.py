@@ -70,8 +70,9 @@ class Contact:
     commit, and the 9 x 9 tablecloth's energy balance drifted by 7 of 281 over one time unit;
     without it the margins are the dip alone, constant, and the chord clearance is measured at
     every accepted state); self_margin: also give every self-contact pair the
-    minimum distance safety x (b_A + b_B) (off by default: measured 8 x slower on a folded
-    sheet, and it cannot hold through a fold sharper than the proxy resolves; without it the
+    minimum distance safety x (b_A + b_B) (off by default: 2.2 x the run with the bounds
+    measured only on the 16 x 16 handkerchief to t = 6, and it cannot hold through a fold
+    sharper than the proxy resolves; without it the
     self clearance is measured at every accepted state, not enforced)."""
 
     def __init__(

@@ -220,23 +220,25 @@ class SelfContact:
             cand.build(mesh, np.asfortranarray(X - R), np.asfortranarray(X + R), inflation, self.broad)
         return cand
 
-    def _split(self, cand):
-        """(near, far): the candidates whose every pair of corners is within NEAR proxy cells on
-        the parameter grid (one patch: any collision made of them has minimum distance 0), and
-        the others (a collision made of them may have one: judged pair by pair). Read from ipctk
-        once per build of the candidates, so that an evaluation handles only the far pairs."""
-        near, far = self.ipc.Candidates(), self.ipc.Candidates()
-        for kind, first, second in (("ee", "edge0_id", "edge1_id"), ("fv", "vertex_id", "face_id")):
-            objs = list(getattr(cand, kind + "_candidates"))
-            if not objs:
-                continue
-            ids = np.array([(getattr(c, first), getattr(c, second)) for c in objs], dtype=np.int64)
-            A = self.E[ids[:, 0]] if kind == "ee" else ids[:, :1]
-            B = self.E[ids[:, 1]] if kind == "ee" else self.F[ids[:, 1]]
-            apart = self._cells_apart(A, B).max(axis=(1, 2))
-            setattr(near, kind + "_candidates", [objs[i] for i in np.flatnonzero(apart <= NEAR).tolist()])
-            setattr(far, kind + "_candidates", [objs[i] for i in np.flatnonzero(apart > NEAR).tolist()])
-        return near, far
+    def _split(self, X, radius, inflation, cand):
+        """(every, far): the candidates ``cand`` built at X (every pair, one patch's included)
+        and those of the same boxes on :meth:`_layers_mesh` (a pair with any two corners more
+        than NEAR proxy cells apart), both from ipctk's broad phase. A collision belongs to one
+        patch when its primitives' first points are within NEAR cells (:meth:`_only`): one
+        patch's come from ``every`` with minimum distance 0, two layers' from ``far`` with their
+        own, so that each pair is counted once (ipctk gives a vertex-vertex pair of one patch from
+        an edge pair of two layers too). Nothing is read into Python here: on the 16 x 16
+        handkerchief, reading the candidates to split them was 27.9 s of a 55 s run."""
+        return cand, self._candidate_set(X, radius, inflation, self._layers_mesh())
+
+    def _only(self, col, near):
+        """col with only its collisions of one patch (near) or of two layers (not near): whether
+        their primitives' first points are within NEAR proxy cells on the parameter grid."""
+        for kind, objs, _ids, A, B in self._table(col):
+            keep = np.flatnonzero((self._cells_apart(A[:, :1], B[:, :1])[:, 0, 0] <= NEAR) == near)
+            if keep.size < len(objs):
+                setattr(col, kind + "_collisions", [objs[i] for i in keep.tolist()])
+        return col
 
     def _candidates_at(self, x):
         """The kept candidates, rebuilt at x when a point moved more than margin / 2 from where
@@ -255,7 +257,7 @@ class SelfContact:
             cand = self._candidate_set(X, radius, 0.5 * cover)
             self._candidates, self._base = cand, np.array(x, dtype=float)
             self._radius = np.zeros(len(x)) if radius is None else radius
-            self._parts = None if radius is None else self._split(cand)
+            self._parts = None if radius is None else self._split(X, radius, 0.5 * cover, cand)
             col = self.ipc.NormalCollisions()
             col.build(cand, self.mesh, X, cover, 0.0)
             self._floor = min(cover, math.sqrt(col.compute_minimum_distance(self.mesh, X))) if len(col) else cover
@@ -287,13 +289,17 @@ class SelfContact:
             return col
         near_cand, far_cand = self._parts
         # one patch: minimum distance 0, the pairs within dhat (within dhat + reach for report())
+        # (for report(), every pair within dhat + reach, unsplit: only its smallest distance is read)
         col.build(near_cand, self.mesh, X, self.c.dhat + (self.reach if every else 0.0), 0.0)
+        if not every:
+            self._only(col, near=True)
         far = self.ipc.NormalCollisions()
         far.use_area_weighting = True
         far.build(far_cand, self.mesh, X, self.c.dhat, self.reach)
         caps = self._caps
         for kind, objs, ids, A, B in self._table(far):
             need = self._need_all(A, B, self.vertex_bound)
+            one = self._cells_apart(A[:, :1], B[:, :1])[:, 0, 0] <= NEAR  # one patch's: in col
             if caps:  # a pair of need 0 keeps 0 (every cap is > 0)
                 for i in np.flatnonzero(need > 0).tolist():
                     need[i] = min(need[i], caps.get(self._key(kind, ids[i]), math.inf))
@@ -302,7 +308,7 @@ class SelfContact:
             # pair misjudged there is at its barrier's end, where its value and derivatives vanish)
             d = np.sqrt(self._approx_d2(kind, ids, A, B, X))
             lim = need + self.c.dhat
-            keep = np.flatnonzero(every | ~np.isfinite(d) | (d < lim + ROUND * (1.0 + lim))).tolist()
+            keep = np.flatnonzero(~one & (every | ~np.isfinite(d) | (d < lim + ROUND * (1.0 + lim)))).tolist()
             kept = [objs[i] for i in keep]
             for pair, v in zip(kept, need[keep].tolist()):
                 pair.dmin = v
@@ -587,12 +593,12 @@ class SelfContact:
         if self._apart(x) > c.dhat + within:  # no pair within dhat + within: none to measure
             return
         if self.reach > 0:  # the pairs within dhat + their own bounds' sum (chord or dmin), per point
-            cand = self._candidate_set(X, self._ring_max(np.maximum(b, self.vertex_bound)), 0.5 * c.dhat)
-            near_cand, far_cand = self._split(cand)
+            radius = self._ring_max(np.maximum(b, self.vertex_bound))
+            near_cand, far_cand = self._split(X, radius, 0.5 * c.dhat, self._candidate_set(X, radius, 0.5 * c.dhat))
             near = self.ipc.NormalCollisions()  # one patch: need 0, the clearance is the distance
             near.build(near_cand, self.mesh, X, c.dhat, within)
-            if len(near):
-                self.clearance = near_value = math.sqrt(near.compute_minimum_distance(self.mesh, X))
+            if len(near):  # unsplit: its least distance is at most one patch's (read below only if it matters)
+                lower = math.sqrt(near.compute_minimum_distance(self.mesh, X))
             col.build(far_cand, self.mesh, X, c.dhat, within)
         else:  # two layers only (one patch is left out in ipctk's broad phase), each pair within dhat + its bounds
             layers = self._layers_mesh()
@@ -605,10 +611,12 @@ class SelfContact:
         for kind, objs, ids, A, B in self._table(col):
             if self.reach <= 0:  # pairs whose every corner is within NEAR cells of the other's: one patch
                 far = np.flatnonzero(self._cells_apart(A, B).max(axis=(1, 2)) > NEAR)
-                if far.size < len(objs):
-                    objs, ids, A, B = [objs[i] for i in far.tolist()], ids[far], A[far], B[far]
-                if not far.size:
-                    continue
+            else:  # pairs whose first points are within NEAR cells: one patch's, measured in near
+                far = np.flatnonzero(self._cells_apart(A[:, :1], B[:, :1])[:, 0, 0] > NEAR)
+            if far.size < len(objs):
+                objs, ids, A, B = [objs[i] for i in far.tolist()], ids[far], A[far], B[far]
+            if not far.size:
+                continue
             nb = self._need_all(A, B, b)
             d = np.sqrt(self._approx_d2(kind, ids, A, B, X))
             rows.append((kind, objs, ids, A, B, nb, d))
@@ -623,6 +631,12 @@ class SelfContact:
                 e = exact[n, i] = self._exact_d(objs[i], X)
                 approx[n][i] = e - float(nb[i])
                 self.clearance = min(self.clearance, e - float(nb[i]))
+        if self.reach > 0 and len(near) and (lower < self.clearance or self.clearance <= 0):
+            # one patch's least distance can lower the clearance (or is the refinement's floor):
+            # read its pairs (reading them all at every commit was most of its cost)
+            if len(self._only(near, near=True)):
+                near_value = math.sqrt(near.compute_minimum_distance(self.mesh, X))
+            self.clearance = min(self.clearance, near_value)
         if self.clearance <= 0 and at_anchor(c, x):
             self.clearance = self._refined(rows, approx, near_value)
         if self.reach <= 0:
@@ -760,8 +774,12 @@ class SelfContact:
         d2 = col.compute_minimum_distance(self.mesh, X) if len(col) else math.inf
         active = len(col)
         if self.reach > 0:  # collected within dhat + reach: count the pairs within dhat + their own dmin
-            active = 0
-            for kind, objs, ids, A, B in self._table(col):
+            active, parts = 0, col
+            if isinstance(col, _Parts):  # one patch's within dhat (its part is unsplit, see _build)
+                inner = self.ipc.NormalCollisions()
+                inner.build(self._parts[0], self.mesh, X, self.c.dhat, 0.0)
+                active, parts = len(self._only(inner, near=True)), col.parts[1]
+            for kind, objs, ids, A, B in self._table(parts):
                 d = np.sqrt(self._approx_d2(kind, ids, A, B, X))
                 dmin = np.array([p.dmin for p in objs])
                 lim = dmin + self.c.dhat
