@@ -31,6 +31,7 @@ __all__ = [
     "add_on_pattern",
     "available_backends",
     "combine",
+    "compact",
     "pattern_of",
     "reproducible_mode",
     "same_pattern",
@@ -557,6 +558,50 @@ def combine(terms):
     for B in others:
         out = out + B
     return out.tocsr()
+
+
+_compact_plans = (None, None)  # ((indptr, indices, shape), (kept positions of data, their indptr, indices))
+_compact_last = []  # [(matrix, its compact form)]: the last two made (a run's mass and damping matrices)
+
+
+def compact(A):
+    """A (CSR) without the stored zeros of its pattern, for products with vectors: the same
+    A @ v to the bit (a stored zero adds +0.0 to a row's sum, in the same order).
+
+    The mass and damping matrices are stored on the tangent's pattern so that :func:`combine`
+    sums them on its values, but two thirds of it are zeros for them (the entries between
+    different components); at 101 x 101 nodes (13.0 M entries, 4.3 M nonzero) a product took
+    13.4 ms, compact 4.8 ms (2026-12-18). The entries kept are the nonzeros of the matrices seen
+    on that pattern (the last pattern's, by identity of its index arrays, as
+    :func:`same_pattern` does), grown when a matrix has a nonzero outside them; the compact form
+    of the last two matrices given is kept (by identity: a run's mass matrix is compacted once,
+    the damping matrix of a step once per step), so a matrix given here must not be changed in
+    place afterwards."""
+    global _compact_plans, _compact_last
+    for B, out in _compact_last:
+        if B is A:
+            return out
+    A = A.tocsr()
+    key, plan = _compact_plans
+    if not (key is not None and key[2] == A.shape and _aliases(key[0], A.indptr) and _aliases(key[1], A.indices)):
+        plan = None
+    data = None if plan is None else A.data[plan[0]]
+    if plan is None or np.count_nonzero(data) != np.count_nonzero(A.data):
+        mask = A.data != 0
+        if plan is not None:
+            mask[plan[0]] = True  # (np.union1d of the positions took 5.4 s at 101 x 101)
+        keep = np.flatnonzero(mask)
+        counts = np.diff(A.indptr)
+        rows = np.repeat(np.arange(A.shape[0]), counts)[keep]
+        indptr = np.zeros(A.shape[0] + 1, dtype=A.indptr.dtype)
+        np.cumsum(np.bincount(rows, minlength=A.shape[0]), out=indptr[1:])
+        plan = (keep, indptr, A.indices[keep])
+        _compact_plans = ((A.indptr, A.indices, A.shape), plan)  # one assignment: thread-safe
+        data = A.data[keep]
+    out = sp.csr_matrix((data, plan[2], plan[1]), shape=A.shape)
+    out.has_sorted_indices = A.has_sorted_indices
+    _compact_last = [(A, out)] + _compact_last[:1]
+    return out
 
 
 _diagonal_cache = (None, None)  # ((indptr, indices, shape), positions of the diagonal in data)

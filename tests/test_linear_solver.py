@@ -154,3 +154,34 @@ def test_a_new_pardiso_solver_does_not_search_the_environment_for_mkl(monkeypatc
     b = rng.normal(size=A.shape[0])
     x = LinearSolver("pardiso").solve(sp.triu(A, format="csr"), b)
     assert np.abs(A @ x - b).max() < 1e-9 * np.abs(b).max()
+
+
+def test_compact_products_equal_the_stored_pattern_s_to_the_bit():
+    """linalg.compact drops a matrix's stored zeros for products: on the mass and damping
+    matrices of a 7 x 5 shell (stored on the tangent's pattern, two thirds zeros) A @ v is the
+    same to the bit, the compact form keeps the nonzeros of the matrices seen on the pattern (the
+    damping matrix has some where the mass matrix has zeros), a matrix with a nonzero outside
+    them grows the kept entries (and stays exact), and
+    a matrix given again is not compacted again."""
+    import scipy.sparse as sp
+
+    from cosserat_fem import Material, Shell, linalg, rectangle
+
+    shell = Shell(rectangle((0, 1.0), (0, 0.8), nodes=(7, 5)), Material(10.0, 1e-3), mass=0.3, damping=0.2)
+    x = shell.rest_dofs + 0.05 * np.random.default_rng(1).standard_normal(shell.dof_count)
+    M, C = shell.mass_matrix(), shell.damping_matrix(x)
+    assert M.nnz == C.nnz and np.count_nonzero(M.data) < 0.4 * M.nnz
+    v = np.random.default_rng(2).standard_normal(shell.dof_count)
+    seen = np.zeros(M.nnz, dtype=bool)
+    for A in (M, C):
+        B = linalg.compact(A)
+        seen |= A.data != 0
+        assert B.nnz == np.count_nonzero(seen) and np.array_equal(B @ v, A @ v)
+        assert linalg.compact(A) is B
+    D = sp.csr_matrix((M.data.copy(), M.indices, M.indptr), shape=M.shape)
+    zeros = np.flatnonzero(D.data == 0)
+    D.data[zeros[::7]] = 1.5  # nonzeros where M has stored zeros
+    E = linalg.compact(D)
+    seen |= D.data != 0
+    assert E.nnz == np.count_nonzero(seen) > B.nnz and np.array_equal(E @ v, D @ v)
+    assert np.array_equal(linalg.compact(sp.csr_matrix(M.copy())) @ v, M @ v)  # on the grown plan

@@ -175,7 +175,7 @@ def _collect(client, tasks, pts, folder, rows, computed, bar, on_point):
     }
     keys = {f.key for f in futures}
     pending = set(futures)
-    slots, asked = 0, -math.inf
+    asked = -math.inf
     try:
         while pending:
             try:
