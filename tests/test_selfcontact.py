@@ -41,6 +41,36 @@ def test_the_crossing_counter_finds_crossings_and_none_on_a_flat_sheet():
     assert crossings >= 9  # the upright sheet's 9 horizontal edges of the row z = 0 (nearly) at least
 
 
+def test_the_sampled_surface_of_a_triangle_mesh_shows_its_crossings():
+    """On a disk mesh (Argyris triangles) the sampled surface of the flat disk, and of the disk
+    bent into a loop that stays clear of itself, has no crossing pair; bent into the nodal cubic
+    x = s^2 - 1, z = s (s^2 - 1) (s = 1.5 a1), whose two sheets cross along x = z = 0 at
+    s = +-1, it has some, and more when sampled finer (a line of crossing edges). The samples
+    shared by neighbouring triangles are merged: the flat disk's point count is that of one
+    triangulation, not of separate triangles."""
+    from cosserat_fem.fem.trishell import TriShell
+    from cosserat_fem.meshes import disk
+
+    shell = TriShell(disk(1.0, size=0.25), Material(1.0, 1.0))
+
+    def cubic(a1, a2):
+        s = 1.5 * np.asarray(a1, dtype=float)
+        return s * s - 1.0, np.asarray(a2, dtype=float) + 0 * s, s * (s * s - 1.0)
+
+    def loop(a1, a2):  # a circular arc of 300 degrees: clear of itself
+        t = (np.asarray(a1, dtype=float) + 1.0) * (5 * np.pi / 6)
+        return np.cos(t), np.asarray(a2, dtype=float) + 0 * t, np.sin(t)
+
+    flat_x, flat_f = sampled_surface(shell, shell.rest_dofs, 4)
+    nodes, triangles = len(shell.grid.points), len(shell.grid.triangles)
+    assert len(flat_f) == 16 * triangles and len(flat_x) < 16 * triangles  # merged, not 15 per triangle
+    assert crossing_pairs(flat_x, flat_f) == 0 and len(flat_x) > nodes
+    assert crossing_pairs(*sampled_surface(shell, shell.interpolate(loop), 4)) == 0
+    counts = [crossing_pairs(*sampled_surface(shell, shell.interpolate(cubic), k)) for k in (2, 4)]
+    print(f"crossing pairs of the nodal cubic sampled 2 and 4 x per triangle: {counts}")
+    assert 0 < counts[0] < counts[1]
+
+
 @pytest.mark.slow  # about 15 s (self-contact on) and 3 s (off) on a quiet machine
 @pytest.mark.parametrize("self_contact", [True, False])
 def test_a_folded_sheet_falling_on_itself_never_crosses_itself_with_self_contact(self_contact):
@@ -223,7 +253,6 @@ def test_the_candidates_floor_skips_only_what_a_fresh_check_would_find_empty_or_
     assert model.max_step(x0, through, 0.0) < 1.0
     B, _, _, _ = model.terms(squeezed, 0.0, None, False)
     assert B > 0  # the squeezed layers are within dhat: not skipped
-
 
 
 def test_the_floor_counts_both_primitives_motion():
@@ -414,20 +443,28 @@ def test_the_refined_self_certificate_is_below_the_true_distance_of_two_layers_a
         refined = float(refined_self_clearance(shell, q, proxy, [lower], [upper])[0])
 
         def dense(c):
-            A1, A2 = np.meshgrid(a1[c[0]] + (a1[c[0] + 1] - a1[c[0]]) * s, a2[c[1]] + (a2[c[1] + 1] - a2[c[1]]) * s, indexing="ij")
+            A1, A2 = np.meshgrid(
+                a1[c[0]] + (a1[c[0] + 1] - a1[c[0]]) * s, a2[c[1]] + (a2[c[1] + 1] - a2[c[1]]) * s, indexing="ij"
+            )
             return shell.evaluate(q, A1, A2).reshape(-1, 3)
 
         P, Q = dense(lower), dense(upper)
-        cloud = min(float(np.sqrt(((P[k : k + 400, None] - Q[None]) ** 2).sum(-1).min())) for k in range(0, len(P), 400))
+        cloud = min(
+            float(np.sqrt(((P[k : k + 400, None] - Q[None]) ** 2).sum(-1).min())) for k in range(0, len(P), 400)
+        )
 
         def tris(c):
             i, j = c
             a, bb, cc, d = x[i, j], x[i + 1, j], x[i + 1, j + 1], x[i, j + 1]
             return np.array([[a, bb, cc], [a, cc, d]])
 
-        coarse = float(np.sqrt(triangle_distance_sq(tris(lower)[:, None], tris(upper)[None]).min())) - b[lower] - b[upper]
+        coarse = (
+            float(np.sqrt(triangle_distance_sq(tris(lower)[:, None], tris(upper)[None]).min())) - b[lower] - b[upper]
+        )
         rows.append((coarse, refined, cloud))
-        print(f"cells {lower} / {upper}: proxy certificate {coarse:.4g}, refined {refined:.4g}, sampled distance {cloud:.4g}")
+        print(
+            f"cells {lower} / {upper}: proxy certificate {coarse:.4g}, refined {refined:.4g}, sampled distance {cloud:.4g}"
+        )
         assert coarse < refined <= cloud + 1e-12
         assert cloud - refined <= 2 * (b[lower] + b[upper]) / 16 + 0.02 / 40
     assert min(r[0] for r in rows) < 0 < min(r[1] for r in rows)
@@ -580,8 +617,15 @@ def test_self_friction_is_lagged_with_the_minimum_distances_the_state_was_solved
         return shell.interpolate(shape)
 
     contact = Contact(
-        [], dhat=0.035, stiffness=1.0, eps_v=0.05, self_contact=True, self_friction=0.4, guarantee=True,
-        self_margin=True, per_element=2,
+        [],
+        dhat=0.035,
+        stiffness=1.0,
+        eps_v=0.05,
+        self_contact=True,
+        self_friction=0.4,
+        guarantee=True,
+        self_margin=True,
+        per_element=2,
     )
     Problem(shell, contact=contact)
     contact.start(wavy(0.02), 0.0)
@@ -668,7 +712,13 @@ def test_a_run_with_self_friction_resumes_from_its_checkpoint_file_as_if_uninter
     def problem():
         shell = Shell(rectangle((0, 1), (0, 1), nodes=(9, 9)), Material(10.0, 1e-4), mass=1.0, rest=flat_fold)
         contact = Contact(
-            [], dhat=0.018, eps_v=0.01, self_contact=True, self_friction=0.5, guarantee=True, self_margin=True,
+            [],
+            dhat=0.018,
+            eps_v=0.01,
+            self_contact=True,
+            self_friction=0.5,
+            guarantee=True,
+            self_margin=True,
             per_element=2,
         )
         return Problem(shell, loads=[Gravity(g)], constraints=[Clamp(lambda a1, a2: a1 < 0.35)], contact=contact)

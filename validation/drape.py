@@ -44,6 +44,18 @@ def _same_fabric(name, B, W):
     return float(np.max(np.abs(a - b) / np.abs(b)))
 
 
+def frame_crossings(folder, index=-1):
+    """Crossing edge-triangle pairs of a run folder's frame (default the last; a static drape
+    writes its rest state), on the triangles the frame was written with (every mesh triangle
+    split into per_element^2, per_element 2): the independent test of
+    :mod:`cosserat_fem.contact.intersections` on the output a user opens."""
+    from cosserat_fem.contact.intersections import crossing_pairs
+    from cosserat_fem.run import read_frame
+
+    mesh = read_frame(folder, index)
+    return crossing_pairs(np.asarray(mesh.points), mesh.cells_dict[5])  # 5: VTK_TRIANGLE
+
+
 def drape(sizes, out):
     """The section: each fabric of MEASURED on each mesh size [m] (coarse to fine)."""
     from pathlib import Path
@@ -79,6 +91,15 @@ def drape(sizes, out):
                     f"{d['wall_seconds']:.0f}",
                     d["solve"],
                 ]
+            )
+            sec.checks.append(
+                bound(
+                    f"drape {name} h={100 * h:g}cm: crossing pairs of the rest state",
+                    frame_crossings(folder),
+                    below=0.5,
+                    source="issue 14: every frame free of intersections (the written frame's triangles, "
+                    "cosserat_fem.contact.intersections)",
+                )
             )
             sec.checks.append(
                 bound(

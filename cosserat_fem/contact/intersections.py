@@ -57,7 +57,13 @@ def crossing_pairs(points, faces, chunk=200_000):
 
 def sampled_surface(shell, dofs, per_element=4):
     """(points (n, 3), faces (m, 3)) of the surface r(a) sampled ``per_element`` times per
-    element and direction, two triangles per cell (finer than the default proxy, 2)."""
+    element and direction: on a grid two triangles per cell (finer than the default proxy, 2),
+    on a triangle mesh its ``sample`` (every triangle split into per_element^2, the points shared
+    by neighbours merged; a periodic mesh's seam points stay twice, coincident, which the test
+    counts as touching, not crossing)."""
+    if hasattr(shell.grid, "sample"):  # a triangle mesh (discretization-protocol.md, "Sampling")
+        a1, a2, cells = shell.grid.sample(per_element)
+        return shell.evaluate(dofs, a1, a2).reshape(-1, 3), np.asarray(cells, dtype=int)
     from ..sampling import sample_grid
     from .proxy import grid_triangles
 
