@@ -560,31 +560,35 @@ def combine(terms):
     return out.tocsr()
 
 
-_compact_plans = (None, None)  # ((indptr, indices, shape), (kept positions of data, their indptr, indices))
-_compact_last = []  # [(matrix, its compact form)]: the last two made (a run's mass and damping matrices)
+_compact_plans = []  # [((indptr, indices, shape), (kept positions of data, their indptr, indices))], the last two
+_compact_last = []  # [(matrix, its compact form)]: the last two used (a run's mass and damping matrices)
 
 
 def compact(A):
-    """A (CSR) without the stored zeros of its pattern, for products with vectors: the same
-    A @ v to the bit (a stored zero adds +0.0 to a row's sum, in the same order).
+    """A (CSR) without the stored zeros of its pattern, for products with finite vectors: the
+    same A @ v to the bit (a stored zero adds +0.0 to a row's sum, in the same order; with an
+    inf or NaN in v the full matrix would give NaN there).
 
     The mass and damping matrices are stored on the tangent's pattern so that :func:`combine`
     sums them on its values, but two thirds of it are zeros for them (the entries between
     different components); at 101 x 101 nodes (13.0 M entries, 4.3 M nonzero) a product took
     13.4 ms, compact 4.8 ms (2026-12-18). The entries kept are the nonzeros of the matrices seen
-    on that pattern (the last pattern's, by identity of its index arrays, as
+    on that pattern (the last two patterns are kept, by identity of their index arrays, as
     :func:`same_pattern` does), grown when a matrix has a nonzero outside them; the compact form
-    of the last two matrices given is kept (by identity: a run's mass matrix is compacted once,
+    of the last two matrices used is kept (by identity: a run's mass matrix is compacted once,
     the damping matrix of a step once per step), so a matrix given here must not be changed in
     place afterwards."""
     global _compact_plans, _compact_last
-    for B, out in _compact_last:
+    for n, (B, out) in enumerate(_compact_last):
         if B is A:
+            if n:
+                _compact_last = [(B, out)] + [e for e in _compact_last if e[0] is not A]
             return out
     A = A.tocsr()
-    key, plan = _compact_plans
-    if not (key is not None and key[2] == A.shape and _aliases(key[0], A.indptr) and _aliases(key[1], A.indices)):
-        plan = None
+    plan = None
+    for key, kept in _compact_plans:
+        if key[2] == A.shape and _aliases(key[0], A.indptr) and _aliases(key[1], A.indices):
+            plan = kept
     data = None if plan is None else A.data[plan[0]]
     if plan is None or np.count_nonzero(data) != np.count_nonzero(A.data):
         mask = A.data != 0
@@ -596,7 +600,8 @@ def compact(A):
         indptr = np.zeros(A.shape[0] + 1, dtype=A.indptr.dtype)
         np.cumsum(np.bincount(rows, minlength=A.shape[0]), out=indptr[1:])
         plan = (keep, indptr, A.indices[keep])
-        _compact_plans = ((A.indptr, A.indices, A.shape), plan)  # one assignment: thread-safe
+        others = [e for e in _compact_plans if not (_aliases(e[0][0], A.indptr) and _aliases(e[0][1], A.indices))]
+        _compact_plans = [((A.indptr, A.indices, A.shape), plan)] + others[:1]  # one assignment: thread-safe
         data = A.data[keep]
     out = sp.csr_matrix((data, plan[2], plan[1]), shape=A.shape)
     out.has_sorted_indices = A.has_sorted_indices

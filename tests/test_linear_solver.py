@@ -162,7 +162,7 @@ def test_compact_products_equal_the_stored_pattern_s_to_the_bit():
     same to the bit, the compact form keeps the nonzeros of the matrices seen on the pattern (the
     damping matrix has some where the mass matrix has zeros), a matrix with a nonzero outside
     them grows the kept entries (and stays exact), and
-    a matrix given again is not compacted again."""
+    a matrix given again is not compacted again (the mass matrix between steps' damping matrices)."""
     import scipy.sparse as sp
 
     from cosserat_fem import Material, Shell, linalg, rectangle
@@ -185,3 +185,6 @@ def test_compact_products_equal_the_stored_pattern_s_to_the_bit():
     seen |= D.data != 0
     assert E.nnz == np.count_nonzero(seen) > B.nnz and np.array_equal(E @ v, D @ v)
     assert np.array_equal(linalg.compact(sp.csr_matrix(M.copy())) @ v, M @ v)  # on the grown plan
+    kept = linalg.compact(M)  # a run: the mass matrix stays compacted while each step's damping matrix comes and goes
+    for step in range(3):
+        assert linalg.compact(shell.damping_matrix(x + 0.01 * step)) is not None and linalg.compact(M) is kept

@@ -178,3 +178,34 @@ def test_periodic_seams_that_do_not_close_are_refused():
 
     with pytest.raises(MeshError, match="finite-difference reference runs on open grids only"):
         FDShell(cf.rectangle((0, 2 * np.pi), (0, LENGTH), nodes=(17, 6), periodic="a1"), MATERIAL, rest=Tube())
+
+
+def test_the_crossing_check_sees_no_seam_on_a_closed_tube():
+    """The independent crossing counter on a tube's sampled surface (contact.intersections):
+    the two copies of each seam sample, one per side, evaluate 1e-15 apart, and on the unit
+    cylinder interpolated on 13 x 7 nodes the orientation tests counted 6 and 10 crossing pairs
+    among them at 2 and 4 samples per triangle (measured 2026-12-18; printed here). Merged, the
+    closed tube has none, its sample has one point per seam sample (as many points as the open
+    strip less one column), and the tube with a figure-eight section, which crosses itself along
+    its axis, has crossings."""
+    from cosserat_fem.contact.intersections import crossing_pairs, sampled_surface
+
+    n1, n2 = 13, 7
+    shell = TriShell(
+        periodic(triangulated_rectangle((0, 2 * np.pi), (0, 1.0), nodes=(n1, n2)), (2 * np.pi, 0.0)), MATERIAL
+    )
+    q = shell.interpolate(lambda a1, a2: (np.cos(a1), np.sin(a1), a2 + 0 * a1))
+    for k in (2, 4):
+        a1, a2, cells = shell.grid.sample(k)
+        raw = crossing_pairs(shell.evaluate(q, a1, a2).reshape(-1, 3), np.asarray(cells))
+        x, faces = sampled_surface(shell, q, k)
+        print(
+            f"{k} samples per triangle: {raw} crossing pairs with the seam's copies apart, {crossing_pairs(x, faces)} merged"
+        )
+        assert crossing_pairs(x, faces) == 0
+        assert len(x) == (k * (n1 - 1)) * (k * (n2 - 1) + 1)  # the open strip's k (n1 - 1) + 1 columns less one
+
+    def eight(a1, a2):  # a figure-eight section (cos a1, sin 2 a1): the tube crosses itself along the axis
+        return np.cos(a1), np.sin(2 * a1), a2 + 0 * a1
+
+    assert crossing_pairs(*sampled_surface(shell, shell.interpolate(eight), 4)) > 0

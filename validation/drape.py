@@ -46,14 +46,17 @@ def _same_fabric(name, B, W):
 
 def frame_crossings(folder, index=-1):
     """Crossing edge-triangle pairs of a run folder's frame (default the last; a static drape
-    writes its rest state), on the triangles the frame was written with (every mesh triangle
-    split into per_element^2, per_element 2): the independent test of
-    :mod:`cosserat_fem.contact.intersections` on the output a user opens."""
+    writes its rest state), on the cells the frame was written with (a triangle mesh's: every
+    triangle split by the writer's samples per element; a grid's quadrilaterals split in two):
+    the independent test of :mod:`cosserat_fem.contact.intersections` on the output a user opens."""
     from cosserat_fem.contact.intersections import crossing_pairs
     from cosserat_fem.run import read_frame
 
     mesh = read_frame(folder, index)
-    return crossing_pairs(np.asarray(mesh.points), mesh.cells_dict[5])  # 5: VTK_TRIANGLE
+    cells = mesh.cells_dict
+    faces = [np.asarray(cells[k]) for k in cells if int(k) == 5]  # VTK_TRIANGLE
+    faces += [np.asarray(cells[k])[:, q] for k in cells if int(k) == 9 for q in ([0, 1, 2], [0, 2, 3])]  # VTK_QUAD
+    return crossing_pairs(np.asarray(mesh.points), np.concatenate(faces))
 
 
 def drape(sizes, out):

@@ -141,7 +141,7 @@ class SelfContact:
         self.margin = max(0.05 * contact.dhat, min(contact.dhat, 0.5 * (spacing / math.sqrt(2) - contact.dhat)))
         self._base = None  # positions the candidates were built at
         self._candidates = None
-        self._parts = None  # with minimum distances: the kept candidates split (near, far), see _split
+        self._parts = None  # with minimum distances: the kept candidates (every pair, two layers'), see _split
         self._layers = None  # the commit's collision mesh of two layers (made at its first use)
         self._floor = -math.inf  # the candidates' smallest pair distance where they were built
         self._committed = None  # the last accepted state's proxy points (free of intersections)
@@ -631,13 +631,14 @@ class SelfContact:
                 e = exact[n, i] = self._exact_d(objs[i], X)
                 approx[n][i] = e - float(nb[i])
                 self.clearance = min(self.clearance, e - float(nb[i]))
-        if self.reach > 0 and len(near) and (lower < self.clearance or self.clearance <= 0):
+        refine = self.clearance <= 0 and at_anchor(c, x)
+        if self.reach > 0 and len(near) and (lower < self.clearance or refine):
             # one patch's least distance can lower the clearance (or is the refinement's floor):
             # read its pairs (reading them all at every commit was most of its cost)
-            if len(self._only(near, near=True)):
-                near_value = math.sqrt(near.compute_minimum_distance(self.mesh, X))
+            near_value = self._least_distance(self._only(near, near=True), X)
             self.clearance = min(self.clearance, near_value)
-        if self.clearance <= 0 and at_anchor(c, x):
+            refine = self.clearance <= 0 and at_anchor(c, x)
+        if refine:
             self.clearance = self._refined(rows, approx, near_value)
         if self.reach <= 0:
             return
@@ -653,6 +654,26 @@ class SelfContact:
                 room = held + 0.9 * (d_i - held) if d_i > held else 0.9 * d_i  # d <= held: a state not solved with them
                 if float(new[i]) >= room:
                     self._caps[key] = room
+
+    def _least_distance(self, col, X, tol=ROUND):
+        """The least distance of col's collisions at X (inf: none): numpy's distances, and
+        :meth:`_exact_d` for those numpy leaves to ipctk and those within ``tol`` (relative) of the
+        least (ipctk's own minimum takes the lines' distance for nearly parallel edges, down to
+        1e-15 for two collinear proxy edges one edge apart; :meth:`_exact_d` the segments')."""
+        low, rows = math.inf, []
+        for kind, objs, ids, A, B in self._table(col):
+            d = np.sqrt(self._approx_d2(kind, ids, A, B, X))
+            rows.append((objs, d))
+            if np.isfinite(d).any():
+                low = min(low, float(np.nanmin(d)))
+        least = math.inf
+        for objs, d in rows:
+            pick = ~np.isfinite(d) | (d <= low + tol * (1.0 + abs(low))) if math.isfinite(low) else ~np.isfinite(d)
+            for i in np.flatnonzero(pick).tolist():
+                d[i] = self._exact_d(objs[i], X)
+            if len(d):
+                least = min(least, float(d.min()))
+        return least
 
     def _refined(self, rows, values, near_value):
         """The clearance with the pairs of (d - b_A - b_B) <= 0 certified again on their cells:
