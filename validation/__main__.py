@@ -123,9 +123,11 @@ CONFIG = {
                 ("flag", None, None),
                 ("flag-20", None, None),
                 # the SI flag and the curtain at their own grids over their first motion (their whole
-                # runs, 3 and 4 s, take hours): flag-si crossed itself from 0.4 s without self-contact
-                ("flag-si", None, 0.5),
-                ("curtain", None, 1.0),
+                # runs, 3 and 4 s, take hours: the curtain's stiff membrane wrinkles, 0.2 s took 425 s
+                # without contact and 434 s with it on 2026-12-18): flag-si crossed itself from 0.4 s
+                # without self-contact
+                ("flag-si", None, 1.0),
+                ("curtain", None, 2.0),
             ],
             "refinement": ((11, 16, 21, 31), 1.0),
             # the chord bound and the dip folded into the obstacles' gaps, the proxy refined
