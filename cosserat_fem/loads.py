@@ -362,6 +362,12 @@ class Fluid(_Cached):
         """Whether the stiffness :meth:`terms` returns is symmetric (False for "exact")."""
         return self.stiffness != "exact"
 
+    def peak_pressure(self, time):
+        """The largest pressure [F/L^2] the stream exerts on a surface at rest: k |u| where the
+        surface faces it (at ``time``'s factor). A stream along the rest surface exerts none
+        there, but a flag or a curtain turns into it."""
+        return abs(self.scale(time)) * self.k * float(np.linalg.norm(self.velocity))
+
     def _build(self, shell):
         a1, a2, w = shell.surface_quadrature()
         P = shell.point_operator(a1, a2)

@@ -184,6 +184,23 @@ def test_a_sheet_launched_on_a_plane_stops_after_v0_squared_over_2_mu_g():
     assert np.abs(last.v[:, 0]).max() <= 10 * contact.eps_v
 
 
+def test_the_default_barrier_stiffness_counts_a_stream_along_the_rest_surface():
+    """The default kappa is 10 x the load per rest area: a sheet's weight, and a stream along its
+    rest plane, which exerts no force there (the normal is across it) but does once the sheet
+    turns into it (flag-si: 11.1 Pa from the weight alone, against the wind's 3 Pa): counted at its
+    peak k |u| (the ramp's long-time factor), and alone it is enough to set kappa."""
+    from cosserat_fem import Fluid
+
+    shell = sheet(mass=2.0)  # 1 x 1: weight per area 2 G
+    stream = Fluid(0.6, (5.0, 0.0, 0.0))  # along the rest plane z = 0: no force at rest
+    F, _, _ = Problem(shell, loads=[stream]).load_terms(shell.rest_dofs, time=0.0)
+    assert np.abs(F).max() == 0.0
+    for loads, pressure in (([Gravity((0, 0, -G))], 2 * G), ([Gravity((0, 0, -G)), stream], 2 * G + 3.0), ([stream], 3.0)):
+        problem = Problem(shell, loads=loads, contact=Contact([Plane((0, 0, -1.0))], dhat=0.01))
+        print(f"loads {[type(l).__name__ for l in loads]}: kappa {problem.contact.stiffness:.6g}")
+        assert problem.contact.stiffness == pytest.approx(10 * pressure, rel=1e-12)
+
+
 # --------------------------------------------------------------------------------------------
 def test_bad_contact_input_gets_one_line_errors():
     with pytest.raises(ContactError, match="dhat must be a finite number > 0"):

@@ -32,7 +32,7 @@ import numbers
 
 import numpy as np
 
-from ..errors import ContactError
+from ..errors import ContactError, LoadError
 from .analytic import ObstacleContact
 from .barrier import barrier
 from .proxy import Proxy
@@ -55,7 +55,8 @@ class Contact:
     obstacles: a list of obstacles (:class:`~cosserat_fem.contact.Plane`, ``Sphere``,
     ``Cylinder``, ``Box``, ``MeshObstacle``...), or one; dhat: activation distance [length];
     stiffness: kappa [pressure] (default: 10 x the external load per rest area at the start,
-    the long-time values of the loads); eps_v: friction smoothing speed [length/time] (default
+    the long-time values of the loads, plus each stream's largest pressure k |u|, which a stream
+    along the rest surface does not show there); eps_v: friction smoothing speed [length/time] (default
     1e-3 x the body's size per time unit); eps_u: its length in static solves [length] (default
     dhat / 10); offset: a thickness the gap is measured from [length] (e.g. half the cloth's
     thickness; 0 default); per_element: proxy samples per element and direction (None: 2, or
@@ -163,9 +164,9 @@ class Contact:
             for t in (math.inf, 0.0):  # the loads' long-time and starting values (a finite one)
                 with np.errstate(all="ignore"):
                     F, _, _ = problem.load_terms(shell.rest_dofs, time=t)
-                    totals.append(_net_force(shell, F))
+                    totals.append(_net_force(shell, F) / shell.rest_area() + _peak_pressure(problem.loads, t))
             finite = [v for v in totals if np.isfinite(v)]
-            pressure = max(finite, default=0.0) / shell.rest_area()
+            pressure = max(finite, default=0.0)
             if not pressure > 0:
                 raise ContactError(
                     "contact: no external load to estimate the barrier stiffness from; give stiffness= "
@@ -540,6 +541,19 @@ class Contact:
 
 def _finite(value):
     return None if not math.isfinite(value) else float(value)
+
+
+def _peak_pressure(loads, t):
+    """The sum of the loads' largest pressures at time t that the rest state does not show (a
+    stream's, ``peak_pressure``; nan where a factor is not finite there)."""
+    total = 0.0
+    for load in loads:
+        if hasattr(load, "peak_pressure"):
+            try:
+                total += float(load.peak_pressure(t))
+            except LoadError:
+                return math.nan
+    return total
 
 
 def _net_force(shell, F):
