@@ -122,12 +122,11 @@ CONFIG = {
                 ("creases", None, None),
                 ("flag", None, None),
                 ("flag-20", None, None),
-                # the SI flag and the curtain at their own grids over their first motion (their whole
-                # runs, 3 and 4 s, take hours: the curtain's stiff membrane wrinkles, 0.2 s took 425 s
-                # without contact and 434 s with it on 2026-12-18): flag-si crossed itself from 0.4 s
-                # without self-contact
+                # the SI flag over its first second (its whole run, 3 s, takes hours; it crossed itself
+                # from 0.4 s without self-contact, and from 0.55 s with it before the barrier stiffness
+                # counted the wind); the curtain's whole 4 s took 44 minutes on 2026-12-18
                 ("flag-si", None, 1.0),
-                ("curtain", None, 2.0),
+                ("curtain", None, None),
             ],
             "refinement": ((11, 16, 21, 31), 1.0),
             # the chord bound and the dip folded into the obstacles' gaps, the proxy refined
