@@ -102,8 +102,7 @@ class DynamicEquations:
         self.hold_free = hold_free  # the merit of non-conservative steps: a LineMerit, else none (|R|^2)
         self.s = scheme
         self.M, self.C = M, C  # on the tangent's pattern, for the tangent's sum
-        Mv, Cv = compact(M), compact(C)  # for the products: a third of the entries
-        self._Mv, self._Cv = Mv, Cv
+        self.Mv, self.Cv = Mv, Cv = compact(M), compact(C)  # for the products: a third of the entries
         self.dt, self.t = dt, t_new
         self.tangent = tangent
         x, v, a, g_n, F_n = start
@@ -135,8 +134,8 @@ class DynamicEquations:
             K = add_on_pattern(K, contact[3]) if with_tangent else K  # the tangent's pattern kept
         self.last = (dofs, float(E), g, F)
         dx = dofs - self.x_hat
-        Ma = self._Mv @ dx / (s.beta * dt * dt)
-        Cdx = self._Cv @ dx
+        Ma = self.Mv @ dx / (s.beta * dt * dt)
+        Cdx = self.Cv @ dx
         R = (1 - am) * Ma + self.const + (1 - af) * s.gamma / (s.beta * dt) * Cdx + (1 - af) * (g - F)
         R[self.p.fixed] = 0.0
         merit = None
@@ -521,10 +520,10 @@ def _attempt(
             else:
                 eq.merit(y)  # fills eq.last (forces and energy, contact included) at y
                 E, g, F = eq.last[1:]
-            kinetic = 0.5 * float(v_new @ (compact(M) @ v_new))
+            kinetic = 0.5 * float(v_new @ (eq.Mv @ v_new))
             dxs = y - x
             work = 0.5 * float((F_n + F) @ dxs)
-            dissipated = 0.5 * float(dxs @ (compact(C) @ (v + v_new)))
+            dissipated = 0.5 * float(dxs @ (eq.Cv @ (v + v_new)))
             dissipated += problem.contact_dissipation(y, t + h)  # friction's work over the step (0 without contact)
     except (CosseratError, ArithmeticError, np.linalg.LinAlgError) as exc:
         out["reason"] = f"{type(exc).__name__}: {exc}"

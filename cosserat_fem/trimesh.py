@@ -293,7 +293,11 @@ class TriMesh:
     def sample(self, per_element=2):
         """Points refining every triangle ``per_element`` times and the small triangles between
         them: (a1 (p,), a2 (p,), cells (c, 3)); the nodes are among the points, shared points
-        appear once. Output files and renders use it as ``Grid.refined`` is used on grids."""
+        appear once, by the mesh's topology: a sample on an edge or at a node is keyed by the
+        nodes it lies between and its weights on them, so the two sides of a periodic seam give one
+        point (keyed by coordinates they came twice, 1e-15 apart when evaluated, and the crossing
+        test counted 6 and 10 false pairs on a 13 x 7 tube). Output files and renders use it as
+        ``Grid.refined`` is used on grids."""
         k = int(per_element)
         i, j = np.meshgrid(np.arange(k + 1), np.arange(k + 1), indexing="ij")
         keep = (i + j) <= k
@@ -314,9 +318,16 @@ class TriMesh:
             + eta[None, :, None] * (v[:, None, 2] - v[:, None, 0])
         )
         x = x.reshape(-1, 2)
-        # points shared by neighbouring triangles coincide up to round-off: merge them
-        scale = float(np.ptp(self.points, axis=0).max()) or 1.0
-        key = np.round((x - self.points.min(axis=0)) / (1e-9 * scale)).astype(np.int64)
+        # the key of each sample: its (node, weight) pairs sorted by node, the nodes of zero weight
+        # left out (-1), and the element for a sample inside it (all three weights > 0)
+        m, s = self.element_count, xi.size
+        w = np.broadcast_to(np.stack([k - i[keep] - j[keep], i[keep], j[keep]], axis=1), (m, s, 3))
+        nodes = np.where(w > 0, self.triangles[:, None, :], -1)
+        order = np.argsort(nodes, axis=2, kind="stable")
+        inside = np.where((w > 0).all(axis=2), np.arange(m)[:, None], -1)[:, :, None]
+        key = np.concatenate(
+            [np.take_along_axis(nodes, order, 2), np.take_along_axis(w, order, 2), inside], axis=2
+        ).reshape(m * s, 7)
         _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
         inverse = inverse.ravel()
         all_cells = (cells[None, :, :] + xi.size * np.arange(self.element_count)[:, None, None]).reshape(-1, 3)

@@ -182,9 +182,10 @@ def test_periodic_seams_that_do_not_close_are_refused():
 
 def test_the_crossing_check_sees_no_seam_on_a_closed_tube():
     """The independent crossing counter on a tube's sampled surface (contact.intersections):
-    the two copies of each seam sample, one per side, evaluate 1e-15 apart, and on the unit
-    cylinder interpolated on 13 x 7 nodes the orientation tests counted 6 and 10 crossing pairs
-    among them at 2 and 4 samples per triangle (measured 2026-12-18; printed here). Merged, the
+    the two copies of each seam sample, one per side, used to come out of ``TriMesh.sample`` apart
+    (merged by parameter coordinates) and evaluate 1e-15 apart, and on the unit cylinder
+    interpolated on 13 x 7 nodes the orientation tests counted 6 and 10 crossing pairs among them
+    at 2 and 4 samples per triangle (measured 2026-12-18). Merged by the mesh's topology, the
     closed tube has none, its sample has one point per seam sample (as many points as the open
     strip less one column), and the tube with a figure-eight section, which crosses itself along
     its axis, has crossings."""
@@ -196,12 +197,8 @@ def test_the_crossing_check_sees_no_seam_on_a_closed_tube():
     )
     q = shell.interpolate(lambda a1, a2: (np.cos(a1), np.sin(a1), a2 + 0 * a1))
     for k in (2, 4):
-        a1, a2, cells = shell.grid.sample(k)
-        raw = crossing_pairs(shell.evaluate(q, a1, a2).reshape(-1, 3), np.asarray(cells))
         x, faces = sampled_surface(shell, q, k)
-        print(
-            f"{k} samples per triangle: {raw} crossing pairs with the seam's copies apart, {crossing_pairs(x, faces)} merged"
-        )
+        print(f"{k} samples per triangle: {len(x)} points, {crossing_pairs(x, faces)} crossing pairs")
         assert crossing_pairs(x, faces) == 0
         assert len(x) == (k * (n1 - 1)) * (k * (n2 - 1) + 1)  # the open strip's k (n1 - 1) + 1 columns less one
 

@@ -59,47 +59,16 @@ def sampled_surface(shell, dofs, per_element=4):
     """(points (n, 3), faces (m, 3)) of the surface r(a) sampled ``per_element`` times per
     element and direction: on a grid two triangles per cell (finer than the default proxy, 2),
     on a triangle mesh its ``sample`` (every triangle split into per_element^2, the points shared
-    by neighbours merged). A periodic mesh's seam points come twice from ``sample`` (one per side,
-    at different parameters) and evaluate 1e-15 apart, which the orientation tests would count as
-    crossings (measured: 4 on a 7 x 4 tube): the points of such a mesh within 1e-12 of its size of
-    each other are merged into one."""
+    by neighbours, across a periodic seam too, merged)."""
     if hasattr(shell.grid, "sample"):  # a triangle mesh (discretization-protocol.md, "Sampling")
         a1, a2, cells = shell.grid.sample(per_element)
-        x = shell.evaluate(dofs, a1, a2).reshape(-1, 3)
-        cells = np.asarray(cells, dtype=int)
-        mesh = shell.grid
-        if not np.array_equal(mesh.element_vertices(), mesh.points[mesh.triangles]):  # periodic: weld the seam's copies
-            x, cells = _welded(x, cells)
-        return x, cells
+        return shell.evaluate(dofs, a1, a2).reshape(-1, 3), np.asarray(cells, dtype=int)
     from ..sampling import sample_grid
     from .proxy import grid_triangles
 
     A1, A2 = sample_grid(shell, per_element)
     x = shell.evaluate(dofs, A1, A2).reshape(-1, 3)
     return x, grid_triangles(*A1.shape)
-
-
-def _welded(x, cells, relative=1e-12):
-    """(points, cells) with the points within ``relative`` x the extent of each other merged into
-    the lowest-numbered of them."""
-    size = float(np.ptp(x, axis=0).max()) or 1.0
-    pairs = cKDTree(x).query_pairs(relative * size, output_type="ndarray")
-    parent = np.arange(len(x))
-
-    def find(i):
-        while parent[i] != i:
-            i = parent[i]
-        return i
-
-    for a, b in pairs.tolist():  # a union-find over the (few) close points
-        ra, rb = find(a), find(b)
-        if ra != rb:
-            parent[max(ra, rb)] = min(ra, rb)
-    root = parent.copy()
-    for i in np.unique(pairs).tolist():
-        root[i] = find(i)
-    used, index = np.unique(root, return_inverse=True)
-    return x[used], index[cells]
 
 
 def chord_error(shell, dofs, per_element=2, fine=4):

@@ -141,7 +141,7 @@ class SelfContact:
         self.margin = max(0.05 * contact.dhat, min(contact.dhat, 0.5 * (spacing / math.sqrt(2) - contact.dhat)))
         self._base = None  # positions the candidates were built at
         self._candidates = None
-        self._parts = None  # with minimum distances: the kept candidates (every pair, two layers'), see _split
+        self._parts = None  # with minimum distances: the kept candidates (every pair's, two layers')
         self._layers = None  # the commit's collision mesh of two layers (made at its first use)
         self._floor = -math.inf  # the candidates' smallest pair distance where they were built
         self._committed = None  # the last accepted state's proxy points (free of intersections)
@@ -220,22 +220,28 @@ class SelfContact:
             cand.build(mesh, np.asfortranarray(X - R), np.asfortranarray(X + R), inflation, self.broad)
         return cand
 
-    def _split(self, X, radius, inflation, cand):
-        """(every, far): the candidates ``cand`` built at X (every pair, one patch's included)
-        and those of the same boxes on :meth:`_layers_mesh` (a pair with any two corners more
-        than NEAR proxy cells apart), both from ipctk's broad phase. A collision belongs to one
-        patch when its primitives' first points are within NEAR cells (:meth:`_only`): one
-        patch's come from ``every`` with minimum distance 0, two layers' from ``far`` with their
-        own, so that each pair is counted once (ipctk gives a vertex-vertex pair of one patch from
-        an edge pair of two layers too). Nothing is read into Python here: on the 16 x 16
-        handkerchief, reading the candidates to split them was 27.9 s of a 55 s run."""
-        return cand, self._candidate_set(X, radius, inflation, self._layers_mesh())
+    def _layers_candidates(self, X, radius, inflation):
+        """The candidates of :meth:`_candidate_set`'s boxes on :meth:`_layers_mesh`: the pairs
+        with any two corners more than NEAR proxy cells apart, from ipctk's broad phase. With the
+        candidates of every pair they give both sets of the minimum distances: a collision belongs
+        to one patch when :meth:`_one_patch` (minimum distance 0, from every pair's), else to two
+        layers (its own, from these), so that each pair is counted once (ipctk gives a
+        vertex-vertex pair of one patch from an edge pair of two layers too). Nothing is read into
+        Python: on the 16 x 16 handkerchief, reading the candidates to split them was 27.9 s of a
+        55 s run."""
+        return self._candidate_set(X, radius, inflation, self._layers_mesh())
+
+    def _one_patch(self, A, B):
+        """Per row of primitives A (n, k) and B (n, l) (their points): whether their first points
+        are within NEAR proxy cells of each other on the parameter grid (one patch of the surface,
+        not two layers), (n,) bool."""
+        return self._cells_apart(A[:, :1], B[:, :1])[:, 0, 0] <= NEAR
 
     def _only(self, col, near):
         """col with only its collisions of one patch (near) or of two layers (not near): whether
         their primitives' first points are within NEAR proxy cells on the parameter grid."""
         for kind, objs, _ids, A, B in self._table(col):
-            keep = np.flatnonzero((self._cells_apart(A[:, :1], B[:, :1])[:, 0, 0] <= NEAR) == near)
+            keep = np.flatnonzero(self._one_patch(A, B) == near)
             if keep.size < len(objs):
                 setattr(col, kind + "_collisions", [objs[i] for i in keep.tolist()])
         return col
@@ -257,7 +263,7 @@ class SelfContact:
             cand = self._candidate_set(X, radius, 0.5 * cover)
             self._candidates, self._base = cand, np.array(x, dtype=float)
             self._radius = np.zeros(len(x)) if radius is None else radius
-            self._parts = None if radius is None else self._split(X, radius, 0.5 * cover, cand)
+            self._parts = None if radius is None else (cand, self._layers_candidates(X, radius, 0.5 * cover))
             col = self.ipc.NormalCollisions()
             col.build(cand, self.mesh, X, cover, 0.0)
             self._floor = min(cover, math.sqrt(col.compute_minimum_distance(self.mesh, X))) if len(col) else cover
@@ -299,7 +305,7 @@ class SelfContact:
         caps = self._caps
         for kind, objs, ids, A, B in self._table(far):
             need = self._need_all(A, B, self.vertex_bound)
-            one = self._cells_apart(A[:, :1], B[:, :1])[:, 0, 0] <= NEAR  # one patch's: in col
+            one = self._one_patch(A, B)  # one patch's: in col
             if caps:  # a pair of need 0 keeps 0 (every cap is > 0)
                 for i in np.flatnonzero(need > 0).tolist():
                     need[i] = min(need[i], caps.get(self._key(kind, ids[i]), math.inf))
@@ -356,7 +362,7 @@ class SelfContact:
         """Per row of primitives A (n, k) and B (n, l) (their points): the sum of the largest
         ``bound`` over each, or 0 for primitives within NEAR proxy cells of each other on the
         parameter grid (their first points; one patch of the surface, not two layers)."""
-        near = self._cells_apart(A[:, :1], B[:, :1])[:, 0, 0] <= NEAR
+        near = self._one_patch(A, B)
         need = bound[A].max(axis=1) + bound[B].max(axis=1)
         need[near] = 0.0
         return need
@@ -594,7 +600,8 @@ class SelfContact:
             return
         if self.reach > 0:  # the pairs within dhat + their own bounds' sum (chord or dmin), per point
             radius = self._ring_max(np.maximum(b, self.vertex_bound))
-            near_cand, far_cand = self._split(X, radius, 0.5 * c.dhat, self._candidate_set(X, radius, 0.5 * c.dhat))
+            near_cand = self._candidate_set(X, radius, 0.5 * c.dhat)
+            far_cand = self._layers_candidates(X, radius, 0.5 * c.dhat)
             near = self.ipc.NormalCollisions()  # one patch: need 0, the clearance is the distance
             near.build(near_cand, self.mesh, X, c.dhat, within)
             if len(near):  # unsplit: its least distance is at most one patch's (read below only if it matters)
@@ -612,7 +619,7 @@ class SelfContact:
             if self.reach <= 0:  # pairs whose every corner is within NEAR cells of the other's: one patch
                 far = np.flatnonzero(self._cells_apart(A, B).max(axis=(1, 2)) > NEAR)
             else:  # pairs whose first points are within NEAR cells: one patch's, measured in near
-                far = np.flatnonzero(self._cells_apart(A[:, :1], B[:, :1])[:, 0, 0] > NEAR)
+                far = np.flatnonzero(~self._one_patch(A, B))
             if far.size < len(objs):
                 objs, ids, A, B = [objs[i] for i in far.tolist()], ids[far], A[far], B[far]
             if not far.size:
