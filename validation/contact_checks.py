@@ -119,7 +119,7 @@ def crossings(sec, runs, guarantee=None, memo=None):
                 f"{chord:.3g}",
                 _fmt(r["dip"]),
                 "on" if (s.get("min_distance_self") is not None or _self_on(name)) else "off",
-                s.get("per_element", "-"),
+                f"{s.get('per_element', '-')} / {r.get('per_element', 4)}",
                 _fmt(s.get("clearance_obstacles")) + " / " + _fmt(s.get("clearance_self")),
                 _fmt(min([v for v in r.get("surface", []) if v is not None], default=None)),
                 _fmt(s.get("min_distance_obstacles")),
@@ -130,7 +130,8 @@ def crossings(sec, runs, guarantee=None, memo=None):
         )
     sec.add(
         "Every frame of every built-in scenario with contact, counted by orientation tests on the surface sampled "
-        "4 x per element (the proxy: 2 x). Grids and end times as listed (\"file's\": the scenario's own). "
+        "twice as often per element as the proxy (the table's sampling column: the proxy's / the count's; before "
+        "2026-12-18 the count sampled 4 x per element whatever the proxy, the same triangles as flag-si's 4 x proxy). Grids and end times as listed (\"file's\": the scenario's own). "
         "The obstacle clearance of the frames: the surface sampled 4 x finer than the proxy, its smallest gap minus "
         "that sampling's chord error (measured on a grid twice finer) and its dip into a curved obstacle, on every "
         "frame; against a triangulated obstacle (no closed-form distance) the proxy's smallest gap of the run (its triangles against the obstacle's, ipctk's distance) minus the frames' largest chord error (it replaced, on 2026-12-18, the proxy's smallest gap of the run minus the largest chord error of the "
@@ -152,7 +153,7 @@ def crossings(sec, runs, guarantee=None, memo=None):
             "chord error (max over frames)",
             "dip h^2/(8 rho)",
             "self-contact",
-            "proxy per element",
+            "samples per element: proxy / count",
             "in-run clearance (obstacles / self)",
             "surface clearance (frames)",
             "min gap to obstacles",

@@ -3,8 +3,9 @@
 :func:`crossing_run` integrates a built-in scenario as ``cosserat-fem run`` does (its integrator,
 rho_inf, dt and frame interval) on a chosen grid and end time, and counts on every frame the
 crossing edge-triangle pairs of the surface sampled ``per_element`` times per element and
-direction (``cosserat_fem.contact.intersections``: orientation tests, no ipctk), finer than the
-collision proxy (2 per element by default). Also usable by hand:
+direction (``cosserat_fem.contact.intersections``: orientation tests, no ipctk), by default twice
+the collision proxy's sampling, so that the count is not made on the triangles the run's CCD kept
+apart. Also usable by hand:
 
     python -m validation.contact_runs folds [--nodes 20] [--t-end 8] [--self on|off|file]
 """
@@ -41,7 +42,7 @@ def crossing_run(
     t_end=None,
     *,
     self_contact=None,
-    per_element=4,
+    per_element=None,
     every=None,
     scenario=None,
     guarantee=None,
@@ -50,7 +51,8 @@ def crossing_run(
     """Run ``name`` (or a loaded ``scenario``) and count crossings on every frame.
 
     nodes: (n1, n2) or None (the file's); t_end: None (the file's); self_contact: None (the
-    file's), True or False; per_element: sampling of the crossing check (> the proxy's);
+    file's), True or False; per_element: sampling of the crossing check (None: twice the proxy's, 4 without contact;
+    a number below the proxy's is refused: the count would not be independent of the run);
     every: frame interval (None: the file's); guarantee: None (the file's) or True / False (the
     chord bound and the dip folded into the obstacles' gaps, the proxy refined); self_margin:
     None (off) or True (self-contact's pairs get the chord bounds as minimum distances). Returns a dict: ``times``, ``crossings`` (per frame),
@@ -70,6 +72,10 @@ def crossing_run(
     out = {"times": [], "crossings": [], "chord": [], "surface": [], "self": [], "seconds": 0.0, "error": None, "summary": None, "steps": 0}
     out["iterations"] = 0
     per = problem.contact.proxy.per_element if problem.contact is not None else 2
+    per_element = 2 * per if per_element is None else int(per_element)
+    if per_element <= per:
+        raise ValueError(f"the crossing check samples {per_element} per element, not finer than the proxy's {per}")
+    out["per_element"] = per_element
     out["dip"] = _dip(problem.contact)
     out["mesh"] = problem.contact is not None and any(o.kind == "mesh" for o in problem.contact.obstacles)
     gen = problem.simulate(
