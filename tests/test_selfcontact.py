@@ -841,3 +841,18 @@ def test_two_collinear_edges_are_as_far_apart_as_their_segments_in_the_certifica
     assert lines < 1e-8 * gap and model._exact_d(pair, X) == pytest.approx(gap, rel=1e-12)
     skew = model.ipc.EdgeEdgeNormalCollision(first, index[(3 * n, 3 * n + 1)], 0.0)  # not parallel
     assert model._exact_d(skew, X) == pytest.approx(math.sqrt(skew.compute_distance(skew.dof(X, model.E, model.F))))
+
+
+def test_the_validations_crossing_count_samples_finer_than_the_proxy_it_checks():
+    """validation.contact_runs.crossing_run counts on twice the proxy's sampling by default
+    (flag-si's proxy samples 4 x per element: its count had been made on the proxy's own
+    triangles, which the run's CCD keeps apart), and refuses a sampling not finer than it."""
+    from cosserat_fem.scenarios import load_scenario
+    from validation.contact_runs import crossing_run
+
+    with pytest.raises(ValueError, match="not finer than the proxy's 4"):
+        crossing_run("flag-si", t_end=0.0, per_element=4)
+    sliding = load_scenario("sliding")
+    dt, per = sliding.time["dt"], sliding.build()[1].contact.proxy.per_element  # the guarantee refines it
+    r = crossing_run("sliding", t_end=dt, every=dt)  # one step: the frames at 0 and dt
+    assert r["per_element"] == 2 * per and r["crossings"] == [0, 0] and r["error"] is None
