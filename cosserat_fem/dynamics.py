@@ -1,5 +1,6 @@
-"""Time integration: Newmark (average acceleration) and generalized-alpha, with Newton at every
-step, adaptive steps and energy bookkeeping.
+"""Time integration: Newmark (average acceleration), generalized-alpha, and the backward
+differences implicit Euler and BDF2 (:mod:`cosserat_fem.bdf`, in the same affine form), with Newton
+at every step, adaptive steps and energy bookkeeping.
 
 The discrete equations of motion are M a + C v + dE/dq = F(q, v, t) (MODEL.md, eq. 31). With the
 Newmark relations a(x) = (x - x^) / (beta dt^2) and v(x) = v^ + gamma dt a(x), where
@@ -25,6 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .bdf import BDF2, ImplicitEuler
 from .energycheck import energy_floor
 from .errors import CosseratError, SolverError
 from .linalg import add_on_pattern, combine, compact
@@ -48,6 +50,15 @@ class Newmark:
     order: int = 2
     name: str = "newmark"
 
+    def step(self, x, v, a, h, previous=None):
+        """The scheme of one step (a one-step rule: itself; see :mod:`cosserat_fem.bdf`)."""
+        return self
+
+    def hats(self, x, v, a, dt):
+        """(x^, v^): the parts of the new position and velocity known at the step's start."""
+        b, gm = self.beta, self.gamma
+        return x + dt * v + dt * dt * (0.5 - b) * a, v + dt * (1 - gm) * a
+
 
 def GeneralizedAlpha(rho_inf=0.8):
     """Chung-Hulbert generalized-alpha with spectral radius rho_inf at infinite frequency
@@ -61,7 +72,16 @@ def GeneralizedAlpha(rho_inf=0.8):
     return Newmark(beta=beta, gamma=gamma, alpha_m=am, alpha_f=af, order=2, name="generalized-alpha")
 
 
-INTEGRATORS = {"newmark": Newmark, "generalized-alpha": GeneralizedAlpha}
+INTEGRATORS = {
+    "newmark": Newmark,
+    "generalized-alpha": GeneralizedAlpha,
+    "implicit-euler": ImplicitEuler,
+    "bdf2": BDF2,
+}
+
+
+def _scheme(integrator, rho_inf):
+    return GeneralizedAlpha(rho_inf) if integrator == "generalized-alpha" else INTEGRATORS[integrator]()
 
 
 @dataclass
@@ -74,7 +94,8 @@ class IntegratorState:
     reservoir: the energy scale of the blow-up test [energy]; steps, iterations: accepted steps
     and Newton iterations so far; loads: the state loads keep (:meth:`Problem.load_states`);
     history, predictor: the earlier accepted states and the predictor in use
-    (:class:`~cosserat_fem.predictor.Predictor`).
+    (:class:`~cosserat_fem.predictor.Predictor`); previous: () or (h [T], x, v) of the accepted
+    step before this state, for the multistep BDF2 (:mod:`cosserat_fem.bdf`).
     """
 
     x: np.ndarray
@@ -92,6 +113,7 @@ class IntegratorState:
     loads: dict = field(default_factory=dict)
     history: tuple = ()
     predictor: str = "newmark"
+    previous: tuple = ()
 
 
 class DynamicEquations:
@@ -106,9 +128,7 @@ class DynamicEquations:
         self.dt, self.t = dt, t_new
         self.tangent = tangent
         x, v, a, g_n, F_n = start
-        b, gm = scheme.beta, scheme.gamma
-        self.x_hat = x + dt * v + dt * dt * (0.5 - b) * a
-        self.v_hat = v + dt * (1 - gm) * a
+        self.x_hat, self.v_hat = scheme.hats(x, v, a, dt)
         am, af = scheme.alpha_m, scheme.alpha_f
         # the part of the residual that does not depend on x
         self.const = am * (Mv @ a) + Cv @ ((1 - af) * self.v_hat + af * v) + af * (g_n - F_n)
@@ -210,7 +230,10 @@ def simulate(
 
     dt: the time step [T] (the largest one when adaptive); every: output interval [T] (default
     dt): the steps land exactly on the output times, and a State is yielded at the start and at
-    every output time; integrator: "newmark" or "generalized-alpha" (with rho_inf);
+    every output time; integrator: "newmark" (average acceleration: second order, no numerical
+    dissipation), "generalized-alpha" (with rho_inf: second order, damps the high frequencies),
+    "implicit-euler" (first order, strongly dissipative) or "bdf2" (second order, L-stable;
+    :mod:`cosserat_fem.bdf` gives the dissipation of each);
     initial: State or dof vector (default the rest state); velocity: initial dof velocity;
     lumped_mass: HRZ-lumped mass matrix (the loads stay consistent, so a uniform load drives
     the slope dofs of boundary nodes, whose lumped masses are small: a 9 x 9 sheet falling freely
@@ -330,7 +353,7 @@ def _simulate(
             progress=progress,
         )
         return
-    scheme = Newmark() if integrator == "newmark" else GeneralizedAlpha(rho_inf)
+    scheme = _scheme(integrator, rho_inf)
     shell = problem.shell
     min_dt = dt_max * 2.0**-12 if min_dt is None else float(min_dt)
     M = shell.mass_matrix(lumped=lumped_mass)
@@ -349,6 +372,7 @@ def _simulate(
     floor = energy_floor(shell, t_end)  # energy below this is round-off
 
     predictor = Predictor(start_state.history, start_state.predictor)
+    previous = tuple(start_state.previous) or None  # (h, x, v) of the step before, for BDF2
 
     def snapshot():
         return IntegratorState(
@@ -365,6 +389,7 @@ def _simulate(
             loads=problem.load_states(),
             history=predictor.history,
             predictor=predictor.kind,
+            previous=previous or (),
             **counts,
         )
 
@@ -382,11 +407,12 @@ def _simulate(
         guess = predictor.guess(x, v, a, t, h)
         attempt = dict(tangent=tangent, tolerance=tolerance, max_iterations=max_iterations, frozen=frozen)
         attempt["hold_free"] = line_search == "held"
-        step = _attempt(problem, scheme, M, C, (x, v, a, g, F), t, h, guess=guess, **attempt)
+        rule = scheme.step(x, v, a, h, previous)  # this step's scheme (BDF2 depends on the step before)
+        step = _attempt(problem, rule, M, C, (x, v, a, g, F), t, h, guess=guess, **attempt)
         fallback = None if step["ok"] else predictor.fallback()
         if fallback is not None:  # Newton failed from the extrapolation: Newmark's guess before a cut-back
             spent = step["iterations"]
-            step = _attempt(problem, scheme, M, C, (x, v, a, g, F), t, h, guess=fallback, **attempt)
+            step = _attempt(problem, rule, M, C, (x, v, a, g, F), t, h, guess=fallback, **attempt)
             step["iterations"] += spent
         entry = {
             "time": t + h,
@@ -430,6 +456,7 @@ def _simulate(
         cuts = 0
         energies, reservoir = step["energies"], max(reservoir, step["reservoir"])
         predictor.accept(t, x, step["x"], shell.dof_scale)
+        previous = (h, x, v)
         x, v, a, t, g, F = step["x"], step["v"], step["a"], t + h, step["g"], step["F"]
         problem.commit(x, t)
         counts["steps"] += 1
@@ -492,6 +519,19 @@ def _resumed(problem, checkpoint):
             raise SolverError(
                 f"checkpoint history entry {i} has shape {xh.shape} or non-finite values; the shell has {n} dofs"
             )
+    previous = tuple(getattr(checkpoint, "previous", ()))
+    if previous:
+        h_prev, *vectors = previous
+        shapes = [np.shape(q) for q in vectors]
+        if (
+            len(vectors) != 2
+            or shapes != [(n,), (n,)]
+            or not (h_prev > 0 and all(np.all(np.isfinite(q)) for q in vectors))
+        ):
+            raise SolverError(
+                f"checkpoint field 'previous' (the step before, for BDF2) has shapes {shapes} or a step "
+                f"{h_prev!r}; expected a step > 0 and two vectors of the shell's {n} dofs"
+            )
     problem.restore_load_states(checkpoint.loads)
     problem.start_contact(checkpoint.x, checkpoint.t)
     return checkpoint
@@ -512,7 +552,13 @@ def _attempt(
             guess = (x + h * v + 0.5 * h * h * a) if guess is None else np.array(guess, dtype=float)
             guess[problem.fixed] = x[problem.fixed]
             y, ok, residuals = newton(
-                problem, guess, eq, tolerance=tolerance, max_iterations=max_iterations, frozen=frozen, key=h
+                problem,
+                guess,
+                eq,
+                tolerance=tolerance,
+                max_iterations=max_iterations,
+                frozen=frozen,
+                key=(h, scheme.beta, scheme.gamma),  # the tangent's mass and damping weights
             )
             out.update(iterations=max(len(residuals) - 1, 0), residuals=residuals)
             if not ok:

@@ -177,7 +177,11 @@ def save_checkpoint(folder, checkpoint, *, entries, settings):
     history = getattr(checkpoint, "history", ())
     for i, (_, xh) in enumerate(history):
         arrays[f"history:{i}"] = np.asarray(xh, dtype=float)
+    previous = tuple(getattr(checkpoint, "previous", ()))
+    if previous:  # BDF2's step before: (h, x, v)
+        arrays["previous:x"], arrays["previous:v"] = (np.asarray(q, dtype=float) for q in previous[1:])
     meta = {
+        "previous_h": float(previous[0]) if previous else None,
         "t": checkpoint.t,
         "h": checkpoint.h,
         "next_out": checkpoint.next_out,
@@ -224,6 +228,9 @@ def load_checkpoint(folder):
             loads=loads,
             history=history,
             predictor=str(meta.get("predictor", "newmark")),
+            previous=()
+            if meta.get("previous_h") is None
+            else (float(meta["previous_h"]), arrays["previous:x"], arrays["previous:v"]),
         )
         entries = [(float(t), str(f)) for t, f in meta["entries"]]
     except (OSError, ValueError, KeyError, TypeError) as exc:

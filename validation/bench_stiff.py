@@ -52,7 +52,11 @@ CASES = {
     # modified Newton with the kept factorisation as it was made (before 2026-12-18 the only
     # kind), against the default that turns it with the body (cosserat_fem/corotation.py)
     "hang-plain": (str(HERE / "scenarios" / "hang.toml"), None, 2.0, 0.5, {"reuse_tangent": "plain"}),
+    # BDF2 (cosserat_fem/bdf.py), the dissipative second-order scheme of graphics cloth: like
+    # hang-alpha a different scheme, so not the same states
+    "hang-bdf2": (str(HERE / "scenarios" / "hang.toml"), None, 2.0, 0.5, {"integrator": "bdf2"}),
     "curtain": (str(HERE / "scenarios" / "curtain-breeze.toml"), None, 2.0, 0.2),
+    "curtain-bdf2": (str(HERE / "scenarios" / "curtain-breeze.toml"), None, 2.0, 0.2, {"integrator": "bdf2"}),
     "curtain-plain": (str(HERE / "scenarios" / "curtain-breeze.toml"), None, 2.0, 0.2, {"reuse_tangent": "plain"}),
     # the paper's held nodes (the built-in tablecloth drapes by contact by default)
     "tablecloth-31": ("tablecloth", (31, 31), 3.0, 1.0, {"support": "held"}),
@@ -254,6 +258,14 @@ def main(argv=None):
             print(
                 f"{name[: -len('-plain')]}: corotated / plain kept factorisation, same run: wall {w1 / w0:.2f}, "
                 f"factorisations {f1} / {f0}; final dofs {np.abs(x1 - x0).max() / size:.1e} of the size apart"
+            )
+    for name in names:  # BDF2 against Newmark (a different scheme: its states differ by the truncation errors)
+        base = name[: -len("-bdf2")]
+        if name.endswith("-bdf2") and base in runs:
+            (w0, f0, x0, size), (w1, f1, x1, _) = runs[base], runs[name]
+            print(
+                f"{base}: BDF2 / Newmark, same run: wall {w1 / w0:.2f}, factorisations {f1} / {f0}; final dofs "
+                f"{np.abs(x1 - x0).max() / size:.1e} of the size apart (the two schemes' truncation errors, not the solver's)"
             )
     print(
         "ms/it: the wall time per Newton iteration of the run (modified Newton: most iterations reuse a "

@@ -69,7 +69,17 @@ def crossing_run(
     tc = sc.time
     t_end = tc["t_end"] if t_end is None else t_end
     every = tc.get("every") if every is None else every
-    out = {"times": [], "crossings": [], "chord": [], "surface": [], "self": [], "seconds": 0.0, "error": None, "summary": None, "steps": 0}
+    out = {
+        "times": [],
+        "crossings": [],
+        "chord": [],
+        "surface": [],
+        "self": [],
+        "seconds": 0.0,
+        "error": None,
+        "summary": None,
+        "steps": 0,
+    }
     out["iterations"] = 0
     per = problem.contact.proxy.per_element if problem.contact is not None else 2
     per_element = 2 * per if per_element is None else int(per_element)

@@ -1,0 +1,159 @@
+"""The backward differences (cosserat_fem.bdf): implicit Euler and BDF2 beside Newmark.
+
+Exactness on free fall, the observed order on a linear oscillator, the numerical dissipation
+against the closed-form amplification of each scheme, and an exact resume through a checkpoint."""
+
+import numpy as np
+import pytest
+import scipy.linalg as sla
+from conftest import fitted_rate
+
+from cosserat_fem import Clamp, Gravity, Material, Problem, Shell, rectangle
+from cosserat_fem.bdf import BDF2, ImplicitEuler, bdf2_amplification, implicit_euler_amplification
+from cosserat_fem.errors import SolverError
+from cosserat_fem.output import load_checkpoint, save_checkpoint
+
+
+def clamped_sheet():
+    shell = Shell(rectangle((0, 1.0), (0, 0.6), nodes=(4, 3)), Material(1.0, 0.01, 0.001), mass=1.0)
+    return shell, Problem(shell, constraints=[Clamp(lambda a1, a2: np.isclose(a1, 0.0))])
+
+
+def lowest_mode(shell, problem):
+    """(omega, phi): the sheet's lowest vibration mode at rest, phi M-normalised on the free dofs."""
+    free = problem.free
+    K = shell.hessian(shell.rest_dofs).toarray()[np.ix_(free, free)]
+    M = shell.mass_matrix().toarray()[np.ix_(free, free)]
+    w2, phi = sla.eigh(K, M, subset_by_index=[0, 0])
+    return np.sqrt(w2[0]), phi[:, 0], M
+
+
+def test_free_fall_is_exact_with_bdf2_even_on_uneven_steps_and_first_order_with_implicit_euler():
+    """BDF2's derivatives are exact for quadratics, so a free fall is exact, also where the steps
+    change length (dt 0.1 landing on outputs every 0.25: steps of 0.1 and 0.05, ratios 1/2 and 2).
+    Implicit Euler's velocity is exact (v_{n+1} = v_n + h g) and its position lags by g h t / 2."""
+    shell = Shell(rectangle((0, 1), (0, 1), nodes=(3, 3)), Material(1.0, 0.01), mass=2.0)
+    problem = Problem(shell, loads=[Gravity((0.0, 0.0, -9.81))])
+    for s in problem.simulate(1.0, 0.1, every=0.25, integrator="bdf2"):
+        assert np.allclose(s.x[:, 2], -0.5 * 9.81 * s.t**2, atol=1e-10)
+        assert np.allclose(s.v[:, 2], -9.81 * s.t, atol=1e-10)
+    h = 0.05
+    for s in problem.simulate(1.0, h, every=0.25, integrator="implicit-euler"):
+        assert np.allclose(s.v[:, 2], -9.81 * s.t, atol=1e-10)
+        assert np.allclose(s.x[:, 2], -0.5 * 9.81 * (s.t**2 + h * s.t), atol=1e-10)
+
+
+@pytest.mark.parametrize("integrator, order", [("implicit-euler", 1), ("bdf2", 2)])
+def test_observed_order_on_a_linear_oscillator(integrator, order):
+    """Small vibration in the lowest mode, u(t) = u0 cos(omega t): the error at t = T falls as
+    dt^order (fitted over four steps). T is 7/8 of a period, where both the amplitude and the
+    phase error show (at 3/4, where u = 0, only the phase error would, and implicit Euler's is
+    second order)."""
+    shell, problem = clamped_sheet()
+    omega, mode, _ = lowest_mode(shell, problem)
+    amplitude = 1e-6
+    x0 = shell.rest_dofs.copy()
+    x0[problem.free] += amplitude * mode / np.abs(mode).max()
+    T = 2 * np.pi / omega * 0.875
+    dts = T / np.array([32, 64, 128, 256])
+    errors = []
+    for dt in dts:
+        last = list(
+            problem.simulate(T, dt, initial=x0, integrator=integrator, tolerance=1e-13, adaptive=False, every=T)
+        )[-1]
+        exact = shell.rest_dofs + (x0 - shell.rest_dofs) * np.cos(omega * last.t)
+        errors.append(np.abs(last.dofs - exact)[problem.free].max() / amplitude)
+    rate = fitted_rate(dts, errors)
+    print(f"{integrator}: errors {[f'{e:.2e}' for e in errors]}, fitted order {rate:.3f}")
+    assert abs(rate - order) < 0.15, f"observed order {rate:.3f}, errors {errors}"
+    assert (ImplicitEuler() if order == 1 else BDF2()).order == order
+
+
+@pytest.mark.parametrize("integrator, wh", [("implicit-euler", 0.2), ("bdf2", 0.6), ("bdf2", 1.5), ("newmark", 1.0)])
+def test_the_modal_energy_decays_by_the_schemes_closed_form_amplification(integrator, wh):
+    """In the lowest mode (omega from the rest Hessian) the modal energy (q'^2 + omega^2 q^2) / 2
+    of a scheme whose step multiplies the mode by z falls by |z|^2 per step, exactly once the
+    start has died out (for both schemes the discrete velocity is i omega times the discrete
+    position). The slope of its logarithm from step 30 (to 200, or until it is 1e-10 of
+    the start) must be 2 ln|z| of the closed form within 1 %: implicit Euler 1 / sqrt(1 + (w h)^2), BDF2 its principal root; Newmark keeps
+    it (|z| = 1)."""
+    shell, problem = clamped_sheet()
+    omega, mode, M = lowest_mode(shell, problem)
+    x0 = shell.rest_dofs.copy()
+    x0[problem.free] += 1e-6 * mode / np.abs(mode).max()
+    dt = wh / omega
+    free = problem.free
+    energies = []
+    for s in problem.simulate(200 * dt, dt, initial=x0, integrator=integrator, tolerance=1e-13, adaptive=False):
+        q = mode @ (M @ (s.dofs - shell.rest_dofs)[free])
+        p = mode @ (M @ s.velocity[free])
+        energies.append(0.5 * (p * p + omega**2 * q * q))
+    n = np.arange(len(energies))
+    # from step 30 (the start's parasitic root has died) while the mode is 1e5 x above round-off
+    # of the positions (amplitude 1e-6 of a unit sheet): BDF2 at w h = 1.5 loses it by step 70
+    fit = (n >= 30) & (np.array(energies) > 1e-10 * energies[0])
+    assert fit.sum() >= 20
+    slope = np.polyfit(n[fit], np.log(np.array(energies)[fit]), 1)[0]
+    z = {"implicit-euler": implicit_euler_amplification, "bdf2": bdf2_amplification}.get(integrator, lambda _: 1.0)(wh)
+    print(f"{integrator} at w h = {wh}: energy factor per step {np.exp(slope):.8f}, closed form {z * z:.8f}")
+    if integrator == "newmark":
+        assert abs(slope) < 1e-9
+    else:
+        assert abs(slope / (2 * np.log(z)) - 1) < 0.01
+
+
+def test_bdf2_amplification_is_l_stable_and_fourth_order_accurate_in_amplitude():
+    """The closed form itself: |z| -> 0 as w h -> infinity (L-stable), 1 - |z| ~ (w h)^4 / 4 for
+    small w h (the amplitude error of a second-order A-stable multistep scheme), and
+    implicit Euler's 1 - |z| ~ (w h)^2 / 2."""
+    factors = [bdf2_amplification(wh) for wh in (1.0, 10.0, 1e2, 1e4, 1e6)]
+    assert all(b < a for a, b in zip(factors, factors[1:])) and factors[-1] < 1e-3
+    for wh in (0.05, 0.1):
+        assert abs((1 - bdf2_amplification(wh)) / (wh**4 / 4) - 1) < 0.05
+        assert abs((1 - implicit_euler_amplification(wh)) / (wh**2 / 2) - 1) < 0.05
+
+
+def test_a_bdf2_run_resumed_from_its_checkpoint_file_is_bit_identical(tmp_path):
+    """The step before (h, x, v), which BDF2 needs, goes into checkpoint.npz and back: a run
+    resumed at t = 0.3 gives the uninterrupted run's dofs at t = 0.6 bit for bit."""
+    shell, problem = clamped_sheet()
+    problem = Problem(shell, constraints=problem.constraints, loads=[Gravity((0.0, 0.0, -9.81))])
+    whole = list(problem.simulate(0.6, 0.02, every=0.3, integrator="bdf2"))
+    checkpoint = whole[1].checkpoint
+    assert len(checkpoint.previous) == 3 and checkpoint.previous[0] == pytest.approx(0.02)
+    save_checkpoint(tmp_path, checkpoint, entries=[], settings={})
+    loaded, _, _ = load_checkpoint(tmp_path)
+    assert loaded.previous[0] == checkpoint.previous[0]
+    assert all(np.array_equal(a, b) for a, b in zip(loaded.previous[1:], checkpoint.previous[1:]))
+    resumed = list(problem.simulate(0.6, 0.02, every=0.3, integrator="bdf2", resume=loaded))
+    assert np.array_equal(resumed[-1].dofs, whole[-1].dofs)
+    # without the step before, the resumed run restarts BDF2 and differs: the field is used
+    loaded.previous = ()
+    restarted = list(problem.simulate(0.6, 0.02, every=0.3, integrator="bdf2", resume=loaded))
+    assert not np.array_equal(restarted[-1].dofs, whole[-1].dofs)
+
+
+def test_a_checkpoint_with_a_broken_previous_step_is_refused_by_name():
+    shell, problem = clamped_sheet()
+    state = list(problem.simulate(0.04, 0.02, every=0.04, integrator="bdf2"))[-1].checkpoint
+    state.previous = (0.02, state.x[:-1], state.v)
+    with pytest.raises(SolverError, match="previous"):
+        list(problem.simulate(0.08, 0.02, every=0.04, integrator="bdf2", resume=state))
+    with pytest.raises(SolverError, match="bdf2"):
+        problem.simulate(0.08, 0.02, integrator="bdf3")
+
+
+def test_a_scenario_file_chooses_bdf2_and_a_misspelt_integrator_is_named(tmp_path):
+    from pathlib import Path
+
+    from cosserat_fem.errors import ScenarioError
+    from cosserat_fem.scenarios import load_scenario
+
+    text = (Path(__file__).parents[1] / "validation" / "scenarios" / "hang.toml").read_text()
+    assert 'integrator = "newmark"' not in text
+    path = tmp_path / "hang-bdf2.toml"
+    path.write_text(text.replace("[time]", '[time]\nintegrator = "bdf2"'))
+    assert load_scenario(str(path)).time["integrator"] == "bdf2"
+    path.write_text(text.replace("[time]", '[time]\nintegrator = "bdf-2"'))
+    with pytest.raises(ScenarioError, match="integrator"):
+        load_scenario(str(path))
