@@ -20,16 +20,22 @@ gamma (the seam: a scheme's ``step(x, v, a, h, previous)`` returns an object wit
   x_{n-1}) / h and a_{n+1} = (c0 v_{n+1} + c1 v_n + c2 v_{n-1}) / h, with c0 = (1 + 2 r) / (1 + r),
   c1 = -(1 + r), c2 = r^2 / (1 + r) (constant steps: 3/2, -2, 1/2). Then beta = 1 / c0^2, gamma =
   1 / c0 (constant steps: 4/9, 2/3), x^ = xi - beta h (c1 v_n + c2 v_{n-1}) with xi = -(c1 x_n + c2
-  x_{n-1}) / c0, and v^ = -(c1 v_n + c2 v_{n-1}) / c0. Second order, and L-stable: its amplification
-  at w h -> infinity is 0, while a slow mode loses only O((w h)^4) of its amplitude per step
-  (:func:`bdf2_amplification` gives it exactly). It needs the step before: the first step, and a
-  step more than ``MAX_RATIO`` times longer than the one before (variable-step BDF2 is zero-stable
-  only for r < 1 + sqrt 2), take the average acceleration rule instead, which is second order too,
-  so the run stays second order.
+  x_{n-1}) / c0, and v^ = -(c1 v_n + c2 v_{n-1}) / c0. Second order, and L-stable: a slow mode
+  loses (w h)^4 / 4 of its amplitude per step, a fast one keeps about 1 / sqrt(2 w h) of it per
+  step (0.30 at w h = 10, 0.078 at 100; :func:`bdf2_amplification` gives it exactly), so the
+  stiff modes die within a few steps, not in one as with implicit Euler (1 / (w h)). It needs the
+  step before: the first step, and a step more than ``MAX_RATIO`` times longer than the one
+  before (variable-step BDF2 is zero-stable only for r < 1 + sqrt 2; with the adaptive growth of
+  1.5 per step this happens only after a step shortened to land on an output), take the average
+  acceleration rule instead. That rule is second order too, so the run stays second order, but
+  it does not damp: the stiff modes the first step excites are damped from the second on.
 
-The energy balance of a run (kinetic + elastic - external work + dissipated) is not constant
-with these schemes: they remove energy that no damping term accounts for, and the balance falls
-by that much. A step is still refused if it creates energy.
+The energy balance of a run (kinetic + elastic - external work + dissipated, with the work and
+the damping taken by the trapezoidal rule over each step) is not constant with these schemes:
+they remove energy that no damping term accounts for, and the balance falls. With loads the gap
+also holds the difference between the trapezoidal work and the scheme's forces at the step's end,
+of either sign. A step is refused if it creates energy beyond that; the numerical dissipation
+hides as much creation, so this test is weaker here than with Newmark.
 """
 
 from __future__ import annotations
@@ -45,17 +51,20 @@ __all__ = ["ImplicitEuler", "BDF2", "StepScheme", "bdf2_amplification", "implici
 @dataclass(frozen=True)
 class StepScheme:
     """One step of a backward difference in Newmark's form: beta, gamma (no alpha weights) and
-    the step's x^, v^ (dof_count,), fixed when the step is made."""
+    the step's x^, v^ (dof_count,), fixed when the step of length h [T] is made."""
 
     beta: float
     gamma: float
     x_hat: np.ndarray
     v_hat: np.ndarray
+    h: float
     name: str
     alpha_m: float = 0.0
     alpha_f: float = 0.0
 
     def hats(self, x, v, a, dt):
+        if dt != self.h:
+            raise ValueError(f"this {self.name} step was made for h = {self.h!r}, not {dt!r}")
         return self.x_hat, self.v_hat
 
 
@@ -66,7 +75,7 @@ class ImplicitEuler:
     order = 1
 
     def step(self, x, v, a, h, previous=None):
-        return StepScheme(1.0, 1.0, x + h * v, np.array(v, dtype=float), self.name)
+        return StepScheme(1.0, 1.0, x + h * v, np.array(v, dtype=float), h, self.name)
 
 
 class BDF2:
@@ -86,13 +95,15 @@ class BDF2:
             return Newmark()
         h_prev, x_prev, v_prev = previous
         r = h / h_prev if h_prev > 0 else math.inf
-        if not 0.0 < r <= self.MAX_RATIO:
+        if (
+            not 0.0 < r <= self.MAX_RATIO * (1.0 + 1e-9)
+        ):  # a ratio of 2 up to round-off (a half step landing on an output)
             return Newmark()
         c0, c1, c2 = bdf2_coefficients(r)
         u = c1 * v + c2 * v_prev
         beta, gamma = 1.0 / c0**2, 1.0 / c0
         xi = -(c1 * x + c2 * x_prev) / c0
-        return StepScheme(beta, gamma, xi - beta * h * u, -u / c0, self.name)
+        return StepScheme(beta, gamma, xi - beta * h * u, -u / c0, h, self.name)
 
 
 def bdf2_coefficients(r):

@@ -372,7 +372,7 @@ def _simulate(
     floor = energy_floor(shell, t_end)  # energy below this is round-off
 
     predictor = Predictor(start_state.history, start_state.predictor)
-    previous = tuple(start_state.previous) or None  # (h, x, v) of the step before, for BDF2
+    previous = tuple(getattr(start_state, "previous", ())) or None  # (h, x, v) of the step before, for BDF2
 
     def snapshot():
         return IntegratorState(
@@ -401,6 +401,7 @@ def _simulate(
     cuts = 0
     frozen = FrozenTangent(corotate=reuse_tangent != "plain") if reuse_tangent else None
     while t < t_end - eps:
+        nominal = h  # without adaptive steps, a step shortened to land on an output is not kept
         h = min(h, next_out - t, t_end - t)
         C = shell.damping_matrix(x, rule=damping_rule)
         generation = problem.linear_solver.generation
@@ -466,6 +467,8 @@ def _simulate(
         )
         if adaptive and easy:
             h = min(dt_max, 1.5 * h)
+        elif not adaptive:
+            h = nominal
         out = t >= next_out - eps or t >= t_end - eps
         if out:
             next_out += every

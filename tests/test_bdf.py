@@ -9,7 +9,8 @@ import scipy.linalg as sla
 from conftest import fitted_rate
 
 from cosserat_fem import Clamp, Gravity, Material, Problem, Shell, rectangle
-from cosserat_fem.bdf import BDF2, ImplicitEuler, bdf2_amplification, implicit_euler_amplification
+from cosserat_fem.bdf import BDF2, ImplicitEuler, StepScheme, bdf2_amplification, implicit_euler_amplification
+from cosserat_fem.dynamics import Newmark
 from cosserat_fem.errors import SolverError
 from cosserat_fem.output import load_checkpoint, save_checkpoint
 
@@ -30,8 +31,9 @@ def lowest_mode(shell, problem):
 
 def test_free_fall_is_exact_with_bdf2_even_on_uneven_steps_and_first_order_with_implicit_euler():
     """BDF2's derivatives are exact for quadratics, so a free fall is exact, also where the steps
-    change length (dt 0.1 landing on outputs every 0.25: steps of 0.1 and 0.05, ratios 1/2 and 2).
-    Implicit Euler's velocity is exact (v_{n+1} = v_n + h g) and its position lags by g h t / 2."""
+    change length (dt 0.1 landing on outputs every 0.25, the steps growing back by 1.5: ratios 1,
+    1/2, 3/2, 4/3, 3/4). Implicit Euler's velocity is exact (v_{n+1} = v_n + h g) and its position
+    lags by g h t / 2. (Newmark is exact here too: the tests below tell the schemes apart.)"""
     shell = Shell(rectangle((0, 1), (0, 1), nodes=(3, 3)), Material(1.0, 0.01), mass=2.0)
     problem = Problem(shell, loads=[Gravity((0.0, 0.0, -9.81))])
     for s in problem.simulate(1.0, 0.1, every=0.25, integrator="bdf2"):
@@ -75,7 +77,7 @@ def test_the_modal_energy_decays_by_the_schemes_closed_form_amplification(integr
     of a scheme whose step multiplies the mode by z falls by |z|^2 per step, exactly once the
     start has died out (for both schemes the discrete velocity is i omega times the discrete
     position). The slope of its logarithm from step 30 (to 200, or until it is 1e-10 of
-    the start) must be 2 ln|z| of the closed form within 1 %: implicit Euler 1 / sqrt(1 + (w h)^2), BDF2 its principal root; Newmark keeps
+    the start) must be 2 ln|z| of the closed form to 1e-6: implicit Euler 1 / sqrt(1 + (w h)^2), BDF2 its principal root; Newmark keeps
     it (|z| = 1)."""
     shell, problem = clamped_sheet()
     omega, mode, M = lowest_mode(shell, problem)
@@ -99,7 +101,7 @@ def test_the_modal_energy_decays_by_the_schemes_closed_form_amplification(integr
     if integrator == "newmark":
         assert abs(slope) < 1e-9
     else:
-        assert abs(slope / (2 * np.log(z)) - 1) < 0.01
+        assert abs(slope / (2 * np.log(z)) - 1) < 1e-6
 
 
 def test_bdf2_amplification_is_l_stable_and_fourth_order_accurate_in_amplitude():
@@ -157,3 +159,62 @@ def test_a_scenario_file_chooses_bdf2_and_a_misspelt_integrator_is_named(tmp_pat
     path.write_text(text.replace("[time]", '[time]\nintegrator = "bdf-2"'))
     with pytest.raises(ScenarioError, match="integrator"):
         load_scenario(str(path))
+
+
+def test_bdf2_steps_up_to_twice_the_last_one_and_restarts_from_newmark_beyond():
+    """The step ratio r = h / h_prev chooses: BDF2 with its variable-step coefficients up to
+    MAX_RATIO = 2 (c0 = 5/3 at r = 2: beta = 9/25, gamma = 3/5), the average acceleration rule
+    beyond it and without a step before; implicit Euler never needs one."""
+    x, v, a = np.zeros(3), np.ones(3), np.zeros(3)
+    previous = (0.1, -0.1 * np.ones(3), np.ones(3))
+    at_two = BDF2().step(x, v, a, 0.2, previous)
+    assert isinstance(at_two, StepScheme)
+    assert (at_two.beta, at_two.gamma) == pytest.approx((9 / 25, 3 / 5))
+    # a uniform motion x = t v is reproduced: x(0.2) = 0.2 gives v = 1 and a = 0
+    a_new = (0.2 * v - at_two.x_hat) / (at_two.beta * 0.2**2)
+    assert np.allclose(a_new, 0.0) and np.allclose(at_two.v_hat + at_two.gamma * 0.2 * a_new, 1.0)
+    assert isinstance(BDF2().step(x, v, a, 0.20002, previous), Newmark)
+    assert isinstance(BDF2().step(x, v, a, 0.1, None), Newmark)
+    with pytest.raises(ValueError, match="made for h"):
+        at_two.hats(x, v, a, 0.1)
+    assert ImplicitEuler().step(x, v, a, 0.1, None).beta == 1.0
+
+
+def test_bdf2_on_uneven_steps_is_second_order_and_not_the_newmark_fallback(monkeypatch):
+    """The oscillator of the order test on uneven steps (dt landing on outputs every 2.5 dt: steps
+    dt, dt, dt / 2 and back, ratios 1/2 and 2). Every step after the first is a BDF2 step (none
+    falls back), the fitted order is 2, and its errors differ from Newmark's on the same steps
+    (BDF2's error constant is larger)."""
+    shell, problem = clamped_sheet()
+    omega, mode, _ = lowest_mode(shell, problem)
+    x0 = shell.rest_dofs.copy()
+    x0[problem.free] += 1e-6 * mode / np.abs(mode).max()
+    T = 2 * np.pi / omega * 0.875
+    kinds = []
+    step = BDF2.step
+
+    def spy(self, *args):
+        rule = step(self, *args)
+        kinds.append(type(rule).__name__)
+        return rule
+
+    monkeypatch.setattr(BDF2, "step", spy)
+    errors = {"bdf2": [], "newmark": []}
+    dts = T / np.array([40, 80, 160])
+    for dt in dts:
+        for integrator in errors:
+            kinds.clear()
+            last = list(
+                problem.simulate(
+                    T, dt, initial=x0, integrator=integrator, tolerance=1e-13, adaptive=False, every=2.5 * dt
+                )
+            )[-1]
+            exact = shell.rest_dofs + (x0 - shell.rest_dofs) * np.cos(omega * last.t)
+            errors[integrator].append(np.abs(last.dofs - exact)[problem.free].max() / 1e-6)
+            if integrator == "bdf2":
+                assert kinds[0] == "Newmark" and set(kinds[1:]) == {"StepScheme"}, kinds
+                assert len(kinds) > 2.5 * T / (2.5 * dt)  # the half steps were taken
+    rate = fitted_rate(dts, errors["bdf2"])
+    print(f"uneven steps: BDF2 errors {errors['bdf2']}, Newmark {errors['newmark']}, BDF2 order {rate:.3f}")
+    assert abs(rate - 2) < 0.15
+    assert min(b / n for b, n in zip(errors["bdf2"], errors["newmark"])) > 1.5

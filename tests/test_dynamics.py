@@ -112,3 +112,12 @@ def test_fluid_force_vanishes_when_the_sheet_moves_with_the_stream(rng):
     d = rng.normal(size=shell.dof_count)
     dF = (fluid.terms(shell, x, velocity=h * d).force - fluid.terms(shell, x, velocity=-h * d).force) / (2 * h)
     assert np.allclose(-dF, still.damping @ d, atol=1e-10)
+
+
+def test_without_adaptive_steps_a_step_shortened_to_land_on_an_output_is_not_kept():
+    """dt 0.1 with outputs every 0.25 and adaptive=False: the steps are 0.1, 0.1, 0.05 and again
+    0.1, 0.1, 0.05 (before 2026-12-18 they stayed 0.05 after the first output)."""
+    shell, problem = clamped_sheet()
+    last = list(problem.simulate(0.75, 0.1, every=0.25, adaptive=False))[-1]
+    steps = [round(s["dt"], 12) for s in last.record.steps]
+    assert steps == [0.1, 0.1, 0.05] * 3, steps
