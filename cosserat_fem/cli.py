@@ -99,6 +99,7 @@ def _run(args):
         nodes=args.nodes,
         t_end=args.t_end,
         dt=args.dt,
+        integrator=args.integrator,
         discretization=args.discretization,
         static=True if args.static else None,
         animate=args.animate,
@@ -239,6 +240,12 @@ def main(argv=None):
     run.add_argument("--out", default=None, help="output folder (default results/NAME)")
     run.add_argument("--t-end", type=float, default=None, help="simulated duration")
     run.add_argument("--dt", type=float, default=None, help="time step")
+    run.add_argument(
+        "--integrator",
+        default=None,
+        choices=("newmark", "generalized-alpha", "bdf2", "implicit-euler"),
+        help="replace the scenario's time integrator (bdf2, implicit-euler: dissipative, docs/scenarios.md)",
+    )
     run.add_argument("--discretization", default="fem", help="fem (default) or fd[:paper|one-sided|conservative]")
     run.add_argument("--static", action="store_true", help="solve for the rest state instead of the motion")
     run.add_argument(

@@ -71,6 +71,7 @@ def run_scenario(
     nodes=None,
     t_end=None,
     dt=None,
+    integrator=None,
     discretization="fem",
     static=None,
     animate=False,
@@ -96,7 +97,8 @@ def run_scenario(
     uninterrupted run; dt and t_end may be changed, e.g. a smaller dt after a failure) or
     ``overwrite`` (replace the run's files). If the run fails, the last good state is saved as
     a final frame and checkpoint, summary.json says "failed" with the error, and the error is
-    raised. Returns the summary dict.
+    raised. ``integrator``: replaces the file's [time] integrator (None: the file's). Returns the
+    summary dict.
     """
     out = Path(out)
     if resume and overwrite:
@@ -110,6 +112,12 @@ def run_scenario(
     for key, value in (("t_end", t_end), ("dt", dt)):
         if value is not None:
             tcfg[key] = _positive(key, value)
+    if integrator is not None:  # the file's [time] integrator, replaced (a resume must keep it)
+        from .dynamics import INTEGRATORS
+
+        if integrator not in INTEGRATORS:
+            raise ScenarioError(f"integrator must be one of {sorted(INTEGRATORS)}, got {integrator!r}")
+        tcfg["integrator"] = integrator
     static = tcfg["static"] if static is None else bool(static)
     if not static and tcfg["every"] is not None and tcfg["every"] < tcfg["dt"]:
         raise ScenarioError(

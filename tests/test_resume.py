@@ -108,3 +108,24 @@ def test_two_identical_runs_give_bit_identical_dofs(tmp_path):
         )
         finals.append(_checkpoint_dofs(out)[0])
     assert np.array_equal(finals[0], finals[1])
+
+
+def test_the_cli_runs_bdf2_resumes_it_exactly_and_refuses_another_integrator(tmp_path):
+    """--integrator replaces the file's; a BDF2 run stopped at t = 1 and resumed to t = 2 ends
+    bit for bit where one run to t = 2 ends (the step before travels in checkpoint.npz), and a
+    resume with another integrator is refused by name."""
+    whole, split = tmp_path / "whole", tmp_path / "split"
+    bdf2 = ["--integrator", "bdf2"]
+    subprocess.run(_command(whole, *bdf2), check=True, capture_output=True)
+    first = [a if a != "2.0" else "1.0" for a in _command(split, *bdf2)]
+    subprocess.run(first, check=True, capture_output=True)
+    result = subprocess.run(_command(split, "--resume", "--integrator", "newmark"), capture_output=True, text=True)
+    assert result.returncode == 2 and "integrator" in result.stderr and "Traceback" not in result.stderr
+    subprocess.run(_command(split, "--resume", *bdf2), check=True, capture_output=True)
+    with np.load(whole / "checkpoint.npz") as data:
+        meta = json.loads(str(data["meta"]))
+    assert meta["settings"]["integrator"] == "bdf2" and meta["previous_h"] > 0
+    x_whole, t_whole = _checkpoint_dofs(whole)
+    x_split, t_split = _checkpoint_dofs(split)
+    assert t_whole == t_split == 2.0
+    assert np.array_equal(x_whole, x_split)

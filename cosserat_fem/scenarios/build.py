@@ -176,7 +176,9 @@ class Scenario:
             "t_end": t.number("t_end", required=True, low=0.0, low_open=True),
             "dt": t.number("dt", required=True, low=0.0, low_open=True),
             "every": t.number("every", default=None, low=0.0, low_open=True),
-            "integrator": t.choice("integrator", ("newmark", "generalized-alpha", "implicit-euler", "bdf2"), default="newmark"),
+            "integrator": t.choice(
+                "integrator", ("newmark", "generalized-alpha", "implicit-euler", "bdf2"), default="newmark"
+            ),
             "rho_inf": t.number("rho_inf", default=0.8, low=0.0, high=1.0),
             "static": bool(t.choice("static", (True, False), default=False)),
         }
