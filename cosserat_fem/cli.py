@@ -386,7 +386,8 @@ def _energy_warning(drift, q, name):
     copy = f"`cosserat-fem show {name} > mine.toml`, " if name else ""
     return head + (
         "the time integration created it and the motion is not to be trusted; set [time] integrator = "
-        f'"generalized-alpha" and rho_inf = 0.8 ({copy}then run mine.toml), or a smaller dt (docs/scenarios.md)'
+        f'"generalized-alpha" and rho_inf = 0.8 ({copy}then run mine.toml), or run with --integrator bdf2 '
+        "(both damp the stiff modes), or a smaller dt (docs/scenarios.md)"
     )
 
 

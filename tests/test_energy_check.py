@@ -69,6 +69,19 @@ def test_real_runs_are_not_flagged():
         r = energy_drift(_simulate(problem, x0, 1.0, **kw))
         assert r["ok"] and abs(r["ratio"]) < 0.01, (kw, r)
         assert r["supplied"] > 0
+    # the backward differences remove energy no damping term accounts for: the balance falls and is
+    # not flagged (undamped, so that the schemes' own loss is what shows); implicit Euler's the most
+    undamped = Problem(
+        Shell(mesh, Material(10.0, 0.1), mass=1.0), constraints=[Pin(corner)], loads=[Gravity((0, 0, -1.0))]
+    )
+    balance = {}
+    for integrator in ("newmark", "bdf2", "implicit-euler"):
+        frames = _simulate(undamped, x0, 1.0, integrator=integrator)
+        assert energy_drift(frames)["ok"], integrator
+        balance[integrator] = frames[-1]["energies"]["balance"] / frames[-1]["energies"]["external_work"]
+    # measured: Newmark -1.3e-3 of the work done, BDF2 -5.0e-3, implicit Euler -7.6e-2
+    assert balance["implicit-euler"] < balance["bdf2"] < balance["newmark"] < 0.0, balance
+    assert balance["bdf2"] < 2 * balance["newmark"] and balance["implicit-euler"] < 10 * balance["bdf2"], balance
     # no damping: the average-acceleration rule conserves the balance to its tolerance
     free = Shell(mesh, Material(10.0, 0.1), mass=1.0, damping=0.0)
     swinging = Problem(free, constraints=[Pin(corner)], loads=[Gravity((0, 0, -1.0))])
