@@ -163,11 +163,12 @@ def test_on_an_incline_the_sheet_slides_below_and_sticks_above_mu_equal_tan_thet
         assert abs(creep) <= contact.eps_v * 0.25
 
 
-def test_a_sheet_launched_on_a_plane_stops_after_v0_squared_over_2_mu_g():
+@pytest.mark.parametrize("integrator", ["newmark", "bdf2"])
+def test_a_sheet_launched_on_a_plane_stops_after_v0_squared_over_2_mu_g(integrator):
     """v0 = 1 along x, mu = 0.5, g = 9.81: Coulomb friction stops it after v0^2 / (2 mu g) =
-    0.1019 (at t = v0 / (mu g) = 0.204). Measured at t = 0.3 with dt = 0.01: within 2 %. (eps_v =
-    1e-2: the smoothed law then adds about eps_v^2 / (mu g) = 2e-5 to the distance, and Newton's
-    steps are cheaper once it sticks.)"""
+    0.1019 (at t = v0 / (mu g) = 0.204). Measured at t = 0.3 with dt = 0.01: within 2 %, with the
+    average acceleration rule and with BDF2. (eps_v = 1e-2: the smoothed law then adds about
+    eps_v^2 / (mu g) = 2e-5 to the distance, and Newton's steps are cheaper once it sticks.)"""
     shell = sheet(eta=100.0)
     dhat, mu, v0 = 0.01, 0.5, 1.0
     contact = Contact([Plane((0, 0, 0), (0, 0, 1), mu=mu)], dhat=dhat, eps_v=1e-2)
@@ -176,7 +177,7 @@ def test_a_sheet_launched_on_a_plane_stops_after_v0_squared_over_2_mu_g():
     x0[shell.dof_index(np.arange(shell.node_count), (0,), (2,))] = resting_gap(dhat, G, contact.stiffness)
     v = np.zeros_like(x0)
     v[shell.dof_index(np.arange(shell.node_count), (0,), (0,))] = v0
-    last = list(problem.simulate(0.3, 0.01, initial=x0, velocity=v, every=0.3))[-1]
+    last = list(problem.simulate(0.3, 0.01, initial=x0, velocity=v, every=0.3, integrator=integrator))[-1]
     moved = float((last.x[:, 0] - shell.positions(shell.rest_dofs)[:, 0]).mean())
     expected = v0**2 / (2 * mu * G)
     print(f"stopped after {moved:.6g}, Coulomb {expected:.6g}, relative error {abs(moved - expected) / expected:.2e}")
