@@ -1,32 +1,18 @@
 """The backward differences (cosserat_fem.bdf): implicit Euler and BDF2 beside Newmark.
 
-Exactness on free fall, the observed order on a linear oscillator, the numerical dissipation
-against the closed-form amplification of each scheme, and an exact resume through a checkpoint."""
+Exactness on free fall, the order on uneven steps (the constant-step orders of every integrator:
+tests/test_dynamics.py), the numerical dissipation against the closed-form amplification of each
+scheme, and an exact resume through a checkpoint."""
 
 import numpy as np
 import pytest
-import scipy.linalg as sla
-from conftest import fitted_rate
+from conftest import clamped_sheet, fitted_rate, mode_start, oscillator_error
 
-from cosserat_fem import Clamp, Gravity, Material, Problem, Shell, rectangle
+from cosserat_fem import Gravity, Material, Problem, Shell, rectangle
 from cosserat_fem.bdf import BDF2, ImplicitEuler, StepScheme, bdf2_amplification, implicit_euler_amplification
 from cosserat_fem.dynamics import Newmark
 from cosserat_fem.errors import SolverError
 from cosserat_fem.output import load_checkpoint, save_checkpoint
-
-
-def clamped_sheet():
-    shell = Shell(rectangle((0, 1.0), (0, 0.6), nodes=(4, 3)), Material(1.0, 0.01, 0.001), mass=1.0)
-    return shell, Problem(shell, constraints=[Clamp(lambda a1, a2: np.isclose(a1, 0.0))])
-
-
-def lowest_mode(shell, problem):
-    """(omega, phi): the sheet's lowest vibration mode at rest, phi M-normalised on the free dofs."""
-    free = problem.free
-    K = shell.hessian(shell.rest_dofs).toarray()[np.ix_(free, free)]
-    M = shell.mass_matrix().toarray()[np.ix_(free, free)]
-    w2, phi = sla.eigh(K, M, subset_by_index=[0, 0])
-    return np.sqrt(w2[0]), phi[:, 0], M
 
 
 def test_free_fall_is_exact_with_bdf2_even_on_uneven_steps_and_first_order_with_implicit_euler():
@@ -45,32 +31,6 @@ def test_free_fall_is_exact_with_bdf2_even_on_uneven_steps_and_first_order_with_
         assert np.allclose(s.x[:, 2], -0.5 * 9.81 * (s.t**2 + h * s.t), atol=1e-10)
 
 
-@pytest.mark.parametrize("integrator, order", [("implicit-euler", 1), ("bdf2", 2)])
-def test_observed_order_on_a_linear_oscillator(integrator, order):
-    """Small vibration in the lowest mode, u(t) = u0 cos(omega t): the error at t = T falls as
-    dt^order (fitted over four steps). T is 7/8 of a period, where both the amplitude and the
-    phase error show (at 3/4, where u = 0, only the phase error would, and implicit Euler's is
-    second order)."""
-    shell, problem = clamped_sheet()
-    omega, mode, _ = lowest_mode(shell, problem)
-    amplitude = 1e-6
-    x0 = shell.rest_dofs.copy()
-    x0[problem.free] += amplitude * mode / np.abs(mode).max()
-    T = 2 * np.pi / omega * 0.875
-    dts = T / np.array([32, 64, 128, 256])
-    errors = []
-    for dt in dts:
-        last = list(
-            problem.simulate(T, dt, initial=x0, integrator=integrator, tolerance=1e-13, adaptive=False, every=T)
-        )[-1]
-        exact = shell.rest_dofs + (x0 - shell.rest_dofs) * np.cos(omega * last.t)
-        errors.append(np.abs(last.dofs - exact)[problem.free].max() / amplitude)
-    rate = fitted_rate(dts, errors)
-    print(f"{integrator}: errors {[f'{e:.2e}' for e in errors]}, fitted order {rate:.3f}")
-    assert abs(rate - order) < 0.15, f"observed order {rate:.3f}, errors {errors}"
-    assert (ImplicitEuler() if order == 1 else BDF2()).order == order
-
-
 @pytest.mark.parametrize("integrator, wh", [("implicit-euler", 0.2), ("bdf2", 0.6), ("bdf2", 1.5), ("newmark", 1.0)])
 def test_the_modal_energy_decays_by_the_schemes_closed_form_amplification(integrator, wh):
     """In the lowest mode (omega from the rest Hessian) the modal energy (q'^2 + omega^2 q^2) / 2
@@ -80,9 +40,7 @@ def test_the_modal_energy_decays_by_the_schemes_closed_form_amplification(integr
     the start) must be 2 ln|z| of the closed form to 1e-6: implicit Euler 1 / sqrt(1 + (w h)^2), BDF2 its principal root; Newmark keeps
     it (|z| = 1)."""
     shell, problem = clamped_sheet()
-    omega, mode, M = lowest_mode(shell, problem)
-    x0 = shell.rest_dofs.copy()
-    x0[problem.free] += 1e-6 * mode / np.abs(mode).max()
+    omega, mode, M, x0 = mode_start(shell, problem)
     dt = wh / omega
     free = problem.free
     energies = []
@@ -186,9 +144,7 @@ def test_bdf2_on_uneven_steps_is_second_order_and_not_the_newmark_fallback(monke
     falls back), the fitted order is 2, and its errors differ from Newmark's on the same steps
     (BDF2's error constant is larger)."""
     shell, problem = clamped_sheet()
-    omega, mode, _ = lowest_mode(shell, problem)
-    x0 = shell.rest_dofs.copy()
-    x0[problem.free] += 1e-6 * mode / np.abs(mode).max()
+    omega, _, _, x0 = mode_start(shell, problem)
     T = 2 * np.pi / omega * 0.875
     kinds = []
     step = BDF2.step
@@ -204,16 +160,10 @@ def test_bdf2_on_uneven_steps_is_second_order_and_not_the_newmark_fallback(monke
     for dt in dts:
         for integrator in errors:
             kinds.clear()
-            last = list(
-                problem.simulate(
-                    T, dt, initial=x0, integrator=integrator, tolerance=1e-13, adaptive=False, every=2.5 * dt
-                )
-            )[-1]
-            exact = shell.rest_dofs + (x0 - shell.rest_dofs) * np.cos(omega * last.t)
-            errors[integrator].append(np.abs(last.dofs - exact)[problem.free].max() / 1e-6)
+            errors[integrator].append(oscillator_error(shell, problem, x0, omega, T, dt, integrator, every=2.5 * dt))
             if integrator == "bdf2":
                 assert kinds[0] == "Newmark" and set(kinds[1:]) == {"StepScheme"}, kinds
-                assert len(kinds) > 2.5 * T / (2.5 * dt)  # the half steps were taken
+                assert len(kinds) > T / dt  # more steps than T / dt: the half steps were taken
     rate = fitted_rate(dts, errors["bdf2"])
     print(f"uneven steps: BDF2 errors {errors['bdf2']}, Newmark {errors['newmark']}, BDF2 order {rate:.3f}")
     assert abs(rate - 2) < 0.15

@@ -2,16 +2,10 @@
 
 import numpy as np
 import pytest
-import scipy.linalg as sla
-from conftest import fitted_rate
+from conftest import clamped_sheet, fitted_rate, mode_start, oscillator_error
 
-from cosserat_fem import Clamp, Fluid, Gravity, Material, Pin, Problem, Shell, rectangle
-from cosserat_fem.dynamics import GeneralizedAlpha, Newmark
-
-
-def clamped_sheet(nodes=(4, 3), damping=0.0):
-    shell = Shell(rectangle((0, 1.0), (0, 0.6), nodes=nodes), Material(1.0, 0.01, 0.001), mass=1.0, damping=damping)
-    return shell, Problem(shell, constraints=[Clamp(lambda a1, a2: np.isclose(a1, 0.0))])
+from cosserat_fem import Fluid, Gravity, Material, Pin, Problem, Shell, rectangle
+from cosserat_fem.dynamics import INTEGRATORS
 
 
 def test_free_fall_is_exact():
@@ -25,34 +19,22 @@ def test_free_fall_is_exact():
         assert abs(s.energies["balance"]) < 1e-9 * (1 + s.energies["kinetic"])
 
 
-def _lowest_mode(shell, problem):
-    free = problem.free
-    K = shell.hessian(shell.rest_dofs).toarray()[np.ix_(free, free)]
-    M = shell.mass_matrix().toarray()[np.ix_(free, free)]
-    w2, phi = sla.eigh(K, M, subset_by_index=[0, 0])
-    return np.sqrt(w2[0]), phi[:, 0]
-
-
-@pytest.mark.parametrize("integrator", ["newmark", "generalized-alpha"])
-def test_observed_order_on_a_linear_oscillator(integrator):
+@pytest.mark.parametrize(
+    "integrator, order", [("newmark", 2), ("generalized-alpha", 2), ("implicit-euler", 1), ("bdf2", 2)]
+)
+def test_observed_order_on_a_linear_oscillator(integrator, order):
     """Small vibration in the sheet's lowest mode: u(t) = u0 cos(omega t). The error at t = T
-    must fall as dt^order, order as the scheme declares."""
+    must fall as dt^order (fitted over four steps), order as the scheme declares. T is 7/8 of a
+    period, where both the amplitude and the phase error show (at 3/4, where u = 0, only the phase
+    error would, and implicit Euler's is second order)."""
     shell, problem = clamped_sheet()
-    omega, mode = _lowest_mode(shell, problem)
-    amplitude = 1e-6
-    x0 = shell.rest_dofs.copy()
-    x0[problem.free] += amplitude * mode / np.abs(mode).max()
-    T = 2 * np.pi / omega * 0.75
-    dts = T / np.array([16, 32, 64, 128])
-    errors = []
-    for dt in dts:
-        last = list(
-            problem.simulate(T, dt, initial=x0, integrator=integrator, tolerance=1e-13, adaptive=False, every=T)
-        )[-1]
-        exact = shell.rest_dofs + (x0 - shell.rest_dofs) * np.cos(omega * last.t)
-        errors.append(np.abs(last.dofs - exact)[problem.free].max() / amplitude)
-    order = (Newmark() if integrator == "newmark" else GeneralizedAlpha()).order
+    omega, _, _, x0 = mode_start(shell, problem)
+    T = 2 * np.pi / omega * 0.875
+    dts = T / np.array([32, 64, 128, 256])
+    errors = [oscillator_error(shell, problem, x0, omega, T, dt, integrator) for dt in dts]
+    assert INTEGRATORS[integrator]().order == order
     rate = fitted_rate(dts, errors)
+    print(f"{integrator}: errors {[f'{e:.2e}' for e in errors]}, fitted order {rate:.3f}")
     assert abs(rate - order) < 0.15, f"observed order {rate:.3f}, errors {errors}"
 
 
