@@ -95,9 +95,7 @@ class BDF2:
             return Newmark()
         h_prev, x_prev, v_prev = previous
         r = h / h_prev if h_prev > 0 else math.inf
-        if (
-            not 0.0 < r <= self.MAX_RATIO * (1.0 + 1e-9)
-        ):  # a ratio of 2 up to round-off (a half step landing on an output)
+        if not 0.0 < r <= self.MAX_RATIO * (1.0 + 1e-9):  # 2 up to round-off: after a half step to an output
             return Newmark()
         c0, c1, c2 = bdf2_coefficients(r)
         u = c1 * v + c2 * v_prev

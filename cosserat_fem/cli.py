@@ -243,8 +243,8 @@ def main(argv=None):
     run.add_argument(
         "--integrator",
         default=None,
-        choices=("newmark", "generalized-alpha", "bdf2", "implicit-euler"),
-        help="replace the scenario's time integrator (bdf2, implicit-euler: dissipative, docs/scenarios.md)",
+        help="replace the scenario's time integrator: newmark, generalized-alpha, or the dissipative bdf2 and "
+        "implicit-euler (docs/scenarios.md)",
     )
     run.add_argument("--discretization", default="fem", help="fem (default) or fd[:paper|one-sided|conservative]")
     run.add_argument("--static", action="store_true", help="solve for the rest state instead of the motion")

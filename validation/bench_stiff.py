@@ -144,6 +144,7 @@ def run_case(name, quick, tolerance=1e-8, folder=None, fluid_stiffness=None, lin
         "factorisations": factorisations,
         "seconds": dict(timers.seconds),
         "dofs": state.dofs,
+        "positions": state.x,
         "size": float(np.ptp(shell.positions(shell.rest_dofs), axis=0).max()),
     }
 
@@ -225,10 +226,10 @@ def main(argv=None):
         f"{'fact':>5s} {'ms/it':>6s} {'assembly':>9s} {'solve':>7s} {'damping':>8s} {'other':>7s} {'l.search':>9s} "
         f"{'target':>7s} {'VBD':>6s} {'d/size':>8s}"
     )
-    runs = {}  # case -> (wall, factorisations, final dofs, size)
+    runs = {}  # case -> (wall, factorisations, final dofs, final node positions, size)
     for name in names:
         r = run_case(name, args.quick, args.tolerance, args.scenario_dir, args.fluid_stiffness, args.line_search)
-        runs[name] = (r["wall"], r["factorisations"], r["dofs"], r["size"])
+        runs[name] = (r["wall"], r["factorisations"], r["dofs"], r["positions"], r["size"])
         s = r["seconds"]
         solve = s.get("factorise + solve", 0.0) + s.get("substitution", 0.0)
         other = r["wall"] - s.get("assembly", 0.0) - solve - s.get("damping matrix", 0.0)
@@ -252,21 +253,21 @@ def main(argv=None):
             f"{'' if vbd is None else f'{vbd:g}':>6s} {diff:>8s}",
             flush=True,
         )
-    for name in names:  # the kept factorisation turned with the body, against it as it was made
-        if name.endswith("-plain") and name[: -len("-plain")] in runs:
-            (w0, f0, x0, size), (w1, f1, x1, _) = runs[name], runs[name[: -len("-plain")]]
-            print(
-                f"{name[: -len('-plain')]}: corotated / plain kept factorisation, same run: wall {w1 / w0:.2f}, "
-                f"factorisations {f1} / {f0}; final dofs {np.abs(x1 - x0).max() / size:.1e} of the size apart"
-            )
-    for name in names:  # BDF2 against Newmark (a different scheme: its states differ by the truncation errors)
-        base = name[: -len("-bdf2")]
-        if name.endswith("-bdf2") and base in runs:
-            (w0, f0, x0, size), (w1, f1, x1, _) = runs[base], runs[name]
-            print(
-                f"{base}: BDF2 / Newmark, same run: wall {w1 / w0:.2f}, factorisations {f1} / {f0}; final dofs "
-                f"{np.abs(x1 - x0).max() / size:.1e} of the size apart (the two schemes' truncation errors, not the solver's)"
-            )
+    # a case against its variant in the same run: the kept factorisation turned with the body
+    # against it as it was made (-plain: the same states); BDF2 against Newmark (-bdf2: a
+    # different scheme, its states differ by the two schemes' truncation errors, not the solver's)
+    pairs = (("-plain", "corotated / plain kept factorisation", True), ("-bdf2", "BDF2 / Newmark", False))
+    for suffix, label, base_on_top in pairs:
+        for name in names:
+            base = name[: -len(suffix)]
+            if name.endswith(suffix) and base in runs:
+                top, bottom = (runs[base], runs[name]) if base_on_top else (runs[name], runs[base])
+                (w1, f1, q1, x1, size), (w0, f0, q0, x0, _) = top, bottom
+                print(
+                    f"{base}: {label}, same run: wall {w1 / w0:.2f}, factorisations {f1} / {f0}; final node "
+                    f"positions {np.abs(x1 - x0).max() / size:.1e} and dofs {np.abs(q1 - q0).max() / size:.1e} of the "
+                    "size apart (the dofs include the slopes, where Newmark's undamped membrane modes ring)"
+                )
     print(
         "ms/it: the wall time per Newton iteration of the run (modified Newton: most iterations reuse a "
         "factorisation); assembly, solve, damping, other: seconds of the wall time; l.search: seconds inside the line search "

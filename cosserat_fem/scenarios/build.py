@@ -13,6 +13,7 @@ import numpy as np
 
 from ..constraints import Clamp, Pin, Symmetry
 from ..domain import rectangle
+from ..dynamics import INTEGRATORS
 from ..errors import CosseratError, ScenarioError
 from ..loads import EdgeLoad, Fluid, Gravity, NormalLoad, PatchLoad, PointLoad, SurfaceLoad
 from ..materials import Material
@@ -176,9 +177,7 @@ class Scenario:
             "t_end": t.number("t_end", required=True, low=0.0, low_open=True),
             "dt": t.number("dt", required=True, low=0.0, low_open=True),
             "every": t.number("every", default=None, low=0.0, low_open=True),
-            "integrator": t.choice(
-                "integrator", ("newmark", "generalized-alpha", "implicit-euler", "bdf2"), default="newmark"
-            ),
+            "integrator": t.choice("integrator", tuple(INTEGRATORS), default="newmark"),
             "rho_inf": t.number("rho_inf", default=0.8, low=0.0, high=1.0),
             "static": bool(t.choice("static", (True, False), default=False)),
         }
